@@ -36,6 +36,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
 find_package(dlib REQUIRED)
 find_package(pugixml REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_library(SLFACE_LIBSVM NAMES svm REQUIRED)
 find_path(SLFACE_LIBSVM_INCLUDE libsvm/svm.h REQUIRED)
 
@@ -63,6 +64,18 @@ add_library(slface SHARED
   src/ensemble/pupil.cpp
   src/ensemble/eyebrow.cpp
   src/ensemble/eye_corners.cpp
+  src/ensemble/skin_filter.cpp
+  src/ensemble/eyelids.cpp
+  src/ensemble/eye_element.cpp
+  src/ensemble/mouth.cpp
+  src/ensemble/landmark_ensemble.cpp
+  src/ensemble/landmark_eval.cpp
+  src/features/facial_features.cpp
+  src/features/pca.cpp
+  src/classify/naive_bayes.cpp
+  src/classify/state_classifier.cpp
+  src/classify/mcc.cpp
+  src/video/head_events.cpp
   src/video/smoothing.cpp
   src/video/segments.cpp
   src/video/video_analyzer.cpp
@@ -72,6 +85,10 @@ add_library(slface SHARED
   exporters/elan/eaf_writer.cpp
   exporters/elan/eaf_check.cpp
   exporters/elan/head_pose_tiers.cpp
+  exporters/elan/eaf_reader.cpp
+  exporters/elan/eaf_merge.cpp
+  exporters/plot/timeline.cpp
+  exporters/plot/boxplot.cpp
   exporters/csv/frames_csv.cpp
 )
 add_library(slface::slface ALIAS slface)
@@ -93,7 +110,7 @@ target_include_directories(slface
   PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/exporters ${SLFACE_LIBSVM_INCLUDE})
 target_link_libraries(slface
   PUBLIC  opencv_core
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib pugixml::pugixml Threads::Threads ${SLFACE_LIBSVM})
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib pugixml::pugixml Eigen3::Eigen Threads::Threads ${SLFACE_LIBSVM})
 slface_warnings(slface)
 
 # ---------------------------------------------------------------- the C ABI

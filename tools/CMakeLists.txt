@@ -5,7 +5,9 @@ add_executable(slface_cli
   cmd_annotate.cpp
   cmd_bench.cpp
   cmd_check_eaf.cpp
-  cmd_pose_training.cpp)
+  cmd_pose_training.cpp
+  cmd_landmarks.cpp
+  cmd_states.cpp)
 set_target_properties(slface_cli PROPERTIES OUTPUT_NAME slface)
 target_link_libraries(slface_cli PRIVATE slface::slface opencv_imgcodecs opencv_videoio opencv_imgproc)
 slface_warnings(slface_cli)
@@ -13,3 +15,9 @@ if(SLFACE_INSTALL)
   set_target_properties(slface_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   install(TARGETS slface_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+
+# Development aid for labelling video by eye: contact sheets of face crops (data/annotations).
+add_executable(slface_sheet contact_sheet.cpp)
+set_target_properties(slface_sheet PROPERTIES OUTPUT_NAME slface-sheet)
+target_link_libraries(slface_sheet PRIVATE slface::slface opencv_imgcodecs opencv_videoio opencv_imgproc)
+slface_warnings(slface_sheet)

@@ -43,6 +43,10 @@ int cmd_check_eaf(const std::vector<std::string>& argv);
 int cmd_train_pose(const std::vector<std::string>& argv);
 int cmd_eval_pose(const std::vector<std::string>& argv);
 int cmd_eval_track(const std::vector<std::string>& argv);
+int cmd_landmarks(const std::vector<std::string>& argv);
+int cmd_eval_landmarks(const std::vector<std::string>& argv);
+int cmd_train_states(const std::vector<std::string>& argv);
+int cmd_eval_states(const std::vector<std::string>& argv);
 
 /// True when standard error is a terminal (progress is drawn only there).
 bool stderr_is_terminal();

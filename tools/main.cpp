@@ -24,6 +24,10 @@ const char* usage =
     "  train-pose ... -o MODEL     train the SVR head pose on ground truth\n"
     "  eval-pose ...               the paper's Tables 1 and 2 on ground truth\n"
     "  eval-track VIDEO --truth T  the paper's Table 3 against a per-frame ground truth\n"
+  "  landmarks IMAGE...          the 22 extended landmarks (LEM, dlib or the ensemble)\n"
+  "  eval-landmarks              landmark errors against hand-placed points\n"
+  "  train-states ... -o DIR     train the facial-state classifiers from ELAN tiers\n"
+  "  eval-states ...             leave-one-video-out MCC of the facial-state classifiers\n"
     "  version                     print the version\n"
     "\n"
     "Run 'slface <command> --help' for a command's options.\n";
@@ -54,6 +58,10 @@ int main(int argc, char** argv) {
         if (command == "train-pose") return slface::cli::cmd_train_pose(args);
         if (command == "eval-pose") return slface::cli::cmd_eval_pose(args);
         if (command == "eval-track") return slface::cli::cmd_eval_track(args);
+        if (command == "landmarks") return slface::cli::cmd_landmarks(args);
+        if (command == "eval-landmarks") return slface::cli::cmd_eval_landmarks(args);
+        if (command == "train-states") return slface::cli::cmd_train_states(args);
+        if (command == "eval-states") return slface::cli::cmd_eval_states(args);
         std::cerr << "slface: unknown command '" << command << "' (see slface --help)\n";
         return 2;
     } catch (const slface::cli::UsageError& e) {

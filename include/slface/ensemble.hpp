@@ -151,5 +151,23 @@ SLFACE_API std::optional<BrowPoints> find_eyebrow(const cv::Mat& gray_brow_regio
 /// side; otherwise two points inside the region, the first left of the pupil, the second right.
 SLFACE_API std::optional<std::pair<Point2, Point2>> eye_corners(const cv::Mat& gray_eye_region, Point2 pupil);
 
+/// The LEM points of one eye-and-eyebrow region, in image coordinates (x right, y down).
+/// Either part is std::nullopt when its stage could not measure it (region empty, tiny or
+/// uniform, no pupil, no separation...).
+struct EyeElement {
+    /// b1..b5, from the image's left to its right (ExtendedPoint order).
+    std::optional<std::array<Point2, 5>> brow;
+    /// e1 left corner, e2 right corner, e3 upper eyelid, e4 lower eyelid (ExtendedPoint order).
+    std::optional<std::array<Point2, 4>> eye;
+};
+
+/// The whole LEM eye-and-eyebrow pipeline on one region of facial_regions: retinex and skin
+/// filter, brow/eye separation, eyebrow points, pupil, eye corners, eyelids. `image_left` is
+/// true for the image-left eye (FacialRegions::left_eye: the brow's inner end is on its right).
+/// Requires: `image` is 8-bit BGR (CV_8UC3) or grey (CV_8UC1; the skin filter is then skipped),
+/// otherwise slface::Error(invalid_argument). Never throws for any `region` (an empty or
+/// out-of-image box gives an EyeElement with both parts std::nullopt).
+SLFACE_API EyeElement lem_eye_element(const cv::Mat& image, const Box& region, bool image_left);
+
 }  // namespace v1
 }  // namespace slface

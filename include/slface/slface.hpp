@@ -4,6 +4,7 @@
 #include "slface/csv.hpp"
 #include "slface/elan.hpp"
 #include "slface/ensemble.hpp"
+#include "slface/ensemble_mouth.hpp"
 #include "slface/face_tracker.hpp"
 #include "slface/head_pose.hpp"
 #include "slface/landmarks.hpp"
