@@ -76,6 +76,7 @@ add_library(slface SHARED
   src/classify/state_classifier.cpp
   src/classify/mcc.cpp
   src/video/head_events.cpp
+  src/video/track_states.cpp
   src/video/smoothing.cpp
   src/video/segments.cpp
   src/video/video_analyzer.cpp
@@ -87,8 +88,11 @@ add_library(slface SHARED
   exporters/elan/head_pose_tiers.cpp
   exporters/elan/eaf_reader.cpp
   exporters/elan/eaf_merge.cpp
+  exporters/elan/state_tiers.cpp
   exporters/plot/timeline.cpp
   exporters/plot/boxplot.cpp
+  exporters/plot/track_timeline.cpp
+  exporters/video/overlay.cpp
   exporters/csv/frames_csv.cpp
 )
 add_library(slface::slface ALIAS slface)

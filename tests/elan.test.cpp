@@ -524,3 +524,96 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
     CHECK(read(csv) == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n");
     CHECK(files_in(dir).size() == 1);
 }
+
+TEST_CASE("time series for ELAN: CSV, _tsconf.xml and linked files in the EAF", "[elan]") {
+    const auto dir = slface_test::scratch_dir("elan_time_series");
+    const Track track = sample_track((dir / "v.mp4").string());
+    const TimeSeries series = head_pose_time_series(track);
+    REQUIRE(series.columns.size() == 3);
+    REQUIRE(series.times_ms.size() == track.frames.size());
+
+    const auto eaf = dir / "v.eaf";
+    EafDocument doc = head_pose_document(track);
+    doc.linked_files = write_time_series_files(series, eaf.string());
+    REQUIRE(doc.linked_files.size() == 2);
+    CHECK(doc.linked_files[0].path == (dir / "v_timeseries.csv").string());
+    CHECK(doc.linked_files[1].path == (dir / "v_tsconf.xml").string());
+    CHECK(tsconf_path_for(eaf.string()) == (dir / "v_tsconf.xml").string());
+
+    // The CSV: a comment header, times in s.mmm (what ELAN reads as seconds), NaN in the gap.
+    std::vector<std::string> lines;
+    {
+        std::istringstream in(read(dir / "v_timeseries.csv"));
+        for (std::string l; std::getline(in, l);) lines.push_back(l);
+    }
+    REQUIRE(lines.size() == 76);
+    CHECK(lines[0] == "# time_s,yaw,pitch,roll");
+    CHECK(lines[1] == "0.000,0.000,0.000,12.000");
+    CHECK(lines[17] == "0.640,25.000,0.000,12.000");
+    CHECK(lines[31] == "1.200,NaN,NaN,NaN");
+    CHECK(lines[75] == "2.960,0.000,0.000,-12.000");
+
+    // The configuration ELAN's TimeSeriesViewer reads.
+    const std::string conf = read(dir / "v_tsconf.xml");
+    INFO(conf);
+    CHECK(std::regex_search(conf, std::regex(R"(<timeseries date="[^"]+" version="1.0">)")));
+    CHECK(conf.find("<tracksource sample-type=\"Discontinuous Rate\" source-url=\"file://" +
+                    fs::absolute(dir / "v_timeseries.csv").string() + "\" time-column=\"0\">") != std::string::npos);
+    CHECK(conf.find("<property key=\"provider\" value=\"mpi.eudico.client.annotator.timeseries.csv.CSVServiceProvider\"/>") !=
+          std::string::npos);
+    CHECK(count(conf, "<track derivative=\"0\" name=") == 3);
+    CHECK(conf.find("<track derivative=\"0\" name=\"pitch\">") != std::string::npos);
+    CHECK(conf.find("<pos col=\"2\" row=\"0\"/>") != std::string::npos);
+    CHECK(conf.find("<range max=\"45\" min=\"-45\"/>") != std::string::npos);
+    CHECK(conf.find("<units>degrees</units>") != std::string::npos);
+    CHECK(std::regex_search(conf, std::regex(R"(<color>\d+,\d+,\d+</color>)")));
+
+    write_eaf(doc, eaf.string());
+    const std::string text = read(eaf);
+    CHECK(check_eaf(eaf.string()).empty());
+    require_schema_valid(eaf);
+    CHECK(text.find("<LINKED_FILE_DESCRIPTOR LINK_URL=\"file://" + fs::absolute(dir).string() +
+                    "/v_timeseries.csv\" MIME_TYPE=\"text/plain\" RELATIVE_LINK_URL=\"./v_timeseries.csv\"/>") != std::string::npos);
+    CHECK(text.find("MIME_TYPE=\"text/xml\" RELATIVE_LINK_URL=\"./v_tsconf.xml\"/>") != std::string::npos);
+
+    // Read back: the same links, tiers and segments.
+    const EafContents back = read_eaf(eaf.string());
+    REQUIRE(back.linked_files.size() == 2);
+    CHECK(back.linked_files[0].path == doc.linked_files[0].path);
+    CHECK(back.linked_files[1].mime_type == "text/xml");
+    REQUIRE(back.tiers.size() == doc.tiers.size());
+    for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
+        CHECK(back.tiers[t].id == doc.tiers[t].id);
+        CHECK(back.tiers[t].vocabulary_id == doc.tiers[t].vocabulary_id);
+        CHECK(back.tiers[t].annotator == "libslface");
+        const auto segments = back.tiers[t].segments();
+        REQUIRE(segments.size() == doc.tiers[t].segments.size());
+        for (std::size_t i = 0; i < segments.size(); ++i) {
+            CHECK(segments[i].value == doc.tiers[t].segments[i].value);
+            CHECK(segments[i].start_ms == Approx(doc.tiers[t].segments[i].start_ms).margin(0.5));
+            CHECK(segments[i].end_ms == Approx(doc.tiers[t].segments[i].end_ms).margin(0.5));
+        }
+    }
+    REQUIRE(back.vocabularies.size() == 3);
+    CHECK(back.vocabularies[0].entries.size() == 3);
+    CHECK(back.vocabularies[0].entries[0].id == "cveid0");
+    CHECK(back.properties.count("slface:tier-digest:HeadYaw") == 1);
+
+    // Refused: existing files without overwrite, and malformed series.
+    CHECK_THROWS_AS(write_time_series_files(series, eaf.string()), Error);
+    TimeSeries bad = series;
+    bad.columns[0].values.pop_back();
+    CHECK_THROWS_AS(write_time_series_csv(bad, (dir / "bad.csv").string()), Error);
+    bad = series;
+    bad.columns[1].name = "yaw";
+    CHECK_THROWS_AS(write_tsconf(bad, (dir / "x.csv").string(), (dir / "bad_tsconf.xml").string()), Error);
+    bad = series;
+    std::swap(bad.times_ms[3], bad.times_ms[4]);
+    CHECK_THROWS_AS(write_time_series_csv(bad, (dir / "bad.csv").string()), Error);
+    CHECK_FALSE(fs::exists(dir / "bad.csv"));
+    CHECK_FALSE(fs::exists(dir / "bad_tsconf.xml"));
+    // An empty track gives an empty series and a CSV of just the header.
+    const TimeSeries empty = head_pose_time_series(Track{});
+    write_time_series_csv(empty, (dir / "empty.csv").string());
+    CHECK(read(dir / "empty.csv") == "# time_s,yaw,pitch,roll\n");
+}

@@ -2,13 +2,17 @@
 // Retinex, the pupil by means of gradients; and their degenerate inputs.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <numeric>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "slface/ensemble.hpp"
 #include "slface/face_tracker.hpp"
@@ -402,4 +406,282 @@ TEST_CASE("brow_eye_separation, find_eyebrow and eye_corners: empty, tiny, unifo
     CHECK_THROWS_AS(find_eyebrow(bgr, true), Error);
     CHECK_THROWS_AS(eye_corners(bgr, Point2{10, 10}), Error);
     CHECK_THROWS_AS(find_eyebrow(cv::Mat(30, 40, CV_32F, cv::Scalar(0)), true), Error);
+}
+
+// ---------------------------------------------------------------- skin filter, eyelids, the whole eye element
+
+namespace {
+
+// dlib's 4 eye points of one side in the LEM's order: e1 left corner, e2 right corner, e3 upper
+// lid (mean of 37, 38 or 43, 44), e4 lower lid (mean of 40, 41 or 46, 47).
+std::array<Point2, 4> dlib_eye(const FaceLandmarks& lm, int side) {
+    const auto& s = lm.shape;
+    const int o = side ? 42 : 36;
+    return {s[o], s[o + 3], mid(s[o + 1], s[o + 2]), mid(s[o + 4], s[o + 5])};
+}
+
+double inter_ocular(const FaceLandmarks& lm) {
+    const auto& b = lm.base;
+    return dist(mid(b[base_left_eye_inner], b[base_left_eye_outer]), mid(b[base_right_eye_inner], b[base_right_eye_outer]));
+}
+
+// Eq. 15: h_e / w_e.
+double openness(const std::array<Point2, 4>& e) { return dist(e[2], e[3]) / dist(e[0], e[1]); }
+
+bool in_central_band(int x, int y, int cols, int rows) {
+    return x >= int(std::floor(0.15 * cols)) && x < int(std::ceil(0.85 * cols)) && y >= int(std::floor(0.15 * rows));
+}
+
+}  // namespace
+
+TEST_CASE("the skin filter keeps the brow and the eye of real faces and removes a background at the border") {
+    int regions = 0, removed_somewhere = 0, outer_removed = 0;
+    for (const Face& f : faces()) {
+        const FacialRegions rs = facial_regions(f.lm, f.image.size());
+        for (int side : {0, 1}) {
+            INFO(f.name << (side ? " right" : " left"));
+            const cv::Rect r = rect_of(side ? rs.right_eye : rs.left_eye) & cv::Rect(0, 0, f.image.cols, f.image.rows);
+            const cv::Mat region = f.image(r);
+            const cv::Mat removed = eye_region_non_skin(region);
+            REQUIRE(removed.type() == CV_8UC1);
+            REQUIRE(removed.size() == region.size());
+            ++regions;
+            removed_somewhere += cv::countNonZero(removed) > 0 ? 1 : 0;
+            // Contract: nothing inside the central band is removed.
+            int in_band = 0;
+            for (int y = 0; y < removed.rows; ++y)
+                for (int x = 0; x < removed.cols; ++x)
+                    if (removed.at<uchar>(y, x) && in_central_band(x, y, removed.cols, removed.rows)) ++in_band;
+            CHECK(in_band == 0);
+            // dlib's eye points and inner four brow points (and their 3x3 neighbourhoods) are
+            // kept. The outer brow end is not asserted: dlib puts it where the brow meets the
+            // temple hair or the face's edge, which the filter removes (see the count below).
+            const int brow0 = side ? 22 : 17, eye0 = side ? 42 : 36, outer_end = side ? 26 : 17;
+            {
+                const int px = int(std::lround(f.lm.shape[size_t(outer_end)].x)) - r.x,
+                          py = int(std::lround(f.lm.shape[size_t(outer_end)].y)) - r.y;
+                if (px >= 0 && py >= 0 && px < removed.cols && py < removed.rows && removed.at<uchar>(py, px)) ++outer_removed;
+            }
+            std::vector<int> ids;
+            for (int i = 0; i < 5; ++i)
+                if (brow0 + i != outer_end) ids.push_back(brow0 + i);
+            for (int i = 0; i < 6; ++i) ids.push_back(eye0 + i);
+            for (int id : ids) {
+                const int px = int(std::lround(f.lm.shape[size_t(id)].x)) - r.x, py = int(std::lround(f.lm.shape[size_t(id)].y)) - r.y;
+                INFO("dlib point " << id << " at " << px << ", " << py << " of " << removed.cols << "x" << removed.rows);
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int x = std::clamp(px + dx, 0, removed.cols - 1), y = std::clamp(py + dy, 0, removed.rows - 1);
+                        CHECK(removed.at<uchar>(y, x) == 0);
+                    }
+            }
+            // A background (a saturated blue wall) in the outer sixth of the region is removed
+            // outside the band, and the filtered retinex is flat there.
+            cv::Mat walled = region.clone();
+            const int wall = std::max(2, walled.cols / 6);
+            const cv::Rect wall_rect = side ? cv::Rect(walled.cols - wall, 0, wall, walled.rows) : cv::Rect(0, 0, wall, walled.rows);
+            walled(wall_rect).setTo(cv::Scalar(200, 120, 40));
+            const cv::Mat wall_removed = eye_region_non_skin(walled);
+            int outside = 0, hit = 0;
+            for (int y = wall_rect.y; y < wall_rect.y + wall_rect.height; ++y)
+                for (int x = wall_rect.x; x < wall_rect.x + wall_rect.width; ++x)
+                    if (!in_central_band(x, y, walled.cols, walled.rows)) {
+                        ++outside;
+                        hit += wall_removed.at<uchar>(y, x) ? 1 : 0;
+                    }
+            CHECK(hit == outside);
+            const cv::Mat ssr = skin_filtered_retinex(walled, walled.cols / 8.0);
+            REQUIRE(ssr.size() == walled.size());
+            double lo = 0, hi = 0;
+            cv::minMaxLoc(ssr, &lo, &hi, nullptr, nullptr, wall_removed);
+            CHECK(hi - lo == 0);
+        }
+    }
+    CHECK(regions >= 26);
+    WARN("eye regions with some pixels removed by the skin filter (no added background): " << removed_somewhere << "/"
+         << regions << "; dlib's outer brow end on a removed pixel: " << outer_removed << "/" << regions);
+    // Observed: 26/28 regions have some hair or background removed; 8/28 outer brow ends.
+    CHECK(outer_removed <= 10);
+}
+
+TEST_CASE("the skin filter stops a hairline from taking the brow's place (cap13_edit2.mp4, frame 40)") {
+    // In this frame (raised brows) the image-left region's border holds the hair at the temple:
+    // unfiltered, its dark edge is the darkest column of the brow RoI.
+    cv::VideoCapture video(slface_test::media("cap13_edit2.mp4"));
+    REQUIRE(video.isOpened());
+    cv::Mat frame;
+    for (int i = 0; i <= 40; ++i) REQUIRE(video.read(frame));
+    const auto found = FaceDetector().detect(frame);
+    REQUIRE_FALSE(found.empty());
+    const FaceLandmarks lm = detector().detect(frame, found.front().box);
+    const Box box = facial_regions(lm, frame.size()).left_eye;
+    const cv::Rect r = rect_of(box) & cv::Rect(0, 0, frame.cols, frame.rows);
+    std::vector<Point2> truth;
+    for (int i = 17; i <= 21; ++i) truth.push_back(Point2{lm.shape[size_t(i)].x - float(r.x), lm.shape[size_t(i)].y - float(r.y)});
+    const double iod = inter_ocular(lm);
+    auto brow_error = [&](const cv::Mat& ssr) {
+        const auto sep = brow_eye_separation(ssr);
+        REQUIRE(sep);
+        const auto brow = find_eyebrow(ssr.rowRange(0, *sep), true);
+        REQUIRE(brow);
+        double e = 0;
+        for (const Point2& p : brow->points) e += polyline_distance(p, truth) / 5.0 / iod;
+        return e;
+    };
+    cv::Mat gray;
+    cv::cvtColor(frame(r), gray, cv::COLOR_BGR2GRAY);
+    const double plain = brow_error(single_scale_retinex(gray, r.width / 8.0));
+    const double filtered = brow_error(skin_filtered_retinex(frame(r), r.width / 8.0));
+    WARN("brow points' mean distance to dlib's brow: plain retinex " << plain << " iod, skin-filtered " << filtered << " iod");
+    CHECK(filtered < 0.1);
+    CHECK(filtered < plain);
+}
+
+TEST_CASE("lem_eye_element against dlib's eye and brow points on real faces") {
+    double err[4] = {0, 0, 0, 0}, brow_sum = 0;
+    int eyes = 0, brows = 0, regions = 0;
+    for (const Face& f : faces()) {
+        const FacialRegions rs = facial_regions(f.lm, f.image.size());
+        const double iod = inter_ocular(f.lm);
+        for (int side : {0, 1}) {
+            INFO(f.name << (side ? " right" : " left"));
+            const Box box = side ? rs.right_eye : rs.left_eye;
+            const EyeElement e = lem_eye_element(f.image, box, side == 0);
+            // The points lie on the region's pixels (the box widened to whole pixels).
+            const cv::Rect pr = rect_of(box);
+            const Box pixels{float(pr.x), float(pr.y), float(pr.width - 1), float(pr.height - 1)};
+            ++regions;
+            if (e.brow) {
+                std::vector<Point2> truth;
+                for (int i = 0; i < 5; ++i) truth.push_back(f.lm.shape[size_t((side ? 22 : 17) + i)]);
+                for (const Point2& p : *e.brow) {
+                    CHECK(inside(p, pixels));
+                    brow_sum += polyline_distance(p, truth) / 5.0 / iod;
+                }
+                ++brows;
+            }
+            if (!e.eye) continue;
+            const auto& p = *e.eye;
+            for (const Point2& q : p) CHECK(inside(q, pixels));
+            CHECK(p[0].x < p[1].x);
+            CHECK(p[2].y <= p[3].y);
+            const auto truth = dlib_eye(f.lm, side);
+            for (int k = 0; k < 4; ++k) err[k] += dist(p[size_t(k)], truth[size_t(k)]) / iod;
+            ++eyes;
+        }
+    }
+    REQUIRE(eyes > 0);
+    for (double& v : err) v /= eyes;
+    WARN("lem_eye_element on " << regions << " eye regions: eyes found " << eyes << ", brows " << brows
+         << "; mean error in inter-ocular distances: e1 " << err[0] << ", e2 " << err[1] << ", e3 " << err[2] << ", e4 " << err[3]
+         << "; brow points' mean distance to dlib's brow " << brow_sum / std::max(1, brows));
+    // Observed on these 14 faces (28 regions): all found; e1 0.10, e2 0.12, e3 0.06, e4 0.07 iod.
+    CHECK(eyes >= 26);
+    CHECK(brows >= 26);
+    CHECK(err[0] < 0.15);
+    CHECK(err[1] < 0.17);
+    CHECK(err[2] < 0.09);
+    CHECK(err[3] < 0.11);
+    CHECK(brow_sum / brows < 0.2);
+}
+
+TEST_CASE("eye openness from the LEM eyelids drops when the eyes close (cap13_edit2.mp4)") {
+    // Frames picked by looking at them (and dlib's eye aspect ratio, below 0.2 when closed):
+    // eyes closed in 98-115, open (0.27-0.38) in the others; 40 has raised brows, wide eyes.
+    const std::vector<int> open_frames = {10, 25, 40, 150, 200, 250, 300, 350, 400};
+    const std::vector<int> closed_frames = {100, 102, 105, 108, 111, 114};
+    cv::VideoCapture video(slface_test::media("cap13_edit2.mp4"));
+    REQUIRE(video.isOpened());
+    const FaceDetector face_detector;
+    std::vector<double> open_values, closed_values;
+    std::string table;
+    cv::Mat frame;
+    for (int i = 0; i <= open_frames.back(); ++i) {
+        REQUIRE(video.read(frame));
+        const bool is_open = std::find(open_frames.begin(), open_frames.end(), i) != open_frames.end();
+        const bool is_closed = std::find(closed_frames.begin(), closed_frames.end(), i) != closed_frames.end();
+        if (!is_open && !is_closed) continue;
+        const auto found = face_detector.detect(frame);
+        REQUIRE_FALSE(found.empty());
+        const FaceLandmarks lm = detector().detect(frame, found.front().box);
+        const FacialRegions rs = facial_regions(lm, frame.size());
+        const EyeElement left = lem_eye_element(frame, rs.left_eye, true), right = lem_eye_element(frame, rs.right_eye, false);
+        REQUIRE(left.eye);
+        REQUIRE(right.eye);
+        const double o = (openness(*left.eye) + openness(*right.eye)) / 2.0;
+        const double dlib = (openness(dlib_eye(lm, 0)) + openness(dlib_eye(lm, 1))) / 2.0;
+        (is_open ? open_values : closed_values).push_back(o);
+        char line[120];
+        std::snprintf(line, sizeof line, "\n  frame %3d %-6s LEM h/w %.3f (left %.3f right %.3f), dlib %.3f", i,
+                      is_open ? "open" : "closed", o, openness(*left.eye), openness(*right.eye), dlib);
+        table += line;
+    }
+    REQUIRE(open_values.size() == open_frames.size());
+    REQUIRE(closed_values.size() == closed_frames.size());
+    auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size()); };
+    std::vector<double> sorted_open = open_values;
+    std::sort(sorted_open.begin(), sorted_open.end());
+    const double open_median = sorted_open[sorted_open.size() / 2];
+    const double closed_max = *std::max_element(closed_values.begin(), closed_values.end());
+    WARN("eye openness (mean of both eyes): open frames mean " << mean(open_values) << " (median " << open_median
+         << "), closed frames mean " << mean(closed_values) << " (max " << closed_max << ")" << table);
+    // Observed: open mean 0.29, closed mean 0.17 (max 0.19).
+    CHECK(mean(closed_values) < 0.75 * mean(open_values));
+    CHECK(closed_max < open_median);
+}
+
+TEST_CASE("skin filter, eyelids and lem_eye_element: degenerate and wrong inputs") {
+    const Face& f = faces().front();
+    const cv::Mat uniform_bgr(40, 60, CV_8UC3, cv::Scalar(90, 120, 160));
+    // Skin filter.
+    CHECK(cv::countNonZero(eye_region_non_skin(uniform_bgr)) == 0);
+    CHECK(eye_region_non_skin(cv::Mat(0, 0, CV_8UC3)).empty());
+    CHECK(cv::countNonZero(eye_region_non_skin(cv::Mat(3, 3, CV_8UC3, cv::Scalar(0, 0, 255)))) == 0);
+    CHECK_THROWS_AS(eye_region_non_skin(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0))), Error);
+    CHECK(skin_filtered_retinex(cv::Mat(0, 0, CV_8UC3), 3.0).empty());
+    const cv::Mat flat = skin_filtered_retinex(uniform_bgr, 5.0);
+    REQUIRE(flat.size() == uniform_bgr.size());
+    CHECK(cv::countNonZero(flat != 128) == 0);
+    CHECK_THROWS_AS(skin_filtered_retinex(cv::Mat(10, 10, CV_32F, cv::Scalar(0)), 3.0), Error);
+    CHECK_THROWS_AS(skin_filtered_retinex(uniform_bgr, 0.0), Error);
+    // A grey region gets the plain retinex.
+    const cv::Mat gray_region = f.gray(cv::Rect(0, 0, 50, 40));
+    CHECK(cv::countNonZero(skin_filtered_retinex(gray_region, 6.0) != single_scale_retinex(gray_region, 6.0)) == 0);
+
+    // Eyelids.
+    const cv::Mat uniform(30, 60, CV_8UC1, cv::Scalar(120));
+    CHECK_FALSE(eyelids(cv::Mat(), Point2{5, 5}, Point2{1, 5}, Point2{9, 5}));
+    CHECK_FALSE(eyelids(cv::Mat(5, 5, CV_8UC1, cv::Scalar(3)), Point2{2, 2}, Point2{0, 2}, Point2{4, 2}));
+    CHECK_FALSE(eyelids(uniform, Point2{30, 15}, Point2{15, 15}, Point2{45, 15}));
+    const EyeCase c = eye_cases().front();
+    const cv::Mat eye = c.region.rowRange(c.region.rows / 2, c.region.rows);
+    CHECK_FALSE(eyelids(eye, Point2{20, 5}, Point2{30, 5}, Point2{10, 5}));  // corners swapped
+    CHECK_FALSE(eyelids(eye, Point2{20, 5}, Point2{19, 5}, Point2{21, 5}));  // under 4 px apart
+    CHECK_FALSE(eyelids(eye, Point2{std::nanf(""), 5}, Point2{10, 5}, Point2{30, 5}));
+    const auto lids = eyelids(eye, Point2{20, 5}, Point2{10, 5}, Point2{30, 5});
+    REQUIRE(lids);
+    CHECK(lids->first.y <= lids->second.y);
+    CHECK(lids->first.y >= 0);
+    CHECK(lids->second.y <= float(eye.rows - 1));
+    CHECK_THROWS_AS(eyelids(f.image, Point2{20, 5}, Point2{10, 5}, Point2{30, 5}), Error);
+
+    // lem_eye_element.
+    const Box region = facial_regions(f.lm, f.image.size()).left_eye;
+    auto nothing = [](const EyeElement& e) { return !e.brow && !e.eye; };
+    CHECK(nothing(lem_eye_element(f.image, Box{}, true)));                                 // empty box
+    CHECK(nothing(lem_eye_element(f.image, Box{-500, -500, 100, 100}, true)));             // outside the image
+    CHECK(nothing(lem_eye_element(f.image, Box{float(f.image.cols + 10), 10, 50, 50}, true)));
+    CHECK(nothing(lem_eye_element(f.image, Box{10, 10, 1, 1}, true)));                     // 1x1
+    CHECK(nothing(lem_eye_element(f.image, Box{10, 10, -30, 40}, true)));                  // negative size
+    CHECK(nothing(lem_eye_element(f.image, Box{std::nanf(""), 10, 30, 40}, true)));
+    CHECK(nothing(lem_eye_element(cv::Mat(), region, true)));
+    CHECK(nothing(lem_eye_element(cv::Mat(f.image.size(), CV_8UC3, cv::Scalar(128, 128, 128)), region, true)));
+    CHECK(nothing(lem_eye_element(cv::Mat(f.image.size(), CV_8UC1, cv::Scalar(128)), region, false)));
+    // A grey image: the pipeline runs without the skin filter and still finds the eye near dlib's.
+    const EyeElement grey = lem_eye_element(f.gray, region, true);
+    REQUIRE(grey.eye);
+    const auto truth = dlib_eye(f.lm, 0);
+    for (int k = 0; k < 4; ++k) CHECK(dist((*grey.eye)[size_t(k)], truth[size_t(k)]) / inter_ocular(f.lm) < 0.3);
+    CHECK_THROWS_AS(lem_eye_element(cv::Mat(f.image.size(), CV_32FC3, cv::Scalar(0, 0, 0)), region, true), Error);
+    CHECK_THROWS_AS(lem_eye_element(cv::Mat(f.image.size(), CV_8UC4, cv::Scalar(0, 0, 0, 0)), region, true), Error);
 }

@@ -31,6 +31,7 @@ Args::Args(const std::vector<std::string>& argv, const std::set<std::string>& va
                 if (i + 1 >= argv.size()) throw UsageError(a + " needs a value");
                 values_[a] = argv[++i];
             }
+            repeated_[a].push_back(values_[a]);
         } else if (flags.count(a)) {
             if (inline_value) throw UsageError(a + " takes no value");
             flags_.insert(a);
@@ -44,6 +45,11 @@ std::optional<std::string> Args::value(const std::string& name) const {
     const auto it = values_.find(name);
     if (it == values_.end()) return std::nullopt;
     return it->second;
+}
+
+std::vector<std::string> Args::values(const std::string& name) const {
+    const auto it = repeated_.find(name);
+    return it == repeated_.end() ? std::vector<std::string>{} : it->second;
 }
 
 std::string Args::value_or(const std::string& name, const std::string& fallback) const {

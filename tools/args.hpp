@@ -24,7 +24,10 @@ public:
          const std::map<std::string, std::string>& aliases = {});
 
     bool flag(const std::string& name) const { return flags_.count(name) > 0; }
+    /// The last value given for `name` (an option given twice keeps its last value).
     std::optional<std::string> value(const std::string& name) const;
+    /// Every value given for `name`, in command-line order (for options that may repeat).
+    std::vector<std::string> values(const std::string& name) const;
     std::string value_or(const std::string& name, const std::string& fallback) const;
     double number(const std::string& name, double fallback, double min, double max) const;
     long integer(const std::string& name, long fallback, long min, long max) const;
@@ -32,6 +35,7 @@ public:
 
 private:
     std::map<std::string, std::string> values_;
+    std::map<std::string, std::vector<std::string>> repeated_;
     std::set<std::string> flags_;
     std::vector<std::string> positionals_;
 };

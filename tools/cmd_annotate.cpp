@@ -6,22 +6,40 @@
 #include "args.hpp"
 #include "slface/csv.hpp"
 #include "slface/elan.hpp"
+#include "slface/elan_tiers.hpp"
+#include "slface/track_views.hpp"
 #include "slface/video.hpp"
 
 namespace slface::cli {
 
 namespace {
 const char* annotate_help =
-    "usage: slface annotate VIDEO -o OUT.eaf [--csv FRAMES.csv] [options]\n"
+    "usage: slface annotate VIDEO -o OUT.eaf [--csv FRAMES.csv] [--merge EXISTING.eaf] [options]\n"
     "\n"
     "Tracks the signer's face through VIDEO, estimates the head pose of every frame, low-pass\n"
-    "filters the angle tracks (an order-5 FIR, applied forward and backward) and writes ELAN\n"
-    "tiers: HeadYaw (left / frontal / right), HeadPitch (down / level / up) and HeadRoll\n"
-    "(right / upright / left), sides as seen in the image.\n"
+    "filters the angle tracks (an order-5 FIR, applied forward and backward), places the 22\n"
+    "extended landmarks, classifies the states of eyebrows, eyes and mouth (paper Table 4,\n"
+    "5-frame median filter) and writes ELAN tiers: HeadYaw (left / frontal / right), HeadPitch\n"
+    "(down / level / up), HeadRoll (right / upright / left), HeadMovement (nod, shake, tilt,\n"
+    "turn), Eyebrows, Eyes, MouthVertical, MouthHorizontal and Blink; sides as seen in the\n"
+    "image. The continuous angles and features go to OUT_timeseries.csv, linked from the .eaf,\n"
+    "with OUT_tsconf.xml for ELAN's time-series viewer.\n"
     "\n"
     "  -o, --output OUT.eaf     the ELAN file to write (required)\n"
+    "  --merge EXISTING.eaf     add the tiers to a copy of EXISTING.eaf written as OUT.eaf (give\n"
+    "                           the same path to merge in place: the original is kept as\n"
+    "                           EXISTING.eaf.bak); nothing of EXISTING is changed or dropped; a\n"
+    "                           tier name it already has is refused, unless --replace-ours and\n"
+    "                           that tier was written by libslface\n"
+    "  --replace-ours           with --merge: replace tiers an earlier slface run added\n"
     "  --csv FRAMES.csv         also one row per frame: frame,time_ms,face,yaw,pitch,roll,\n"
     "                           eyebrow,eye,mouth_v,mouth_h (smoothed angles in degrees)\n"
+    "  --timeline OUT.png       the states over time (paper Figure 5), with --truth below\n"
+    "  --truth A.eaf            hand-annotated state tiers to draw under the timeline\n"
+    "  --overlay OUT.mp4        the video with the landmarks and states drawn on it\n"
+    "  --no-timeseries          do not write the linked time-series CSV and its _tsconf.xml\n"
+    "  --states FILE            facial-state models (default MODELS/states.txt; 'none': no states)\n"
+    "  --landmarks METHOD       the 22 points: ensemble (default), lem or dlib\n"
     "  --force                  overwrite existing output files (default: refuse)\n"
     "  --pose METHOD            yaw/pitch method: svr (the paper's regression) or pnp\n"
     "  --yaw-threshold DEG      |yaw| beyond this is left/right (default 10)\n"
@@ -61,8 +79,9 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--output", "--csv", "--pose", "--yaw-threshold", "--pitch-threshold", "--roll-threshold",
                      "--hysteresis", "--min-duration", "--cutoff", "--verify-interval", "--redetect-interval",
-                     "--max-frames", "--models", "--shape-predictor"},
-                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help"},
+                     "--max-frames", "--models", "--shape-predictor", "--merge", "--timeline", "--truth", "--overlay",
+                     "--states", "--landmarks"},
+                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries"},
                     {{"-o", "--output"}, {"-h", "--help"}, {"-f", "--force"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << annotate_help;
@@ -73,19 +92,30 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     const auto output = args.value("--output");
     if (!output) throw UsageError("-o OUT.eaf is required");
     const auto csv = args.value("--csv");
+    const auto merge = args.value("--merge");
+    const auto timeline = args.value("--timeline");
+    const auto truth = args.value("--truth");
+    const auto overlay = args.value("--overlay");
+    const bool timeseries = !args.flag("--no-timeseries");
     const bool force = args.flag("--force");
+    if (truth && !timeline) throw UsageError("--truth draws under the timeline: give --timeline OUT.png too");
+    if (args.flag("--replace-ours") && !merge) throw UsageError("--replace-ours goes with --merge");
 
     AnalyzerOptions options;
     options.pose_method = args.value_or("--pose", options.pose_method);
     options.models_dir = args.value_or("--models", "");
     options.shape_predictor_path = args.value_or("--shape-predictor", "");
+    options.landmark_method = args.value_or("--landmarks", options.landmark_method);
+    parse_landmark_method(options.landmark_method);
+    options.state_models = args.value_or("--states", "");
     options.smoothing.enabled = !args.flag("--no-smoothing");
     options.smoothing.cutoff = args.number("--cutoff", options.smoothing.cutoff, 1e-3, 0.499);
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
 
-    HeadPoseTierOptions tiers;
+    TrackDocumentOptions document;
+    HeadPoseTierOptions& tiers = document.head_pose;
     const double min_ms = args.number("--min-duration", 200.0, 0.0, 1e7);
     const double hyst = args.number("--hysteresis", 2.0, 0.0, 45.0);
     tiers.yaw = {args.number("--yaw-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
@@ -93,8 +123,23 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     tiers.roll = {args.number("--roll-threshold", 8.0, 0.0, 90.0), hyst, min_ms};
 
     // Refuse before the long analysis, not after it; the writers check again atomically.
-    refuse_existing(*output, force);
-    if (csv) refuse_existing(*csv, force);
+    const bool in_place = merge && std::filesystem::absolute(*merge).lexically_normal() ==
+                                       std::filesystem::absolute(*output).lexically_normal();
+    if (merge) {
+        std::error_code ec;
+        if (!std::filesystem::exists(*merge, ec)) throw Error(ErrorCode::io, *merge + ": no such file");
+        read_eaf(*merge);  // a clear error for a file that is not EAF, before the long analysis
+    }
+    if (!in_place) refuse_existing(*output, force);
+    for (const auto& p : {csv, timeline, overlay})
+        if (p) refuse_existing(*p, force);
+    if (timeseries) {
+        const std::string stem = (std::filesystem::path(*output).parent_path() / std::filesystem::path(*output).stem()).string();
+        refuse_existing(stem + "_timeseries.csv", force || in_place);
+        refuse_existing(tsconf_path_for(*output), force || in_place);
+    }
+    std::optional<EafContents> truth_eaf;
+    if (truth) truth_eaf = read_eaf(*truth);
     probe_video(video);  // a clear error for a missing or undecodable file before loading models
 
     const bool show_progress = args.flag("--progress") || (!args.flag("--quiet") && stderr_is_terminal());
@@ -126,17 +171,38 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     const Track track = analyzer.analyze(video, progress);
     if (show_progress && redraw) std::fprintf(stderr, "\n");
 
-    const EafDocument doc = head_pose_document(track, tiers);
-    write_eaf(doc, *output, force);
+    EafDocument doc = track_document(track, document);
+    if (timeseries) doc.linked_files = write_time_series_files(track_time_series(track), *output, force || in_place);
+    MergeResult merged;
+    if (merge) {
+        MergeOptions mo;
+        mo.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
+        mo.overwrite = force;
+        merged = merge_eaf(*merge, doc, *output, mo);
+    } else {
+        write_eaf(doc, *output, force);
+    }
     if (csv) write_frames_csv(track, *csv, force);
+    if (timeline) write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), *timeline, {}, force);
+    if (overlay) write_overlay_video(video, track, *overlay, {}, force);
 
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
     const double found = track.frames.empty() ? 0.0 : 100.0 * double(track.faces_found()) / double(track.frames.size());
     std::printf("%s: %zu frames, face found in %zu (%.1f%%)\n", video.c_str(), track.frames.size(),
                 track.faces_found(), found);
-    std::printf("wrote %s (%zu tiers, %zu annotations)\n", output->c_str(), doc.tiers.size(), annotations);
-    if (csv) std::printf("wrote %s\n", csv->c_str());
+    if (!analyzer.state_models())
+        std::printf("no facial-state models (see --states): the state tiers are left out\n");
+    if (merge) {
+        std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", output->c_str(), merge->c_str(),
+                    merged.added_tiers.size() + merged.replaced_tiers.size(), annotations,
+                    merged.backup_path.empty() ? "" : (", original kept as " + merged.backup_path).c_str());
+    } else {
+        std::printf("wrote %s (%zu tiers, %zu annotations)\n", output->c_str(), doc.tiers.size(), annotations);
+    }
+    for (const auto& lf : doc.linked_files) std::printf("wrote %s\n", lf.path.c_str());
+    for (const auto& p : {csv, timeline, overlay})
+        if (p) std::printf("wrote %s\n", p->c_str());
     return 0;
 }
 

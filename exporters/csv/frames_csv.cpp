@@ -58,8 +58,14 @@ void write_frames_csv(const Track& track, const std::string& path, bool overwrit
         } else {
             row += ",,";
         }
-        // eyebrow, eye, mouth_v, mouth_h: the facial states are not estimated yet.
-        row += ",,,,\n";
+        // eyebrow, eye, mouth_v, mouth_h: the state names, empty where unknown or not estimated.
+        for (int e = 0; e < facial_element_count; ++e) {
+            row += ',';
+            const auto& labels = track.state_labels[std::size_t(e)];
+            const StatePrediction& p = f.states[std::size_t(e)];
+            if (labels && p.known()) row += state_name(FacialElement(e), *labels, p.state);
+        }
+        row += '\n';
         out.write(row);
     }
     out.commit();

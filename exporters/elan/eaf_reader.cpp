@@ -1,1 +1,465 @@
-// placeholder: filled in by its owner
+// Reading .eaf files (ELAN's or ours) and turning a tier into per-frame labels.
+//
+// Times: an ALIGNABLE_ANNOTATION takes its two slots' TIME_VALUEs. ELAN leaves the inner slots of
+// a time subdivision unaligned (no TIME_VALUE) and shows them spread evenly between the aligned
+// slots around them; the annotations sharing slots (REF2 of one = REF1 of the next) form such a
+// chain, so an unaligned slot gets the time interpolated by its position in the chain. A
+// REF_ANNOTATION has its parent's interval; on a Symbolic_Subdivision tier the parent's
+// interval is split evenly among its children in PREVIOUS_ANNOTATION order (what ELAN shows).
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <pugixml.hpp>
+
+#include "slface/elan.hpp"
+#include "slface/types.hpp"
+
+namespace slface {
+inline namespace v1 {
+namespace eaf_detail {  // defined in eaf_writer.cpp
+std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
+}  // namespace eaf_detail
+
+namespace {
+
+// Byte offset -> line number, for messages.
+struct Lines {
+    std::vector<std::size_t> newlines;
+    explicit Lines(const std::string& text) {
+        for (std::size_t i = 0; i < text.size(); ++i)
+            if (text[i] == '\n') newlines.push_back(i);
+    }
+    std::size_t at(std::ptrdiff_t offset) const {
+        if (offset < 0) return 0;
+        return static_cast<std::size_t>(std::upper_bound(newlines.begin(), newlines.end(), static_cast<std::size_t>(offset)) -
+                                        newlines.begin()) + 1;
+    }
+};
+
+std::optional<long long> parse_integer(const char* s) {
+    if (!s || !*s) return std::nullopt;
+    errno = 0;
+    char* end = nullptr;
+    const long long v = std::strtoll(s, &end, 10);
+    if (errno != 0 || *end != '\0') return std::nullopt;
+    return v;
+}
+
+std::string trimmed(const std::string& s) {
+    const auto b = s.find_first_not_of(" \t\r\n");
+    if (b == std::string::npos) return {};
+    const auto e = s.find_last_not_of(" \t\r\n");
+    return s.substr(b, e - b + 1);
+}
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+struct Reader {
+    std::string path;
+    Lines lines;
+
+    [[noreturn]] void fail(const pugi::xml_node& where, const std::string& what) const {
+        const std::size_t line = where ? lines.at(where.offset_debug()) : 0;
+        throw Error(ErrorCode::decode, path + (line ? ":" + std::to_string(line) : std::string()) + ": " + what);
+    }
+};
+
+struct RawAnnotation {
+    pugi::xml_node node;
+    std::size_t tier = 0;
+    bool alignable = false;
+    std::string ref1, ref2;             // alignable
+    std::string parent, previous;       // reference
+    std::optional<double> start, end;   // resolved
+    bool interpolated = false;
+    bool resolving = false;
+};
+
+}  // namespace
+
+std::vector<Segment> EafReadTier::segments() const {
+    std::vector<Segment> out;
+    out.reserve(annotations.size());
+    for (const auto& a : annotations) out.push_back({a.start_ms, a.end_ms, a.value});
+    return out;
+}
+
+const EafReadTier* EafContents::tier(const std::string& id) const {
+    for (const auto& t : tiers)
+        if (t.id == id) return &t;
+    return nullptr;
+}
+
+const ControlledVocabulary* EafContents::vocabulary(const std::string& id) const {
+    for (const auto& v : vocabularies)
+        if (v.id == id) return &v;
+    return nullptr;
+}
+
+EafContents read_eaf(const std::string& eaf_path) {
+    std::ifstream in(eaf_path, std::ios::binary);
+    if (!in) throw Error(ErrorCode::io, eaf_path + ": cannot read: " + std::strerror(errno));
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    if (in.bad()) throw Error(ErrorCode::io, eaf_path + ": cannot read: " + std::strerror(errno));
+    const std::string content = buffer.str();
+    Reader r{eaf_path, Lines(content)};
+
+    pugi::xml_document xml;
+    const auto parsed = xml.load_buffer(content.data(), content.size(), pugi::parse_default | pugi::parse_ws_pcdata_single,
+                                        pugi::encoding_auto);
+    if (!parsed)
+        throw Error(ErrorCode::decode, eaf_path + ":" + std::to_string(r.lines.at(parsed.offset)) +
+                                           ": not well-formed XML: " + parsed.description());
+    const auto root = xml.document_element();
+    if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0)
+        r.fail(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
+
+    EafContents out;
+    out.path = eaf_path;
+
+    const auto header = root.child("HEADER");
+    for (const auto& md : header.children("MEDIA_DESCRIPTOR")) {
+        EafFileRef f;
+        f.url = md.attribute("MEDIA_URL").value();
+        f.relative_url = md.attribute("RELATIVE_MEDIA_URL").value();
+        f.mime_type = md.attribute("MIME_TYPE").value();
+        f.time_origin_ms = md.attribute("TIME_ORIGIN").as_llong(0);
+        f.path = eaf_detail::local_path(f.url, f.relative_url, eaf_path);
+        out.media.push_back(f);
+    }
+    for (const auto& lf : header.children("LINKED_FILE_DESCRIPTOR")) {
+        EafFileRef f;
+        f.url = lf.attribute("LINK_URL").value();
+        f.relative_url = lf.attribute("RELATIVE_LINK_URL").value();
+        f.mime_type = lf.attribute("MIME_TYPE").value();
+        f.time_origin_ms = lf.attribute("TIME_ORIGIN").as_llong(0);
+        f.path = eaf_detail::local_path(f.url, f.relative_url, eaf_path);
+        out.linked_files.push_back(f);
+    }
+    for (const auto& p : header.children("PROPERTY")) out.properties[p.attribute("NAME").value()] = p.text().get();
+
+    // ---- vocabularies
+    for (const auto& cv : root.children("CONTROLLED_VOCABULARY")) {
+        ControlledVocabulary v;
+        v.id = cv.attribute("CV_ID").value();
+        v.external_ref = cv.attribute("EXT_REF").value();
+        if (const auto d = cv.child("DESCRIPTION")) v.description = d.text().get();
+        else v.description = cv.attribute("DESCRIPTION").value();  // EAF 2.7
+        for (const auto& e : cv.children("CV_ENTRY_ML")) {
+            const auto value = e.child("CVE_VALUE");
+            v.entries.push_back({value.text().get(), value.attribute("DESCRIPTION").value(), e.attribute("CVE_ID").value()});
+        }
+        for (const auto& e : cv.children("CV_ENTRY"))
+            v.entries.push_back({e.text().get(), e.attribute("DESCRIPTION").value(), e.attribute("CVE_ID").value()});
+        out.vocabularies.push_back(v);
+    }
+
+    // ---- linguistic types
+    struct Type {
+        bool time_alignable = true;
+        std::string constraint, vocabulary;
+    };
+    std::map<std::string, Type> types;
+    for (const auto& lt : root.children("LINGUISTIC_TYPE"))
+        types[lt.attribute("LINGUISTIC_TYPE_ID").value()] = {lt.attribute("TIME_ALIGNABLE").as_bool(true),
+                                                             lt.attribute("CONSTRAINTS").value(),
+                                                             lt.attribute("CONTROLLED_VOCABULARY_REF").value()};
+
+    // ---- time slots
+    std::map<std::string, std::optional<long long>> slots;
+    for (const auto& ts : root.child("TIME_ORDER").children("TIME_SLOT")) {
+        std::optional<long long> v;
+        if (const auto a = ts.attribute("TIME_VALUE")) {
+            v = parse_integer(a.value());
+            if (!v || *v < 0)
+                r.fail(ts, std::string("time slot ") + ts.attribute("TIME_SLOT_ID").value() + ": TIME_VALUE \"" + a.value() +
+                               "\" is not a time in ms");
+        }
+        slots[ts.attribute("TIME_SLOT_ID").value()] = v;
+    }
+
+    // ---- tiers and their annotations
+    std::vector<RawAnnotation> raw;
+    std::map<std::string, std::size_t> by_id;
+    std::vector<std::vector<std::size_t>> tier_annotations;
+    std::map<std::string, std::size_t> tier_index;
+    for (const auto& tier : root.children("TIER")) {
+        EafReadTier t;
+        t.id = tier.attribute("TIER_ID").value();
+        t.parent_id = tier.attribute("PARENT_REF").value();
+        t.linguistic_type = tier.attribute("LINGUISTIC_TYPE_REF").value();
+        t.annotator = tier.attribute("ANNOTATOR").value();
+        t.participant = tier.attribute("PARTICIPANT").value();
+        const auto type = types.find(t.linguistic_type);
+        if (type == types.end()) r.fail(tier, "tier \"" + t.id + "\": unknown linguistic type \"" + t.linguistic_type + "\"");
+        t.time_alignable = type->second.time_alignable;
+        t.constraint = type->second.constraint;
+        t.vocabulary_id = type->second.vocabulary;
+        if (!tier_index.emplace(t.id, out.tiers.size()).second) r.fail(tier, "duplicate tier \"" + t.id + "\"");
+        tier_annotations.emplace_back();
+        for (const auto& ann : tier.children("ANNOTATION")) {
+            for (const auto& a : ann.children()) {
+                const bool alignable = std::strcmp(a.name(), "ALIGNABLE_ANNOTATION") == 0;
+                if (!alignable && std::strcmp(a.name(), "REF_ANNOTATION") != 0) continue;
+                RawAnnotation ra;
+                ra.node = a;
+                ra.tier = out.tiers.size();
+                ra.alignable = alignable;
+                ra.ref1 = a.attribute("TIME_SLOT_REF1").value();
+                ra.ref2 = a.attribute("TIME_SLOT_REF2").value();
+                ra.parent = a.attribute("ANNOTATION_REF").value();
+                ra.previous = a.attribute("PREVIOUS_ANNOTATION").value();
+                EafAnnotation e;
+                e.id = a.attribute("ANNOTATION_ID").value();
+                e.value = a.child("ANNOTATION_VALUE").text().get();
+                e.parent_id = ra.parent;
+                e.cve_ref = a.attribute("CVE_REF").value();
+                if (!by_id.emplace(e.id, raw.size()).second) r.fail(a, "duplicate annotation ID \"" + e.id + "\"");
+                tier_annotations.back().push_back(raw.size());
+                raw.push_back(ra);
+                t.annotations.push_back(e);
+            }
+        }
+        out.tiers.push_back(std::move(t));
+    }
+    for (const auto& t : out.tiers) {
+        std::set<std::string> seen{t.id};
+        for (std::string p = t.parent_id; !p.empty();) {
+            const auto it = tier_index.find(p);
+            if (it == tier_index.end()) throw Error(ErrorCode::decode, eaf_path + ": tier \"" + t.id + "\": unknown parent tier \"" + p + "\"");
+            if (!seen.insert(p).second) throw Error(ErrorCode::decode, eaf_path + ": tier \"" + t.id + "\": its parent tiers form a cycle");
+            p = out.tiers[it->second].parent_id;
+        }
+    }
+
+    // ---- alignable times, chain by chain
+    for (std::size_t t = 0; t < out.tiers.size(); ++t) {
+        std::vector<std::size_t> alignable;
+        for (std::size_t k : tier_annotations[t])
+            if (raw[k].alignable) alignable.push_back(k);
+        for (std::size_t i = 0; i < alignable.size();) {
+            std::size_t j = i + 1;  // the chain is alignable[i, j)
+            while (j < alignable.size() && raw[alignable[j]].ref1 == raw[alignable[j - 1]].ref2) ++j;
+            std::vector<std::string> chain{raw[alignable[i]].ref1};
+            for (std::size_t k = i; k < j; ++k) chain.push_back(raw[alignable[k]].ref2);
+            std::vector<std::optional<double>> times(chain.size());
+            for (std::size_t k = 0; k < chain.size(); ++k) {
+                const auto s = slots.find(chain[k]);
+                const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
+                if (s == slots.end())
+                    r.fail(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                                                ": unresolved time slot \"" + chain[k] + "\"");
+                if (s->second) times[k] = static_cast<double>(*s->second);
+            }
+            std::vector<bool> guessed(chain.size(), false);
+            for (std::size_t k = 0; k < chain.size(); ++k) {
+                if (times[k]) continue;
+                std::size_t a = k, b = k;
+                while (a > 0 && !times[a]) --a;
+                while (b + 1 < chain.size() && !times[b]) ++b;
+                if (!times[a] || !times[b]) {
+                    const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
+                    r.fail(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                                                ": time slot \"" + chain[k] + "\" has no time and no aligned slot on both sides");
+                }
+                times[k] = *times[a] + (*times[b] - *times[a]) * static_cast<double>(k - a) / static_cast<double>(b - a);
+                guessed[k] = true;
+            }
+            for (std::size_t k = i; k < j; ++k) {
+                raw[alignable[k]].start = times[k - i];
+                raw[alignable[k]].end = times[k - i + 1];
+                raw[alignable[k]].interpolated = guessed[k - i] || guessed[k - i + 1];
+            }
+            i = j;
+        }
+    }
+
+    // ---- reference annotations: the parent's interval, subdivided where the type says so
+    std::map<std::pair<std::size_t, std::string>, std::vector<std::size_t>> children;  // (tier, parent) -> ordered
+    for (std::size_t t = 0; t < out.tiers.size(); ++t) {
+        if (out.tiers[t].constraint != "Symbolic_Subdivision") continue;
+        std::map<std::string, std::vector<std::size_t>> by_parent;
+        for (std::size_t k : tier_annotations[t])
+            if (!raw[k].alignable) by_parent[raw[k].parent].push_back(k);
+        for (auto& [parent, list] : by_parent) {
+            // Order by the PREVIOUS_ANNOTATION chain; what the chain does not reach keeps document order.
+            std::map<std::string, std::size_t> next_of;
+            for (std::size_t k : list) next_of[raw[k].previous] = k;
+            std::vector<std::size_t> ordered;
+            std::set<std::size_t> placed;
+            for (auto it = next_of.find(""); it != next_of.end() && placed.insert(it->second).second;
+                 it = next_of.find(raw[it->second].node.attribute("ANNOTATION_ID").value()))
+                ordered.push_back(it->second);
+            for (std::size_t k : list)
+                if (!placed.count(k)) ordered.push_back(k);
+            children[{t, parent}] = ordered;
+        }
+    }
+    std::function<void(std::size_t)> resolve = [&](std::size_t k) {
+        RawAnnotation& a = raw[k];
+        if (a.start) return;
+        if (a.alignable) return;  // resolved above
+        if (a.resolving) r.fail(a.node, "annotation references form a cycle");
+        a.resolving = true;
+        const auto p = by_id.find(a.parent);
+        if (p == by_id.end())
+            r.fail(a.node, std::string("annotation ") + a.node.attribute("ANNOTATION_ID").value() + ": parent annotation \"" +
+                               a.parent + "\" does not exist");
+        resolve(p->second);
+        double start = *raw[p->second].start, end = *raw[p->second].end;
+        bool interpolated = raw[p->second].interpolated;
+        const auto c = children.find({a.tier, a.parent});
+        if (c != children.end() && c->second.size() > 1) {
+            const auto& list = c->second;
+            const auto pos = static_cast<double>(std::find(list.begin(), list.end(), k) - list.begin());
+            const double step = (end - start) / static_cast<double>(list.size());
+            end = start + step * (pos + 1);
+            start = start + step * pos;
+            interpolated = true;
+        }
+        a.start = start;
+        a.end = end;
+        a.interpolated = interpolated;
+        a.resolving = false;
+    };
+    for (std::size_t k = 0; k < raw.size(); ++k) resolve(k);
+
+    for (std::size_t t = 0; t < out.tiers.size(); ++t) {
+        for (std::size_t i = 0; i < tier_annotations[t].size(); ++i) {
+            const RawAnnotation& a = raw[tier_annotations[t][i]];
+            auto& e = out.tiers[t].annotations[i];
+            e.start_ms = *a.start;
+            e.end_ms = *a.end;
+            e.interpolated = a.interpolated;
+        }
+    }
+    return out;
+}
+
+// ---- frame labels
+
+std::vector<std::optional<std::string>> frame_values(const EafReadTier& tier, const std::vector<double>& frame_times_ms,
+                                                     std::optional<double> last_frame_end_ms) {
+    const std::size_t n = frame_times_ms.size();
+    std::vector<std::optional<std::string>> out(n);
+    if (n == 0) return out;
+    for (std::size_t k = 0; k < n; ++k) {
+        if (!std::isfinite(frame_times_ms[k]))
+            throw Error(ErrorCode::invalid_argument, "frame_values: frame " + std::to_string(k) + " has a non-finite time");
+        if (k > 0 && frame_times_ms[k] < frame_times_ms[k - 1])
+            throw Error(ErrorCode::invalid_argument, "frame_values: frame times do not ascend at frame " + std::to_string(k));
+    }
+    // Annotations by start; of those that cover a midpoint the one that starts last wins (a
+    // proper tier has no overlaps, so there is at most one).
+    std::vector<const EafAnnotation*> sorted;
+    for (const auto& a : tier.annotations)
+        if (a.end_ms > a.start_ms) sorted.push_back(&a);
+    std::stable_sort(sorted.begin(), sorted.end(),
+                     [](const EafAnnotation* a, const EafAnnotation* b) { return a->start_ms < b->start_ms; });
+    bool tier_has_overlaps = false;
+    for (std::size_t i = 1; i < sorted.size(); ++i)
+        if (sorted[i]->start_ms < sorted[i - 1]->end_ms) tier_has_overlaps = true;
+    for (std::size_t k = 0; k < n; ++k) {
+        double end;
+        if (k + 1 < n) end = frame_times_ms[k + 1];
+        else if (last_frame_end_ms) end = std::max(*last_frame_end_ms, frame_times_ms[k]);
+        else end = n > 1 ? frame_times_ms[k] + (frame_times_ms[k] - frame_times_ms[k - 1]) : frame_times_ms[k];
+        const double mid = 0.5 * (frame_times_ms[k] + end);
+        // The annotations starting at or before mid; walk back to the one that covers it.
+        auto it = std::upper_bound(sorted.begin(), sorted.end(), mid,
+                                   [](double t, const EafAnnotation* a) { return t < a->start_ms; });
+        const EafAnnotation* hit = nullptr;
+        while (it != sorted.begin()) {
+            --it;
+            if (mid < (*it)->end_ms) {
+                hit = *it;
+                break;
+            }
+            if (!tier_has_overlaps) break;
+        }
+        if (hit && !trimmed(hit->value).empty()) out[k] = hit->value;
+    }
+    return out;
+}
+
+std::vector<std::optional<int>> frame_labels(const EafReadTier& tier, const std::vector<double>& frame_times_ms,
+                                             const FrameLabelOptions& options) {
+    std::map<std::string, int> map;
+    for (const auto& [value, label] : options.value_map) {
+        const std::string key = options.ignore_case ? lower(trimmed(value)) : trimmed(value);
+        map[key] = label;
+    }
+    const auto values = frame_values(tier, frame_times_ms, options.last_frame_end_ms);
+    std::vector<std::optional<int>> out(values.size());
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        if (!values[k]) continue;
+        const std::string key = options.ignore_case ? lower(trimmed(*values[k])) : trimmed(*values[k]);
+        const auto it = map.find(key);
+        if (it != map.end()) {
+            out[k] = it->second;
+        } else if (options.unknown_is_error) {
+            std::string annotation;
+            for (const auto& a : tier.annotations)
+                if (a.value == *values[k]) {
+                    annotation = a.id;
+                    break;
+                }
+            std::string known;
+            for (const auto& [v, l] : options.value_map) known += (known.empty() ? "" : ", ") + v;
+            throw Error(ErrorCode::invalid_argument, "tier \"" + tier.id + "\", annotation " + annotation + ": value \"" +
+                                                         *values[k] + "\" is not one of the labels (" + known + ")");
+        }
+    }
+    return out;
+}
+
+std::map<std::string, int> table4_labels(FacialElement element) {
+    switch (element) {
+        case FacialElement::eyebrow: return {{"down", 0}, {"neutral", 1}, {"raised", 2}};
+        case FacialElement::eye: return {{"closed", 0}, {"squint", 1}, {"open", 2}, {"wide", 3}};
+        case FacialElement::vertical_mouth: return {{"closed", 0}, {"open", 1}, {"wide", 2}};
+        case FacialElement::horizontal_mouth: return {{"relaxed", 0}, {"narrow", 1}, {"wide", 2}};
+    }
+    throw Error(ErrorCode::invalid_argument, "table4_labels: unknown facial element");
+}
+
+FacialStateLabels facial_state_labels(const EafContents& eaf, const std::vector<double>& frame_times_ms,
+                                      const FacialStateLabelOptions& options) {
+    FacialStateLabels out;
+    for (int e = 0; e < facial_element_count; ++e) {
+        const auto element = static_cast<FacialElement>(e);
+        const EafReadTier* tier = eaf.tier(options.tiers[static_cast<std::size_t>(e)]);
+        out.tier_found[static_cast<std::size_t>(e)] = tier != nullptr;
+        if (!tier) {
+            out.labels[static_cast<std::size_t>(e)].assign(frame_times_ms.size(), std::nullopt);
+            continue;
+        }
+        FrameLabelOptions o;
+        o.value_map = options.value_maps[static_cast<std::size_t>(e)].empty() ? table4_labels(element)
+                                                                              : options.value_maps[static_cast<std::size_t>(e)];
+        o.ignore_case = options.ignore_case;
+        o.unknown_is_error = options.unknown_is_error;
+        o.last_frame_end_ms = options.last_frame_end_ms;
+        out.labels[static_cast<std::size_t>(e)] = frame_labels(*tier, frame_times_ms, o);
+    }
+    return out;
+}
+
+}  // namespace v1
+}  // namespace slface

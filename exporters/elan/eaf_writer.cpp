@@ -8,6 +8,8 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <charconv>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <map>
@@ -24,6 +26,27 @@
 
 namespace slface {
 inline namespace v1 {
+// Helpers shared with eaf_reader.cpp and eaf_merge.cpp, which declare them again (the elan
+// exporter has no private header); internal to the library (hidden symbols).
+namespace eaf_detail {
+struct FileUrls {
+    std::string absolute;  // file:///...
+    std::string relative;  // ./x.mp4, ../media/x.mp4; empty when there is no relative path
+};
+FileUrls file_urls(const std::string& file_path, const std::string& eaf_path);
+std::string percent_decode(const std::string& s);
+std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
+struct DigestItem {
+    long long start = 0, end = 0;
+    std::string value;
+};
+std::string tier_digest(const std::vector<DigestItem>& annotations);
+std::string tier_digest_property(const std::string& tier_id);
+std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path);
+std::string linked_mime_for(const std::string& path);
+std::string elan_empty_tags(const std::string& xml);
+}  // namespace eaf_detail
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -115,27 +138,9 @@ std::string mime_for(const std::string& media_path) {
     return "video/*";
 }
 
-struct MediaUrls {
-    std::string absolute;  // file:///...
-    std::string relative;  // ./x.mp4, ../media/x.mp4; empty when there is no relative path
-};
-
-MediaUrls media_urls(const std::string& media_path, const std::string& eaf_path) {
-    // Lexical, not canonical: ELAN resolves the relative URL against the .eaf's path as the
-    // user sees it, symlinks included, and the media need not exist yet.
-    const fs::path media = fs::absolute(fs::path(media_path)).lexically_normal();
-    const fs::path base = fs::absolute(fs::path(eaf_path)).parent_path().lexically_normal();
-    MediaUrls urls;
-    std::string abs = media.generic_string();
-    if (abs.empty() || abs.front() != '/') abs.insert(abs.begin(), '/');  // C:/x -> /C:/x
-    urls.absolute = "file://" + percent_encode(abs);
-    const fs::path rel = media.lexically_relative(base);
-    if (!rel.empty()) {
-        std::string r = rel.generic_string();
-        if (r.rfind("../", 0) != 0 && r != "..") r = "./" + r;
-        urls.relative = percent_encode(r);
-    }
-    return urls;
+// CVE_ID of entry i: its own id, else "cveid<i>" as ELAN numbers them.
+std::string entry_id(const ControlledVocabulary& cv, std::size_t i) {
+    return cv.entries[i].id.empty() ? "cveid" + std::to_string(i) : cv.entries[i].id;
 }
 
 struct PlacedAnnotation {
@@ -153,16 +158,119 @@ struct Slot {
 
 }  // namespace
 
-void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwrite) {
+namespace eaf_detail {
+
+FileUrls file_urls(const std::string& file_path, const std::string& eaf_path) {
+    // Lexical, not canonical: ELAN resolves the relative URL against the .eaf's path as the
+    // user sees it, symlinks included, and the file need not exist yet.
+    const fs::path media = fs::absolute(fs::path(file_path)).lexically_normal();
+    const fs::path base = fs::absolute(fs::path(eaf_path)).parent_path().lexically_normal();
+    FileUrls urls;
+    std::string abs = media.generic_string();
+    if (abs.empty() || abs.front() != '/') abs.insert(abs.begin(), '/');  // C:/x -> /C:/x
+    urls.absolute = "file://" + percent_encode(abs);
+    const fs::path rel = media.lexically_relative(base);
+    if (!rel.empty()) {
+        std::string r = rel.generic_string();
+        if (r.rfind("../", 0) != 0 && r != "..") r = "./" + r;
+        urls.relative = percent_encode(r);
+    }
+    return urls;
+}
+
+std::string percent_decode(const std::string& s) {
+    std::string out;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+        if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+            out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
+            i += 2;
+        } else {
+            out.push_back(s[i]);
+        }
+    }
+    return out;
+}
+
+// The relative URL first (it survives moving a corpus folder) when its file exists, then the
+// absolute one's path whether or not it exists; "" for a non-file URL.
+std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path) {
+    std::error_code ec;
+    if (!relative_url.empty() && relative_url.find("://") == std::string::npos) {
+        std::string r = percent_decode(relative_url);
+        if (r.rfind("file:", 0) == 0) r.erase(0, 5);
+        const fs::path p = (fs::absolute(eaf_path).parent_path() / r).lexically_normal();
+        if (fs::exists(p, ec)) return p.string();
+    }
+    if (url.rfind("file:", 0) == 0) {
+        std::string abs = percent_decode(url.substr(5));
+        while (abs.size() > 1 && abs[0] == '/' && abs[1] == '/') abs.erase(0, 1);  // file:///x, file:/x
+        return fs::path(abs).lexically_normal().string();
+    }
+    if (url.find("://") == std::string::npos && !url.empty()) return fs::path(url).lexically_normal().string();
+    return {};
+}
+
+// FNV-1a (64 bit) over "start,end,value\n" of each annotation: a fingerprint, not a security
+// measure; it tells whether a tier still holds what libslface wrote.
+std::string tier_digest(const std::vector<DigestItem>& annotations) {
+    std::uint64_t h = 1469598103934665603ULL;
+    auto feed = [&](const std::string& s) {
+        for (unsigned char c : s) {
+            h ^= c;
+            h *= 1099511628211ULL;
+        }
+    };
+    for (const auto& a : annotations) feed(std::to_string(a.start) + "," + std::to_string(a.end) + "," + a.value + "\n");
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+// pugixml ends an empty element with " />", ELAN (Java's serializer) with "/>". pugixml always
+// escapes ">" in text and attribute values, so outside comments "/>" only ever closes a tag.
+std::string elan_empty_tags(const std::string& xml) {
+    std::string out;
+    out.reserve(xml.size());
+    for (std::size_t i = 0; i < xml.size();) {
+        if (xml.compare(i, 4, "<!--") == 0) {
+            const std::size_t end = xml.find("-->", i + 4);
+            const std::size_t stop = end == std::string::npos ? xml.size() : end + 3;
+            out.append(xml, i, stop - i);
+            i = stop;
+        } else if (xml.compare(i, 3, " />") == 0) {
+            out += "/>";
+            i += 3;
+        } else {
+            out.push_back(xml[i++]);
+        }
+    }
+    return out;
+}
+
+std::string tier_digest_property(const std::string& tier_id) { return "slface:tier-digest:" + tier_id; }
+
+// ELAN's LinkedFileDescriptor types: "text/xml" for XML (its _tsconf.xml files), "text/plain"
+// for the CSV and text files its time-series readers take.
+std::string linked_mime_for(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext == ".xml" ? "text/xml" : "text/plain";
+}
+
+std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path) {
     // ---- check the input: the file must pass check_eaf, so refuse what would not.
     std::map<std::string, const ControlledVocabulary*> vocabularies;
     for (const auto& cv : doc.vocabularies) {
         if (cv.id.empty()) invalid("a controlled vocabulary has an empty id");
         if (!vocabularies.emplace(cv.id, &cv).second) invalid("duplicate controlled vocabulary " + cv.id);
-        std::set<std::string> values;
-        for (const auto& e : cv.entries) {
+        std::set<std::string> values, entry_ids;
+        for (std::size_t i = 0; i < cv.entries.size(); ++i) {
+            const auto& e = cv.entries[i];
             if (e.value.empty()) invalid("vocabulary " + cv.id + " has an empty value");
             if (!values.insert(e.value).second) invalid("vocabulary " + cv.id + " lists " + e.value + " twice");
+            if (!entry_ids.insert(entry_id(cv, i)).second)
+                invalid("vocabulary " + cv.id + " has the entry ID " + entry_id(cv, i) + " twice");
         }
     }
     std::set<std::string> tier_ids;
@@ -242,12 +350,22 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
     header.append_attribute("MEDIA_FILE") = "";
     header.append_attribute("TIME_UNITS") = "milliseconds";
     if (!doc.media_path.empty()) {
-        const MediaUrls urls = media_urls(doc.media_path, eaf_path);
+        const FileUrls urls = file_urls(doc.media_path, eaf_path);
         auto md = header.append_child("MEDIA_DESCRIPTOR");
         md.append_attribute("MEDIA_URL") = urls.absolute.c_str();
         const std::string mime = doc.mime_type.empty() ? mime_for(doc.media_path) : xml_safe(doc.mime_type);
         md.append_attribute("MIME_TYPE") = mime.c_str();
         if (!urls.relative.empty()) md.append_attribute("RELATIVE_MEDIA_URL") = urls.relative.c_str();
+    }
+    for (const auto& link : doc.linked_files) {
+        if (link.path.empty()) invalid("a linked file has an empty path");
+        const FileUrls urls = file_urls(link.path, eaf_path);
+        auto lfd = header.append_child("LINKED_FILE_DESCRIPTOR");
+        lfd.append_attribute("LINK_URL") = urls.absolute.c_str();
+        const std::string mime = link.mime_type.empty() ? linked_mime_for(link.path) : xml_safe(link.mime_type);
+        lfd.append_attribute("MIME_TYPE") = mime.c_str();
+        if (!urls.relative.empty()) lfd.append_attribute("RELATIVE_LINK_URL") = urls.relative.c_str();
+        if (link.time_origin_ms != 0) lfd.append_attribute("TIME_ORIGIN") = std::to_string(link.time_origin_ms).c_str();
     }
     auto urn = header.append_child("PROPERTY");
     urn.append_attribute("NAME") = "URN";
@@ -255,6 +373,13 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
     auto last_id = header.append_child("PROPERTY");
     last_id.append_attribute("NAME") = "lastUsedAnnotationId";
     last_id.text().set(std::to_string(annotation_count).c_str());
+    for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
+        std::vector<DigestItem> items;
+        for (const auto& a : placed[t]) items.push_back({a.start, a.end, xml_safe(a.segment->value)});
+        auto digest = header.append_child("PROPERTY");
+        digest.append_attribute("NAME") = tier_digest_property(xml_safe(doc.tiers[t].id)).c_str();
+        digest.text().set(tier_digest(items).c_str());
+    }
 
     auto time_order = root.append_child("TIME_ORDER");
     for (std::size_t k : order) {
@@ -273,6 +398,8 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
         const auto& tier = doc.tiers[t];
         const ControlledVocabulary* cv = tier.vocabulary_id.empty() ? nullptr : vocabularies[tier.vocabulary_id];
         auto node = root.append_child("TIER");
+        node.append_attribute("ANNOTATOR") =
+            (tier.annotator.empty() ? std::string(eaf_slface_annotator) : xml_safe(tier.annotator)).c_str();
         node.append_attribute("LINGUISTIC_TYPE_REF") = (cv ? xml_safe(cv->id) : free_type).c_str();
         node.append_attribute("TIER_ID") = xml_safe(tier.id).c_str();
         for (const auto& a : placed[t]) {
@@ -282,7 +409,8 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
                 // ELAN links a value to its vocabulary entry by CVE_REF (since EAF 2.8).
                 const auto it = std::find_if(cv->entries.begin(), cv->entries.end(),
                                              [&](const VocabularyEntry& e) { return e.value == a.segment->value; });
-                ann.append_attribute("CVE_REF") = ("cveid" + std::to_string(it - cv->entries.begin())).c_str();
+                ann.append_attribute("CVE_REF") =
+                    xml_safe(entry_id(*cv, static_cast<std::size_t>(it - cv->entries.begin()))).c_str();
             }
             ann.append_attribute("TIME_SLOT_REF1") = slots[a.slot1].id.c_str();
             ann.append_attribute("TIME_SLOT_REF2") = slots[a.slot2].id.c_str();
@@ -329,7 +457,7 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
         desc.text().set(xml_safe(cv.description).c_str());
         for (std::size_t i = 0; i < cv.entries.size(); ++i) {
             auto entry = node.append_child("CV_ENTRY_ML");
-            entry.append_attribute("CVE_ID") = ("cveid" + std::to_string(i)).c_str();
+            entry.append_attribute("CVE_ID") = xml_safe(entry_id(cv, i)).c_str();
             auto value = entry.append_child("CVE_VALUE");
             value.append_attribute("DESCRIPTION") = xml_safe(cv.entries[i].description).c_str();
             value.append_attribute("LANG_REF") = kLangId;
@@ -339,7 +467,154 @@ void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwri
 
     std::ostringstream out;
     xml.save(out, "    ", pugi::format_indent, pugi::encoding_utf8);
-    detail::write_file_atomically(eaf_path, out.str(), overwrite);
+    return elan_empty_tags(out.str());
+}
+
+}  // namespace eaf_detail
+
+void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwrite) {
+    slface::detail::write_file_atomically(eaf_path, eaf_detail::eaf_document_xml(doc, eaf_path), overwrite);
+}
+
+// ---- time series
+
+namespace {
+
+// Locale-independent fixed-point text (a program that called setlocale must not get commas).
+std::string fixed(double v, int decimals) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+    return std::string(buf, r.ptr);
+}
+
+std::string general(double v) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+}
+
+void check_series(const TimeSeries& series, const char* fn) {
+    auto bad = [&](const std::string& what) { throw Error(ErrorCode::invalid_argument, std::string(fn) + ": " + what); };
+    for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
+        if (!std::isfinite(series.times_ms[i]) || series.times_ms[i] < 0.0) bad("time " + std::to_string(i) + " is not a finite time >= 0");
+        if (i > 0 && series.times_ms[i] < series.times_ms[i - 1]) bad("times do not ascend at sample " + std::to_string(i));
+    }
+    std::set<std::string> names;
+    for (const auto& c : series.columns) {
+        if (c.name.empty()) bad("a column has no name");
+        if (c.name.find_first_of(",\t;\n\r") != std::string::npos) bad("column name \"" + c.name + "\" has a separator in it");
+        if (!names.insert(c.name).second) bad("two columns are named " + c.name);
+        if (c.values.size() != series.times_ms.size())
+            bad("column " + c.name + " has " + std::to_string(c.values.size()) + " values for " +
+                std::to_string(series.times_ms.size()) + " times");
+        for (const auto& v : c.values)
+            if (v && !std::isfinite(*v)) bad("column " + c.name + " has a non-finite value");
+        if (!(std::isfinite(c.min) && std::isfinite(c.max) && c.max > c.min)) bad("column " + c.name + ": range max <= min");
+    }
+}
+
+}  // namespace
+
+TimeSeries head_pose_time_series(const Track& track) {
+    TimeSeries ts;
+    TimeSeriesColumn yaw{"yaw", {}, "degrees", "head yaw, smoothed: > 0 the nose turns toward the image's right", -60.0, 60.0, {220, 40, 40}};
+    TimeSeriesColumn pitch{"pitch", {}, "degrees", "head pitch, smoothed: > 0 the face tilts up", -60.0, 60.0, {40, 160, 40}};
+    TimeSeriesColumn roll{"roll", {}, "degrees", "head roll, smoothed: > 0 the head leans toward the image's left", -45.0, 45.0, {40, 80, 220}};
+    for (const auto& f : track.frames) {
+        ts.times_ms.push_back(f.time_ms);
+        const auto& p = f.smoothed;
+        yaw.values.push_back(p ? std::optional<double>(p->yaw) : std::nullopt);
+        pitch.values.push_back(p ? std::optional<double>(p->pitch) : std::nullopt);
+        roll.values.push_back(p ? std::optional<double>(p->roll) : std::nullopt);
+    }
+    ts.columns = {yaw, pitch, roll};
+    return ts;
+}
+
+void write_time_series_csv(const TimeSeries& series, const std::string& csv_path, bool overwrite) {
+    check_series(series, "write_time_series_csv");
+    // ELAN's CSVReader skips lines starting with "#", guesses the separator by counting, reads
+    // a time with a "." as seconds.milliseconds and parses values with Float.parseFloat, which
+    // takes "NaN" (an empty cell would be a parse error, and a missing trailing cell 0).
+    std::string out = "# time_s";
+    for (const auto& c : series.columns) out += "," + c.name;
+    out += "\n";
+    for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
+        out += fixed(series.times_ms[i] / 1000.0, 3);
+        for (const auto& c : series.columns) {
+            out.push_back(',');
+            out += c.values[i] ? fixed(*c.values[i], 3) : std::string("NaN");
+        }
+        out.push_back('\n');
+    }
+    slface::detail::write_file_atomically(csv_path, out, overwrite);
+}
+
+std::string tsconf_path_for(const std::string& eaf_path) {
+    fs::path p(eaf_path);
+    std::string name = p.filename().string();
+    if (name.size() > 4) {
+        std::string ext = name.substr(name.size() - 4);
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+        if (ext == ".eaf") name.erase(name.size() - 4);
+    }
+    return (p.parent_path() / (name + "_tsconf.xml")).string();
+}
+
+void write_tsconf(const TimeSeries& series, const std::string& csv_path, const std::string& tsconf_path, bool overwrite,
+                  long long time_origin_ms) {
+    check_series(series, "write_tsconf");
+    if (series.columns.empty()) throw Error(ErrorCode::invalid_argument, "write_tsconf: no columns");
+    // The layout of ELAN's TSConfigurationEncoder: a <tracksource> per linked file, with the
+    // provider as a property, and a <track> per column (zero-based column indexes).
+    pugi::xml_document xml;
+    auto decl = xml.append_child(pugi::node_declaration);
+    decl.append_attribute("version") = "1.0";
+    decl.append_attribute("encoding") = "UTF-8";
+    auto root = xml.append_child("timeseries");
+    root.append_attribute("date") = iso8601_now().c_str();
+    root.append_attribute("version") = "1.0";
+    auto source = root.append_child("tracksource");
+    source.append_attribute("sample-type") = "Discontinuous Rate";
+    // ELAN's CSV reader strips "file:" and opens the rest as a path: no percent-encoding here.
+    std::string abs = fs::absolute(csv_path).lexically_normal().generic_string();
+    source.append_attribute("source-url") = xml_safe("file://" + abs).c_str();
+    source.append_attribute("time-column") = "0";
+    if (time_origin_ms != 0) source.append_attribute("time-origin") = std::to_string(time_origin_ms).c_str();
+    auto provider = source.append_child("property");
+    provider.append_attribute("key") = "provider";
+    provider.append_attribute("value") = "mpi.eudico.client.annotator.timeseries.csv.CSVServiceProvider";
+    for (std::size_t c = 0; c < series.columns.size(); ++c) {
+        const auto& col = series.columns[c];
+        auto track = source.append_child("track");
+        track.append_attribute("derivative") = "0";
+        track.append_attribute("name") = xml_safe(col.name).c_str();
+        auto detect = track.append_child("property");
+        detect.append_attribute("key") = "detect-range";
+        detect.append_attribute("value") = "false";
+        auto pos = track.append_child("sample-position").append_child("pos");
+        pos.append_attribute("col") = std::to_string(c + 1).c_str();
+        pos.append_attribute("row") = "0";
+        track.append_child("description").text().set(xml_safe(col.description).c_str());
+        track.append_child("units").text().set(xml_safe(col.units).c_str());
+        auto range = track.append_child("range");
+        range.append_attribute("max") = general(col.max).c_str();
+        range.append_attribute("min") = general(col.min).c_str();
+        track.append_child("color").text().set((std::to_string(int{col.colour.r}) + "," + std::to_string(int{col.colour.g}) +
+                                                "," + std::to_string(int{col.colour.b}))
+                                                   .c_str());
+    }
+    std::ostringstream out;
+    xml.save(out, "    ", pugi::format_indent, pugi::encoding_utf8);
+    slface::detail::write_file_atomically(tsconf_path, eaf_detail::elan_empty_tags(out.str()), overwrite);
+}
+
+std::vector<LinkedFile> write_time_series_files(const TimeSeries& series, const std::string& eaf_path, bool overwrite) {
+    const std::string conf = tsconf_path_for(eaf_path);
+    const std::string csv = conf.substr(0, conf.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv";
+    write_time_series_csv(series, csv, overwrite);
+    write_tsconf(series, csv, conf, overwrite);
+    return {LinkedFile{csv, "text/plain", 0}, LinkedFile{conf, "text/xml", 0}};
 }
 
 }  // namespace v1

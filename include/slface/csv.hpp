@@ -18,7 +18,8 @@ inline namespace v1 {
 ///    `slface pose`), empty when no face was found;
 ///  - yaw, pitch, roll: the smoothed angles in degrees (see HeadPose), 2 decimals, empty
 ///    without a face;
-///  - eyebrow, eye, mouth_v, mouth_h: the facial states; empty for now.
+///  - eyebrow, eye, mouth_v, mouth_h: the facial states (state_name of Track::state_labels,
+///    paper Table 4), empty where unknown or not estimated.
 /// Throws Error(exists) when the file exists and !overwrite, Error(io) when it cannot write.
 SLFACE_API void write_frames_csv(const Track& track, const std::string& path, bool overwrite = false);
 

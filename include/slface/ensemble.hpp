@@ -142,14 +142,68 @@ SLFACE_API std::optional<BrowPoints> find_eyebrow(const cv::Mat& gray_brow_regio
 ///     max over the angles of the inward projections - mean of the outward projections,
 /// high where a dark wedge (the eyelids meeting) ends in bright skin: the corner is the
 /// global maximum of the score in the sub-region. Candidates are the pixels of the sub-region
-/// at least 2 columns from the pupil's column, within 0.12 cols of the pupil's row; segments are
-/// clipped to the region.
+/// at least 2 and at most 0.3 cols columns from the pupil's column (an eye region is 1.2
+/// inter-ocular distances wide, an eye about 0.5: farther out the nose bridge's shadow ends in
+/// bright skin too), within 0.12 cols of the pupil's row; segments are clipped to the region.
 ///
 /// Requires: `gray_eye_region` is CV_8UC1 (otherwise slface::Error, ErrorCode::invalid_argument).
 /// Ensures: std::nullopt when the region is empty or smaller than 12x6 pixels, has no contrast
 /// (max - min < 4 grey levels), or the pupil is not inside it with at least 3 columns on each
 /// side; otherwise two points inside the region, the first left of the pupil, the second right.
 SLFACE_API std::optional<std::pair<Point2, Point2>> eye_corners(const cv::Mat& gray_eye_region, Point2 pupil);
+
+/// The non-skin pixels of an eye-and-eyebrow region (BGR) that the LEM ignores: background and
+/// hair at the region's border, never the brow, the lashes or the iris (which are not
+/// skin-coloured either). The skin model is fitted on the region itself: the median and the
+/// robust spread (1.4826 MAD, at least 2.5 levels) of Cr and Cb (YCrCb) over the pixels of the
+/// central band (x in [0.15, 0.85] of the width, y from 0.15 of the height down) less its darkest
+/// 30% (brow, eye). A pixel is weakly non-skin when its chroma lies beyond 2 spreads of that
+/// median (elliptic distance), strongly beyond 3.5. The connected components (8-neighbours) of
+/// the weakly non-skin pixels that touch the region's border and hold a strongly non-skin pixel
+/// are removed (the hysteresis takes the blend of hair and skin at a hairline too), and of them
+/// only the pixels outside the central band: a brow or an eye inside the band is kept whatever
+/// its colour. (Measured on 14 faces: dlib's brow and eye points are never removed, except the
+/// outer brow end in 7 of 28 regions, where dlib puts it on the temple hair or the face's edge.)
+///
+/// Requires: `bgr_region` is CV_8UC3 (otherwise slface::Error, ErrorCode::invalid_argument).
+/// Ensures: CV_8UC1 of the region's size, 255 where a pixel is removed, 0 elsewhere; all 0 for
+/// a region smaller than 4x4 or of uniform colour. Every removed pixel is outside the band.
+SLFACE_API cv::Mat eye_region_non_skin(const cv::Mat& bgr_region);
+
+/// The grey image the LEM's eye stages search: the Single-Scale Retinex (single_scale_retinex,
+/// standard deviation `sigma`) of the region's grey, with the pixels of eye_region_non_skin
+/// neutralised. The removed pixels take the median grey of the kept ones before the retinex
+/// (a dark hair fringe does not darken the brow's surround) and the median retinex value of the
+/// kept ones after it, so they are neither dark nor bright and attract no search (brow seed,
+/// pupil, corners, separation). A grey region (CV_8UC1) gets the retinex alone.
+///
+/// Requires: `region` is CV_8UC3 or CV_8UC1, `sigma` > 0 and finite (otherwise slface::Error,
+/// ErrorCode::invalid_argument).
+/// Ensures: CV_8UC1 of the region's size; an empty region gives an empty Mat; a uniform one a
+/// uniform 128.
+SLFACE_API cv::Mat skin_filtered_retinex(const cv::Mat& region, double sigma);
+
+/// The eyelids of an eye, e3 on the upper lid and e4 on the lower (first and second), in a grey
+/// eye RoI (below brow_eye_separation) given its pupil and corners (find_pupil, eye_corners), in
+/// the pixel coordinates of the region. Both lie on the centre column xc, half-way between the
+/// corners' midpoint and the pupil (clamped between the corners); w_e is the corner distance.
+///
+/// The profile: the row means of the columns xc +- 0.15 w_e, smoothed with a Gaussian of
+/// standard deviation max(0.7, w_e / 40) rows. Its anchor is the darkest row within 0.25 w_e of
+/// the corner line's and the pupil's rows: the iris when the eye is open, the lash line when it
+/// is closed. From the anchor upward the upper lid is the nearest local maximum of the profile's
+/// fall (bright above, dark below) that reaches half of the strongest fall within 0.45 w_e; from
+/// the anchor downward the lower lid the same for the rise (dark above, bright below) within
+/// 0.4 w_e; both refined to sub-pixel by a parabola. So an open eye's lids are the edges of the
+/// iris band, a closed eye's the two sides of the lash line: h_e / w_e (eq. 15) is small.
+///
+/// Requires: `gray_eye_region` is CV_8UC1 (otherwise slface::Error, ErrorCode::invalid_argument).
+/// Ensures: std::nullopt when the region is empty or smaller than 12x6 pixels, has no contrast
+/// (max - min < 4 grey levels), a point is not finite, or the right corner is not right of the
+/// left one by at least 4 px; otherwise two points inside the region, the upper first, with
+/// upper.y <= lower.y.
+SLFACE_API std::optional<std::pair<Point2, Point2>> eyelids(const cv::Mat& gray_eye_region, Point2 pupil,
+                                                            Point2 left_corner, Point2 right_corner);
 
 /// The LEM points of one eye-and-eyebrow region, in image coordinates (x right, y down).
 /// Either part is std::nullopt when its stage could not measure it (region empty, tiny or
@@ -161,12 +215,20 @@ struct EyeElement {
     std::optional<std::array<Point2, 4>> eye;
 };
 
-/// The whole LEM eye-and-eyebrow pipeline on one region of facial_regions: retinex and skin
-/// filter, brow/eye separation, eyebrow points, pupil, eye corners, eyelids. `image_left` is
-/// true for the image-left eye (FacialRegions::left_eye: the brow's inner end is on its right).
+/// The whole LEM eye-and-eyebrow pipeline on one region of facial_regions: skin_filtered_retinex
+/// (sigma = an eighth of the region's width), brow_eye_separation (kept within rows [0.30, 0.62]
+/// of the region's height, where the region's layout puts it; its middle when there is none),
+/// find_eyebrow above the separation, find_pupil, eye_corners and eyelids below it. `image_left`
+/// is true for the image-left eye (FacialRegions::left_eye: the brow's inner end is on its right).
 /// Requires: `image` is 8-bit BGR (CV_8UC3) or grey (CV_8UC1; the skin filter is then skipped),
 /// otherwise slface::Error(invalid_argument). Never throws for any `region` (an empty or
-/// out-of-image box gives an EyeElement with both parts std::nullopt).
+/// out-of-image box, or one whose part inside the image is smaller than 12x12 pixels, gives an
+/// EyeElement with both parts std::nullopt; a uniform image too).
+/// Ensures: the points are in image coordinates, on the pixels of the box (widened to whole
+/// pixels, clipped to the image); `eye` is set only when pupil, corners and lids were all found.
+/// Measured (tests/ensemble.test.cpp, against dlib on 14 real faces): e1 0.10, e2 0.12, e3 0.06,
+/// e4 0.07 inter-ocular distances mean error; on cap13_edit2.mp4 h_e / w_e is about 0.17 with
+/// the eyes closed and 0.29 open.
 SLFACE_API EyeElement lem_eye_element(const cv::Mat& image, const Box& region, bool image_left);
 
 }  // namespace v1

@@ -10,6 +10,13 @@
 namespace slface {
 inline namespace v1 {
 
+/// An 8-bit colour, red / green / blue (the plots and ELAN's time-series configuration).
+struct Rgb {
+    std::uint8_t r = 0, g = 0, b = 0;
+    bool operator==(const Rgb& o) const { return r == o.r && g == o.g && b == o.b; }
+    bool operator!=(const Rgb& o) const { return !(*this == o); }
+};
+
 /// A point in image pixels; x grows to the right, y grows downwards.
 struct Point2 {
     float x = 0.0f;

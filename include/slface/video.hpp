@@ -1,5 +1,7 @@
-// The pipeline: a video (or a still) through FaceTracker, LandmarkDetector and a
-// HeadPoseEstimator, frame by frame, with the paper's low-pass filter over the angle tracks.
+// The pipeline: a video (or a still) through FaceTracker, LandmarkDetector, a HeadPoseEstimator
+// and the LandmarkEnsemble, frame by frame, with the paper's low-pass filter over the angle
+// tracks and the geometric features of each frame; then, over the whole Track, the facial
+// states (estimate_states: baseline, classifiers, median filter).
 #pragma once
 
 #include <cstdint>
@@ -12,9 +14,12 @@
 #include <opencv2/core/mat.hpp>
 
 #include "slface/face_tracker.hpp"
+#include "slface/features.hpp"
 #include "slface/head_pose.hpp"
+#include "slface/landmark_ensemble.hpp"
 #include "slface/landmarks.hpp"
 #include "slface/smoothing.hpp"
+#include "slface/states.hpp"
 #include "slface/types.hpp"
 #include "slface/video_reader.hpp"
 
@@ -26,8 +31,12 @@ struct FaceObservation {
     Box box;
     TrackSource source = TrackSource::detected;
     double score = 0.0;  ///< the detector's confidence when source is detected; 0 when tracked
+    /// dlib's 68 points, the 8 base points, and in `extended` the 22 points of the
+    /// LandmarkEnsemble (AnalyzerOptions::landmark_method).
     FaceLandmarks landmarks;
+    std::array<PointSource, ext_point_count> point_source{};  ///< who supplied each extended point
     HeadPose pose;  ///< unfiltered
+    FacialFeatures features;  ///< equations 9-20 of `landmarks.extended`, before any baseline
 };
 
 /// Everything found in one video frame.
@@ -45,6 +54,11 @@ struct TrackFrame {
     std::optional<Box> box;
     std::optional<HeadPose> pose;      ///< unfiltered
     std::optional<HeadPose> smoothed;  ///< low-pass filtered
+    std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points; nullopt without a face
+    std::optional<FacialFeatures> features;  ///< before the baseline; nullopt without a face
+    /// Per FacialElement, after estimate_states (median-filtered); unknown before it, without a
+    /// face, or where the element was not measured.
+    std::array<StatePrediction, facial_element_count> states{};
 };
 
 /// A whole video's results, as the exporters take them.
@@ -52,6 +66,9 @@ struct SLFACE_API Track {
     VideoInfo video;
     std::vector<TrackFrame> frames;
     double duration_ms = 0.0;  ///< end of the last frame
+    /// The label set of TrackFrame::states, per FacialElement; nullopt where no state was
+    /// estimated (no model for that element).
+    std::array<std::optional<LabelSet>, facial_element_count> state_labels{};
 
     std::size_t faces_found() const;
 };
@@ -72,6 +89,11 @@ using FrameCallback = std::function<void(const FrameResult&)>;
 struct AnalyzerOptions {
     TrackerOptions tracker;
     std::string pose_method = "pnp";   ///< see make_head_pose_estimator
+    std::string landmark_method = "ensemble";  ///< the 22 points: "lem", "dlib" or "ensemble"
+    /// The facial-state models (a StateModelSet file) analyze() applies; empty =
+    /// default_models_dir() + "/states.txt" when that file exists; "none" = no states.
+    std::string state_models;
+    int median_window = 5;             ///< frames of the states' median filter (0 or 1: none)
     std::string shape_predictor_path;  ///< empty = LandmarkDetector::default_model_path()
     std::string models_dir;            ///< empty = default_models_dir()
     SmoothingOptions smoothing;
@@ -99,8 +121,12 @@ public:
     VideoInfo run(const std::string& path, const FrameCallback& on_frame,
                   const ProgressCallback& progress = {});
 
-    /// run() collected into a Track.
+    /// run() collected into a Track, then estimate_states with the analyzer's state models
+    /// (when it has any).
     Track analyze(const std::string& path, const ProgressCallback& progress = {});
+
+    /// The state models analyze() applies; nullptr when there are none.
+    const StateModelSet* state_models() const;
 
     const AnalyzerOptions& options() const;
     const HeadPoseEstimator& pose_estimator() const;
@@ -117,6 +143,15 @@ private:
 /// the callback in order, a few frames after their push (the smoothing looks ahead), and the
 /// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
 /// analyzer thread.
+/// The facial states of every frame of `track`, in place: the per-video baseline of
+/// `models.baseline()` over the track's features, each element's model, then the median filter
+/// of `median_window` frames over each run of consecutive frames. Sets Track::state_labels.
+/// Frames without features, and elements without a model, stay unknown.
+SLFACE_API void estimate_states(Track& track, const StateModelSet& models, int median_window = 5);
+
+/// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
+SLFACE_API TrackFrame track_frame(const FrameResult& frame);
+
 class SLFACE_API FrameStream {
 public:
     FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);

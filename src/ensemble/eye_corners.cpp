@@ -16,6 +16,7 @@ constexpr double pi = 3.14159265358979323846;
 constexpr double angles_deg[] = {-30.0, -15.0, 0.0, 15.0, 30.0};
 constexpr double segment_fraction = 0.25;  // segment length, of the region's width
 constexpr double row_band = 0.12;          // candidate rows: pupil row +- this times the width
+constexpr double column_reach = 0.30;      // candidate columns: at most this times the width from the pupil
 constexpr double min_contrast = 4.0;
 
 // Mean of `dark` along the segment from (x, y) of length len at angle a (radians, 0 = toward
@@ -85,8 +86,12 @@ std::optional<std::pair<Point2, Point2>> eye_corners(const cv::Mat& gray_eye_reg
     const double len = std::max(3.0, segment_fraction * cols);
     const int band = std::max(1, int(std::lround(row_band * cols)));
     const int y_begin = std::max(0, py - band), y_end = std::min(rows, py + band + 1);
-    const Point2 left = corner(dark, 0, px - 1, y_begin, y_end, +1, len);
-    const Point2 right = corner(dark, px + 2, cols, y_begin, y_end, -1, len);
+    // An eye region of facial_regions is 1.2 inter-ocular distances wide and an eye about 0.5:
+    // a corner is within 0.3 widths of the pupil; beyond, the nose bridge's shadow or the
+    // temple's edge would also end in bright skin.
+    const int reach = std::max(3, int(std::lround(column_reach * cols)));
+    const Point2 left = corner(dark, std::max(0, px - reach), px - 1, y_begin, y_end, +1, len);
+    const Point2 right = corner(dark, px + 2, std::min(cols, px + reach + 1), y_begin, y_end, -1, len);
     return std::make_pair(left, right);
 }
 

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <deque>
+#include <filesystem>
 
 #include <opencv2/imgproc.hpp>
 
@@ -27,6 +28,8 @@ struct VideoAnalyzer::Impl {
     AnalyzerOptions options;
     LandmarkDetector landmarks;
     std::unique_ptr<HeadPoseEstimator> pose;
+    LandmarkEnsemble ensemble;
+    std::unique_ptr<StateModelSet> states;
     FaceDetector detector;
     std::vector<double> kernel;
 
@@ -34,6 +37,8 @@ struct VideoAnalyzer::Impl {
         : options(o),
           landmarks(o.shape_predictor_path),
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
+          ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
+          states(load_states(o)),
           detector(o.tracker),
           kernel(zero_phase_kernel(o.smoothing)) {}
 
@@ -44,7 +49,22 @@ struct VideoAnalyzer::Impl {
         obs.source = source;
         obs.landmarks = lm;
         obs.pose = pose->estimate(image, lm, box);
+        const EnsembleLandmarks ext = ensemble.locate(image, lm);
+        obs.landmarks.extended = ext.points;
+        obs.point_source = ext.source;
+        obs.features = compute_facial_features(ext.points);
         return obs;
+    }
+
+    static std::unique_ptr<StateModelSet> load_states(const AnalyzerOptions& o) {
+        if (o.state_models == "none") return nullptr;
+        std::string path = o.state_models;
+        if (path.empty()) {
+            path = (o.models_dir.empty() ? default_models_dir() : o.models_dir) + "/states.txt";
+            std::error_code ec;
+            if (!std::filesystem::exists(path, ec)) return nullptr;
+        }
+        return std::make_unique<StateModelSet>(StateModelSet::load(path));
     }
 
     // The smoothed pose of buffer[at], from its neighbours within the kernel's reach.
@@ -74,6 +94,21 @@ VideoAnalyzer& VideoAnalyzer::operator=(VideoAnalyzer&&) noexcept = default;
 const AnalyzerOptions& VideoAnalyzer::options() const { return impl_->options; }
 const HeadPoseEstimator& VideoAnalyzer::pose_estimator() const { return *impl_->pose; }
 const LandmarkDetector& VideoAnalyzer::landmark_detector() const { return impl_->landmarks; }
+const StateModelSet* VideoAnalyzer::state_models() const { return impl_->states.get(); }
+
+TrackFrame track_frame(const FrameResult& f) {
+    TrackFrame t;
+    t.index = f.index;
+    t.time_ms = f.time_ms;
+    if (f.face) {
+        t.box = f.face->box;
+        t.pose = f.face->pose;
+        t.extended = f.face->landmarks.extended;
+        t.features = f.face->features;
+    }
+    t.smoothed = f.smoothed;
+    return t;
+}
 
 std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) {
     const cv::Mat gray = detail::to_gray(image);
@@ -175,20 +210,11 @@ Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& pr
     Track track;
     track.video = run(
         path,
-        [&track](const FrameResult& f) {
-            TrackFrame t;
-            t.index = f.index;
-            t.time_ms = f.time_ms;
-            if (f.face) {
-                t.box = f.face->box;
-                t.pose = f.face->pose;
-            }
-            t.smoothed = f.smoothed;
-            track.frames.push_back(t);
-        },
+        [&track](const FrameResult& f) { track.frames.push_back(track_frame(f)); },
         progress);
     const double step = track.video.fps > 0 ? 1000.0 / track.video.fps : 40.0;
     track.duration_ms = track.frames.empty() ? 0.0 : track.frames.back().time_ms + step;
+    if (impl_->states) estimate_states(track, *impl_->states, impl_->options.median_window);
     return track;
 }
 

@@ -1,0 +1,205 @@
+// The facial-state tiers: one per element, values from paper Table 4 as a closed vocabulary.
+#include <algorithm>
+
+#include "slface/elan_tiers.hpp"
+
+namespace slface {
+inline namespace v1 {
+namespace {
+
+const char* description(FacialElement e, LabelSet labels, int state) {
+    const std::string name = state_name(e, labels, state);
+    switch (e) {
+        case FacialElement::eyebrow:
+            if (name == "down") return "eyebrows lowered (frown) below the signer's rest position";
+            if (name == "neutral") return "eyebrows at the signer's rest position";
+            if (name == "raised") return "eyebrows raised above the signer's rest position";
+            if (name == "shifted") return "eyebrows lowered or raised away from the rest position";
+            break;
+        case FacialElement::eye:
+            if (name == "closed") return "eyelids closed (includes the closed phase of a blink)";
+            if (name == "squint") return "eyes narrowed: lids partly closed";
+            if (name == "open") return "eyes normally open";
+            if (name == "wide") return "eyes wide open: more white above or below the iris than at rest";
+            break;
+        case FacialElement::vertical_mouth:
+            if (name == "closed") return "lips together";
+            if (name == "open") return "lips apart";
+            if (name == "wide") return "mouth wide open: jaw lowered";
+            break;
+        case FacialElement::horizontal_mouth:
+            if (name == "relaxed" || name == "neutral") return "mouth corners at rest";
+            if (name == "narrow") return "lips rounded or pursed: mouth narrower than at rest";
+            if (name == "wide") return "lips stretched or smiling: mouth wider than at rest";
+            if (name == "shifted") return "mouth narrower or wider than at rest";
+            break;
+    }
+    return "";
+}
+
+std::string tier_title(FacialElement e) {
+    switch (e) {
+        case FacialElement::eyebrow: return "Eyebrows";
+        case FacialElement::eye: return "Eyes";
+        case FacialElement::vertical_mouth: return "MouthVertical";
+        case FacialElement::horizontal_mouth: return "MouthHorizontal";
+    }
+    return "State";
+}
+
+}  // namespace
+
+ControlledVocabulary state_vocabulary(FacialElement element, LabelSet labels) {
+    ControlledVocabulary cv;
+    cv.id = tier_title(element) + (labels == LabelSet::progressive ? "Progressive" : "Absolute");
+    cv.description = std::string("Paper Table 4, ") + label_set_name(labels) + " states of the " +
+                     element_name(element) + ", estimated per frame by libslface and median-filtered.";
+    for (int s = 0; s < state_count(element, labels); ++s)
+        cv.entries.push_back({state_name(element, labels, s), description(element, labels, s)});
+    return cv;
+}
+
+std::vector<Segment> state_segments(const Track& track, FacialElement element) {
+    std::vector<Segment> out;
+    const auto e = std::size_t(element);
+    if (!track.state_labels[e]) return out;
+    const LabelSet labels = *track.state_labels[e];
+    const auto& frames = track.frames;
+    std::size_t i = 0;
+    while (i < frames.size()) {
+        const int s = frames[i].states[e].state;
+        if (s == unknown_state) {
+            ++i;
+            continue;
+        }
+        std::size_t j = i + 1;
+        while (j < frames.size() && frames[j].states[e].state == s) ++j;
+        const double end = j < frames.size() ? frames[j].time_ms : std::max(track.duration_ms, frames[j - 1].time_ms + 1.0);
+        if (end > frames[i].time_ms) out.push_back({frames[i].time_ms, end, state_name(element, labels, s)});
+        i = j;
+    }
+    return out;
+}
+
+void add_state_tiers(EafDocument& doc, const Track& track, const StateTierNames& names) {
+    for (int e = 0; e < facial_element_count; ++e) {
+        const auto el = FacialElement(e);
+        if (!track.state_labels[std::size_t(e)]) continue;
+        ControlledVocabulary cv = state_vocabulary(el, *track.state_labels[std::size_t(e)]);
+        const std::string cv_id = cv.id;
+        if (std::none_of(doc.vocabularies.begin(), doc.vocabularies.end(),
+                         [&](const ControlledVocabulary& v) { return v.id == cv_id; }))
+            doc.vocabularies.push_back(std::move(cv));
+        EafTier tier;
+        tier.id = names.names[std::size_t(e)];
+        tier.vocabulary_id = cv_id;
+        tier.segments = state_segments(track, el);
+        doc.tiers.push_back(std::move(tier));
+    }
+}
+
+ControlledVocabulary head_movement_vocabulary(bool with_directions) {
+    ControlledVocabulary cv;
+    cv.id = "HeadMovementEvent";
+    cv.description =
+        "Head movements found in the smoothed angle tracks by libslface: oscillations of pitch (nod) and yaw "
+        "(shake), and roll or yaw held away from the signer's own usual pose (tilt, turn). Sides as seen in the "
+        "video image.";
+    cv.entries.push_back({"nod", "the head moves down and up (at least two alternating pitch swings)"});
+    cv.entries.push_back({"shake", "the head turns from side to side (at least two alternating yaw swings)"});
+    if (with_directions) {
+        cv.entries.push_back({"tilt left", "the top of the head leans toward the image's left and stays there"});
+        cv.entries.push_back({"tilt right", "the top of the head leans toward the image's right and stays there"});
+        cv.entries.push_back({"turn left", "the nose turns toward the image's left and stays there"});
+        cv.entries.push_back({"turn right", "the nose turns toward the image's right and stays there"});
+    } else {
+        cv.entries.push_back({"tilt", "the head leans sideways and stays there"});
+        cv.entries.push_back({"turn", "the head turns to one side and stays there"});
+    }
+    return cv;
+}
+
+std::vector<Segment> track_blinks(const Track& track, const BlinkOptions& options) {
+    std::vector<double> times;
+    times.reserve(track.frames.size());
+    for (const auto& f : track.frames) times.push_back(f.time_ms);
+    BlinkOptions o = options;
+    if (o.frame_ms <= 0.0 && !track.frames.empty() && track.duration_ms > track.frames.back().time_ms)
+        o.frame_ms = track.duration_ms - track.frames.back().time_ms;
+    const auto eye = std::size_t(FacialElement::eye);
+    if (track.state_labels[eye]) {
+        std::vector<int> states;
+        states.reserve(track.frames.size());
+        for (const auto& f : track.frames) states.push_back(f.states[eye].state);
+        return blink_events(times, states, 0, o);
+    }
+    std::vector<std::optional<double>> openness;
+    openness.reserve(track.frames.size());
+    for (const auto& f : track.frames) {
+        if (f.features && f.features->measured[feat_eye_openness] && f.features->measured[feat_eye_openness + 1])
+            openness.push_back(0.5 * (f.features->value[feat_eye_openness] + f.features->value[feat_eye_openness + 1]));
+        else
+            openness.push_back(std::nullopt);
+    }
+    return blink_events_from_openness(times, openness, {}, o);
+}
+
+TimeSeries track_time_series(const Track& track) {
+    TimeSeries series = head_pose_time_series(track);
+    struct Pick {
+        int feature;
+        const char* name;
+        const char* description;
+        double min, max;
+        Rgb colour;
+    };
+    const Pick picks[] = {
+        {feat_eye_openness, "eye_open_left", "eye openness h_e / w_e of the image-left eye (eq. 15)", 0.0, 0.6, {40, 160, 40}},
+        {feat_eye_openness + 1, "eye_open_right", "eye openness of the image-right eye", 0.0, 0.6, {40, 200, 200}},
+        {feat_brow_height, "brow_height_left", "brow above the eye centre, image-left side (eq. 14), / face scale", 0.0, 1.0, {230, 140, 20}},
+        {feat_brow_height + feat_side1_offset, "brow_height_right", "the same, image-right side", 0.0, 1.0, {220, 200, 20}},
+        {feat_mouth_width, "mouth_width", "mouth width / face scale (eq. 16 before the baseline)", 0.0, 2.0, {200, 40, 200}},
+        {feat_mouth_upper, "lip_upper", "upper lip height / mouth width (eq. 17)", 0.0, 0.6, {200, 60, 60}},
+        {feat_mouth_lower, "lip_lower", "lower lip height / mouth width (eq. 18)", 0.0, 0.8, {120, 60, 200}},
+    };
+    for (const Pick& p : picks) {
+        TimeSeriesColumn c;
+        c.name = p.name;
+        c.description = p.description;
+        c.min = p.min;
+        c.max = p.max;
+        c.colour = p.colour;
+        c.values.reserve(track.frames.size());
+        for (const auto& f : track.frames)
+            c.values.push_back(f.features && f.features->measured[std::size_t(p.feature)]
+                                   ? std::optional<double>(f.features->value[std::size_t(p.feature)])
+                                   : std::nullopt);
+        series.columns.push_back(std::move(c));
+    }
+    return series;
+}
+
+EafDocument track_document(const Track& track, const TrackDocumentOptions& options) {
+    EafDocument doc = head_pose_document(track, options.head_pose);
+    if (options.head_movements) {
+        doc.vocabularies.push_back(head_movement_vocabulary(options.event_directions));
+        doc.tiers.push_back({"HeadMovement", "HeadMovementEvent",
+                             head_event_segments(head_movement_events(track, options.events), options.event_directions)});
+    }
+    if (options.states) add_state_tiers(doc, track, options.state_tiers);
+    if (options.blinks) {
+        ControlledVocabulary cv;
+        cv.id = "BlinkEvent";
+        cv.description = "Eye closures found by libslface: short ones are blinks, longer ones eyes closed.";
+        cv.entries.push_back({options.blink.blink_label, "both eyes close and open again within " +
+                                                             std::to_string(int(options.blink.max_blink_ms)) + " ms"});
+        if (!options.blink.closed_label.empty())
+            cv.entries.push_back({options.blink.closed_label, "the eyes stay closed longer than a blink"});
+        doc.vocabularies.push_back(cv);
+        doc.tiers.push_back({"Blink", "BlinkEvent", track_blinks(track, options.blink)});
+    }
+    return doc;
+}
+
+}  // namespace v1
+}  // namespace slface
