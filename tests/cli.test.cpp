@@ -1,6 +1,7 @@
 // The slface command line, run as a user runs it.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -93,8 +94,13 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     REQUIRE(fs::exists(eaf));
     CHECK(slface::check_eaf(eaf.string()).empty());
     const std::string text = slurp(eaf);
-    for (const char* tier : {"TIER_ID=\"HeadYaw\"", "TIER_ID=\"HeadPitch\"", "TIER_ID=\"HeadRoll\""})
-        CHECK(text.find(tier) != std::string::npos);
+    // Every tier of the complete export (the shipped state models are in models/).
+    for (const char* tier : {"HeadYaw", "HeadPitch", "HeadRoll", "HeadMovement", "Eyebrows", "Eyes", "MouthVertical",
+                             "MouthHorizontal", "Blink"})
+        CHECK(text.find("TIER_ID=\"" + std::string(tier) + "\"") != std::string::npos);
+    CHECK(text.find("LINKED_FILE_DESCRIPTOR") != std::string::npos);
+    CHECK(fs::exists(dir / "franck_timeseries.csv"));
+    CHECK(fs::exists(dir / "franck_tsconf.xml"));
     CHECK(text.find("RELATIVE_MEDIA_URL") != std::string::npos);
     if (!slface_test::shared_dir().empty()) {
         const std::string cmd = "xmllint --noout --schema '" + slface_test::shared_dir() + "/schemas/EAFv3.0.xsd' " +
@@ -106,6 +112,10 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     const std::string rows = slurp(csv);
     CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n", 0) == 0);
     CHECK(count_lines(rows) == 121);
+    // The state columns are filled with Table 4 names for frames with a face.
+    const std::string second = rows.substr(rows.find('\n') + 1, rows.find('\n', rows.find('\n') + 1) - rows.find('\n') - 1);
+    CHECK(std::count(second.begin(), second.end(), ',') == 9);
+    CHECK(second.back() != ',');
 
     // A second run without --force refuses and keeps both files as they were.
     const Run again = run_slface(args, dir);
@@ -131,6 +141,6 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     for (const auto& entry : fs::directory_iterator(dir)) {
         const std::string name = entry.path().filename().string();
         CHECK((name == "franck.eaf" || name == "franck.csv" || name == "notes.mp4" || name == "stdout.txt" ||
-               name == "stderr.txt"));
+               name == "stderr.txt" || name == "franck_timeseries.csv" || name == "franck_tsconf.xml"));
     }
 }

@@ -1,0 +1,167 @@
+// The complete export end to end through the command line: every tier, --merge into a
+// linguist's file keeping all of it, the timeline and overlay outputs, and train-states /
+// eval-states on the hand annotations in data/annotations.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "slface/elan.hpp"
+#include "slface/states.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using slface_test::Run;
+
+namespace {
+
+Run run_slface(const std::string& args, const fs::path& dir) { return slface_test::run_program("slface", args, dir); }
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+fs::path annotations() { return fs::path(SLFACE_TEST_SOURCE_DIR).parent_path() / "data" / "annotations"; }
+
+void check_schema(const fs::path& eaf) {
+    if (slface_test::shared_dir().empty()) {
+        WARN("../shared is not here: schema validation left out, own checks done");
+        return;
+    }
+    const std::string cmd =
+        "xmllint --noout --schema '" + slface_test::shared_dir() + "/schemas/EAFv3.0.xsd' " + q(eaf) + " 2>/dev/null";
+    CHECK(std::system(cmd.c_str()) == 0);
+}
+
+// tier id -> (annotation count, first value, last end) of an .eaf, for comparing contents.
+std::map<std::string, std::tuple<std::size_t, std::string, double>> tier_summary(const slface::EafContents& c) {
+    std::map<std::string, std::tuple<std::size_t, std::string, double>> out;
+    for (const auto& t : c.tiers)
+        out[t.id] = {t.annotations.size(), t.annotations.empty() ? "" : t.annotations.front().value,
+                     t.annotations.empty() ? 0.0 : t.annotations.back().end_ms};
+    return out;
+}
+
+const char* our_tiers[] = {"HeadYaw", "HeadPitch", "HeadRoll", "HeadMovement", "Eyebrows",
+                           "Eyes", "MouthVertical", "MouthHorizontal", "Blink"};
+
+}  // namespace
+
+TEST_CASE("annotate --merge adds every tier to a linguist's file and keeps all of it") {
+    const auto dir = slface_test::scratch_dir("annotate_merge");
+    const std::string video = slface_test::media("franck.mp4");
+    // The linguist's file: ELAN's own sample when ../shared is here, else one of ours.
+    fs::path original = dir / "linguist.eaf";
+    if (!slface_test::shared_dir().empty()) {
+        fs::copy_file(slface_test::shared_dir() + "/elan/elan-sample-3.0.eaf", original);
+    } else {
+        WARN("../shared is not here: merging into a file written by slface instead of ELAN's sample");
+        REQUIRE(run_slface("annotate " + q(video) + " -o " + q(original) + " --max-frames 30 --no-timeseries --quiet", dir)
+                    .status == 0);
+    }
+    const std::string before = slface_test::slurp(original);
+    const auto before_tiers = tier_summary(slface::read_eaf(original.string()));
+
+    // Into a new file: the original is untouched.
+    const fs::path merged = dir / "merged.eaf";
+    const std::string common = " --max-frames 96 --quiet --timeline " + q(dir / "t.png") + " --overlay " + q(dir / "o.mp4");
+    Run r = run_slface("annotate " + q(video) + " -o " + q(merged) + " --merge " + q(original) + common, dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(slface_test::slurp(original) == before);
+    CHECK(slface::check_eaf(merged.string()).empty());
+    check_schema(merged);
+    const auto after = slface::read_eaf(merged.string());
+    const auto after_tiers = tier_summary(after);
+    for (const auto& [id, summary] : before_tiers) {
+        INFO(id);
+        REQUIRE(after_tiers.count(id) == 1);
+        CHECK(after_tiers.at(id) == summary);
+    }
+    for (const char* t : our_tiers) {
+        INFO(t);
+        CHECK(after.tier(t) != nullptr);
+    }
+    // The state tiers carry their Table 4 vocabularies.
+    const auto* eyes = after.tier("Eyes");
+    REQUIRE(eyes);
+    REQUIRE(after.vocabulary(eyes->vocabulary_id));
+    std::set<std::string> values;
+    for (const auto& e : after.vocabulary(eyes->vocabulary_id)->entries) values.insert(e.value);
+    CHECK(values == std::set<std::string>{"closed", "squint", "open", "wide"});
+
+    // The timeline and the overlay exist and are real images / video of the clip.
+    const cv::Mat png = cv::imread((dir / "t.png").string());
+    CHECK(png.cols > 400);
+    cv::VideoCapture cap((dir / "o.mp4").string());
+    REQUIRE(cap.isOpened());
+    CHECK(cap.get(cv::CAP_PROP_FRAME_COUNT) >= 96);
+
+    // Merging again into the same file is refused (the tiers are there) and changes nothing.
+    const std::string merged_text = slface_test::slurp(merged);
+    r = run_slface("annotate " + q(video) + " -o " + q(merged) + " --merge " + q(merged) + " --max-frames 48 --quiet", dir);
+    CHECK(r.status != 0);
+    CHECK(r.err.find("HeadYaw") != std::string::npos);
+    CHECK(slface_test::slurp(merged) == merged_text);
+
+    // In place with --replace-ours: our tiers are replaced, the original kept as a backup.
+    r = run_slface("annotate " + q(video) + " -o " + q(merged) + " --merge " + q(merged) +
+                       " --replace-ours --max-frames 48 --quiet",
+                   dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(slface_test::slurp(dir / "merged.eaf.bak") == merged_text);
+    CHECK(slface::check_eaf(merged.string()).empty());
+    check_schema(merged);
+    const auto again = tier_summary(slface::read_eaf(merged.string()));
+    for (const auto& [id, summary] : before_tiers) CHECK(again.at(id) == summary);
+    CHECK(again.size() == after_tiers.size());
+
+    // A file that is not EAF is refused before the analysis, and nothing is written.
+    std::ofstream(dir / "notes.eaf") << "not xml at all\n";
+    r = run_slface("annotate " + q(video) + " -o " + q(dir / "x.eaf") + " --merge " + q(dir / "notes.eaf"), dir);
+    CHECK(r.status != 0);
+    CHECK(r.err.find("notes.eaf") != std::string::npos);
+    CHECK_FALSE(fs::exists(dir / "x.eaf"));
+}
+
+TEST_CASE("train-states and eval-states on the hand annotations") {
+    const auto dir = slface_test::scratch_dir("train_states");
+    const fs::path cap13_eaf = annotations() / "cap13_edit2.eaf", franck_eaf = annotations() / "franck.eaf";
+    REQUIRE(fs::exists(cap13_eaf));
+    REQUIRE(fs::exists(franck_eaf));
+    const std::string pairs = " --video " + q(slface_test::media("cap13_edit2.mp4")) + " --eaf " + q(cap13_eaf) +
+                              " --video " + q(slface_test::media("franck.mp4")) + " --eaf " + q(franck_eaf) +
+                              " --max-frames 300 --quiet";
+    Run r = run_slface("train-states" + pairs + " -o " + q(dir / "m"), dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto set = slface::StateModelSet::load((dir / "m" / "states.txt").string());
+    CHECK(set.get(slface::FacialElement::eye) != nullptr);
+    CHECK(set.get(slface::FacialElement::vertical_mouth) != nullptr);
+    // Refuses to overwrite.
+    r = run_slface("train-states" + pairs + " -o " + q(dir / "m"), dir);
+    CHECK(r.status != 0);
+    CHECK(r.err.find("exists") != std::string::npos);
+    // A tier map naming tiers the file does not have is a clear error before any analysis.
+    r = run_slface("train-states --video " + q(slface_test::media("cap13_edit2.mp4")) + " --eaf " + q(cap13_eaf) +
+                       " --tier eye=Nope --tier eyebrow=Nope --tier mouth_v=Nope --tier mouth_h=Nope -o " + q(dir / "n"),
+                   dir);
+    CHECK(r.status != 0);
+    CHECK(r.err.find("Nope") != std::string::npos);
+    // Unpaired inputs.
+    r = run_slface("train-states --video a.mp4 -o " + q(dir / "n"), dir);
+    CHECK(r.status == 2);
+
+    // eval-states: one row per configuration, an MCC per held-out video, a box plot.
+    r = run_slface("eval-states" + pairs + " --landmarks dlib --classifiers nb --label-sets absolute --plot " +
+                       q(dir / "box.png") + " --csv " + q(dir / "mcc.csv"),
+                   dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const std::string csv = slface_test::slurp(dir / "mcc.csv");
+    CHECK(csv.rfind("element,labels,classifier,landmarks,cap13_edit2,franck,mean\n", 0) == 0);
+    CHECK(csv.find("eye,absolute,nb,dlib,") != std::string::npos);
+    CHECK(cv::imread((dir / "box.png").string()).cols > 100);
+}
