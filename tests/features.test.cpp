@@ -46,7 +46,7 @@ std::optional<FaceLandmarks> landmarks_in(const cv::Mat& img) {
 FacialFeatures features_of(const cv::Mat& img) {
     const auto lm = landmarks_in(img);
     REQUIRE(lm);
-    return compute_facial_features(lm->extended);
+    return compute_facial_features(*lm);
 }
 
 // The same face box in the resized or the flipped image (the detector is not what is tested;
@@ -379,4 +379,25 @@ TEST_CASE("PCA is orthonormal, ordered, and reconstructs", "[features][pca]") {
     // One sample, or a constant feature: defined, no NaN.
     const Pca one = Pca::fit({{1.0, 2.0, 3.0}}, 2, true, true);
     for (double v : one.transform({1.0, 2.0, 3.0})) CHECK(v == Approx(0.0).margin(1e-9));
+}
+
+TEST_CASE("the eye-scaling baseline divides the openness by the signer's usual opening", "[features]") {
+    const FacialFeatures f = features_of(cv::imread(slface_test::astronaut()));
+    std::vector<FacialFeatures> frames(5, f);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+        frames[i].value[feat_eye_openness] *= 0.8 + 0.1 * double(i);  // 0.8 .. 1.2 of the photo's
+        frames[i].value[feat_eye_openness + 1] *= 0.8 + 0.1 * double(i);
+    }
+    BaselineOptions o{BaselineMethod::median, 0, false};
+    const FeatureBaseline plain = FeatureBaseline::compute(frames, o);
+    CHECK(plain.divisor(feat_eye_openness) == 1.0);
+    o.scale_eyes = true;
+    const FeatureBaseline eyes = FeatureBaseline::compute(frames, o);
+    CHECK(eyes.divisor(feat_eye_openness) == Approx(f.value[feat_eye_openness]));
+    const FacialFeatures scaled = eyes.apply(frames[0]);
+    CHECK(scaled.value[feat_eye_openness] == Approx(0.8));
+    CHECK(scaled.value[feat_eye_openness + 1] == Approx(0.8));
+    // The mouth-opening features are never scaled.
+    CHECK(scaled.value[feat_mouth_inner_gap] == Approx(frames[0].value[feat_mouth_inner_gap]));
+    CHECK(scaled.measured[feat_mouth_inner_gap]);
 }

@@ -213,20 +213,23 @@ TEST_CASE("element models with NB and SVM separate synthetic states and survive 
     set.set(train_element_model(train, FacialElement::eye, o));
     o.svm.probability = false;
     std::vector<StateSample> mouth;
-    for (const auto& s : train) mouth.push_back({{s.features[0], s.features[1], 1.0 / (s.features[0] + s.features[1])}, s.state, s.group, s.frame});
+    for (const auto& s : train)
+        mouth.push_back({{s.features[0], s.features[1], 1.0 / (s.features[0] + s.features[1]), s.features[0] - s.features[1]},
+                         s.state, s.group, s.frame});
     set.set(train_element_model(mouth, FacialElement::vertical_mouth, o));
     o.classifier = ClassifierKind::naive_bayes;
     std::vector<StateSample> hmouth;
     for (const auto& s : mouth)
         hmouth.push_back({{s.features[0], s.features[1], s.features[2], s.features[0] * 2, s.features[1] - 1}, s.state % 3, s.group, s.frame});
     set.set(train_element_model(hmouth, FacialElement::horizontal_mouth, o));
-    set.set_baseline({BaselineMethod::median, 250});
+    set.set_baseline({BaselineMethod::median, 250, true});
     const auto dir = slface_test::scratch_dir("states_roundtrip");
     const std::string path = (dir / "states.txt").string();
     set.save(path);
     const StateModelSet loaded = StateModelSet::load(path);
     CHECK(loaded.baseline().method == BaselineMethod::median);
     CHECK(loaded.baseline().frames == 250);
+    CHECK(loaded.baseline().scale_eyes);
     CHECK_FALSE(loaded.get(FacialElement::eyebrow));
     for (FacialElement e : {FacialElement::eye, FacialElement::vertical_mouth, FacialElement::horizontal_mouth}) {
         REQUIRE(loaded.get(e));

@@ -41,6 +41,7 @@ const char* train_help =
     "                            mean of the first 5 frames), first:N, median (the median over\n"
     "                            the whole video, default), median:N (over the first N frames)\n"
     "                            or none\n"
+    "  --scale-eyes              also divide the eye openness by its baseline (beyond the paper)\n"
     "  --tier ELEMENT=NAME       the tier of an element (eyebrow, eye, mouth_v, mouth_h;\n"
     "                            defaults Eyebrows, Eyes, MouthVertical, MouthHorizontal)\n"
     "  --max-frames N            analyse only the first N frames of each video\n"
@@ -61,6 +62,7 @@ const char* eval_help =
     "  --classifiers LIST        default nb,svm\n"
     "  --label-sets LIST         default progressive,absolute\n"
     "  --baseline B              as in train-states (default median)\n"
+    "  --scale-eyes              as in train-states\n"
     "  --median N                median filter length in frames (default 5; 1 = none)\n"
     "  --tier ELEMENT=NAME       as in train-states\n"
     "  --plot OUT.png            box-and-whisker plot of the MCCs per row (Figure 4)\n"
@@ -109,10 +111,11 @@ BaselineOptions parse_baseline(const std::string& text) {
 }
 
 std::string baseline_text(const BaselineOptions& o) {
+    const std::string eyes = o.scale_eyes ? " with the eyes" : "";
     switch (o.method) {
         case BaselineMethod::none: return "none";
-        case BaselineMethod::first_frames_mean: return "first:" + std::to_string(o.frames);
-        case BaselineMethod::median: return o.frames == 0 ? "median" : "median:" + std::to_string(o.frames);
+        case BaselineMethod::first_frames_mean: return "first:" + std::to_string(o.frames) + eyes;
+        case BaselineMethod::median: return (o.frames == 0 ? "median" : "median:" + std::to_string(o.frames)) + eyes;
     }
     return "?";
 }
@@ -234,7 +237,7 @@ ElementModelOptions element_options(ClassifierKind kind, LabelSet labels) {
     ElementModelOptions o;
     o.classifier = kind;
     o.labels = labels;
-    o.svm.probability = true;
+    o.svm.probability = false;
     o.svm.balance_classes = true;
     o.naive_bayes.uniform_priors = false;
     return o;
@@ -264,7 +267,7 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--output", "--labels", "--classifier", "--eyebrow", "--eye", "--mouth-v",
                      "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor"},
-                    {"--force", "--quiet", "--help"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
+                    {"--force", "--quiet", "--help", "--scale-eyes"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << train_help;
         return 0;
@@ -281,7 +284,8 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     const char* per_element[] = {"--eyebrow", "--eye", "--mouth-v", "--mouth-h"};
     for (int e = 0; e < facial_element_count; ++e)
         if (const auto k = args.value(per_element[e])) kinds[std::size_t(e)] = parse_kind(*k);
-    const BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
+    BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
+    baseline.scale_eyes = args.flag("--scale-eyes");
     const std::string method = args.value_or("--landmarks", "ensemble");
     parse_landmark_method(method);
 
@@ -333,7 +337,7 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--landmarks", "--classifiers", "--label-sets", "--baseline", "--median", "--tier",
                      "--plot", "--csv", "--max-frames", "--models", "--shape-predictor"},
-                    {"--force", "--quiet", "--help"}, {{"-h", "--help"}, {"-q", "--quiet"}});
+                    {"--force", "--quiet", "--help", "--scale-eyes"}, {{"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << eval_help;
         return 0;
@@ -352,7 +356,8 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
         sets.push_back(*l);
     }
     if (methods.empty() || kinds.empty() || sets.empty()) throw UsageError("empty --landmarks, --classifiers or --label-sets");
-    const BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
+    BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
+    baseline.scale_eyes = args.flag("--scale-eyes");
     const int median = int(args.integer("--median", 5, 0, 999));
     if (median > 1 && median % 2 == 0) throw UsageError("--median: the filter length must be odd");
     const auto plot = args.value("--plot");

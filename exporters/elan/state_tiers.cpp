@@ -161,6 +161,7 @@ TimeSeries track_time_series(const Track& track) {
         {feat_mouth_width, "mouth_width", "mouth width / face scale (eq. 16 before the baseline)", 0.0, 2.0, {200, 40, 200}},
         {feat_mouth_upper, "lip_upper", "upper lip height / mouth width (eq. 17)", 0.0, 0.6, {200, 60, 60}},
         {feat_mouth_lower, "lip_lower", "lower lip height / mouth width (eq. 18)", 0.0, 0.8, {120, 60, 200}},
+        {feat_mouth_inner_gap, "lip_gap", "gap between the inner lip contours / mouth width", 0.0, 0.6, {60, 120, 220}},
     };
     for (const Pick& p : picks) {
         TimeSeriesColumn c;

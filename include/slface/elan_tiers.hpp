@@ -57,7 +57,7 @@ SLFACE_API std::vector<Segment> track_blinks(const Track& track, const BlinkOpti
 /// smoothed yaw, pitch, roll) and, per frame, the raw geometric features that show the states
 /// best: the eye openness of each eye (o^E), the brow height over each eye (o^B5), the mouth
 /// width over the face scale (o^Mw before the baseline) and the upper and lower lip heights
-/// over the mouth width (o^M1, o^M2). Frames without a face have no value.
+/// over the mouth width (o^M1, o^M2), and the inner-lip gap over the mouth width. Frames without a face have no value.
 SLFACE_API TimeSeries track_time_series(const Track& track);
 
 /// The complete document of `track`: the head-pose tiers (head_pose_document), then

@@ -71,7 +71,13 @@ enum FeatureIndex : int {
     feat_mouth_lower = 15,       ///< o^M2 = h_m2 / w_m
     feat_mouth_aspect = 16,      ///< o^M3 = w_m / (h_m1 + h_m2)
     feat_mouth_lip_ratio = 17,   ///< o^M4 = h_m1 / h_m2
-    facial_feature_count = 18
+    /// Beyond the paper: the gap between the inner lip contours over the mouth width, from
+    /// dlib's inner-lip points (the mean of 65, 66, 67 minus the mean of 61, 62, 63, measured
+    /// along the face's vertical), whatever method placed the 22 points (LEM has no inner-lip
+    /// points). The direct measure of "lips apart"; measured only by the FaceLandmarks overload
+    /// of compute_facial_features.
+    feat_mouth_inner_gap = 18,
+    facial_feature_count = 19
 };
 
 /// Short stable names ("B0", "B1_0", ..., "E_1", "Mw", "M1".."M4") for CSV headers and files.
@@ -97,6 +103,10 @@ struct SLFACE_API FacialFeatures {
 /// Never throws.
 SLFACE_API FacialFeatures compute_facial_features(const std::array<Point2, ext_point_count>& points,
                                                   const MeasuredParts& measured = {});
+
+/// compute_facial_features of `landmarks.extended`, plus feat_mouth_inner_gap from
+/// `landmarks.shape` (dlib's inner lip) when the mouth is measured. Never throws.
+SLFACE_API FacialFeatures compute_facial_features(const FaceLandmarks& landmarks, const MeasuredParts& measured = {});
 
 /// The features that feed each element, in this order (the paper gives only the PCA sizes; the
 /// mouth split is ours):
@@ -127,11 +137,17 @@ struct BaselineOptions {
     /// For median: how many leading frames of the sequence are looked at (measured or not),
     /// e.g. seconds x fps; 0 means every frame.
     int frames = 5;
+    /// Beyond the paper: also divide each eye's openness o^E by its reference (the signer's
+    /// usual opening), so that "closed" and "wide" mean the same for people whose eyes are
+    /// narrower or rounder at rest.
+    bool scale_eyes = false;
 };
 
 /// Whether the baseline scales this feature: o^B1, o^B2, o^B5 (both sides) and o^Mw, as the
 /// paper does.
 SLFACE_API bool baseline_scaled(int feature);
+/// baseline_scaled, plus o^E of both eyes when options.scale_eyes.
+SLFACE_API bool baseline_scaled(int feature, const BaselineOptions& options);
 
 /// The per-video reference values that o^B1, o^B2, o^B5 and o^Mw are divided by. A plain value.
 class SLFACE_API FeatureBaseline {

@@ -605,8 +605,9 @@ std::array<StatePrediction, facial_element_count> StateModelSet::predict(const F
 void StateModelSet::save(std::ostream& out) const {
     int n = 0;
     for (const auto& m : models_) n += m != nullptr;
-    out << "slface-states v1\nbaseline " << baseline_method_name(baseline_.method) << " " << baseline_.frames << "\nelements " << n
-        << "\n";
+    out << "slface-states v1\nbaseline " << baseline_method_name(baseline_.method) << " " << baseline_.frames;
+    if (baseline_.scale_eyes) out << " scale_eyes";
+    out << "\nelements " << n << "\n";
     for (const auto& m : models_)
         if (m) m->save(out);
     out << "end slface-states\n";
@@ -626,7 +627,12 @@ StateModelSet StateModelSet::load(std::istream& in) {
     if (frames < 0 || (set.baseline_.method == BaselineMethod::first_frames_mean && frames < 1))
         throw model_error("bad baseline frame count");
     set.baseline_.frames = frames;
-    if (!(in >> w >> n) || w != "elements" || n < 0 || n > facial_element_count) throw model_error("expected 'elements N' (0..4)");
+    if (!(in >> w)) throw model_error("expected 'elements N' (0..4)");
+    if (w == "scale_eyes") {
+        set.baseline_.scale_eyes = true;
+        if (!(in >> w)) throw model_error("expected 'elements N' (0..4)");
+    }
+    if (!(in >> n) || w != "elements" || n < 0 || n > facial_element_count) throw model_error("expected 'elements N' (0..4)");
     for (int i = 0; i < n; ++i) {
         ElementModel m = ElementModel::load(in);
         if (set.get(m.element())) throw model_error(std::string("two models for ") + element_name(m.element()));

@@ -51,7 +51,7 @@ std::optional<FacialElement> parse_element(const std::string& name) {
 
 const char* feature_name(int feature) {
     static const char* names[facial_feature_count] = {"B0",  "B1_0", "B2_0", "B3_0", "B4_0", "B5_0", "B1_1", "B2_1", "B3_1",
-                                                       "B4_1", "B5_1", "E_0",  "E_1",  "Mw",   "M1",   "M2",   "M3",   "M4"};
+                                                       "B4_1", "B5_1", "E_0",  "E_1",  "Mw",   "M1",   "M2",   "M3",   "M4",   "Mi"};
     return feature >= 0 && feature < facial_feature_count ? names[feature] : "?";
 }
 
@@ -157,10 +157,32 @@ FacialFeatures compute_facial_features(const std::array<Point2, ext_point_count>
     return out;
 }
 
+FacialFeatures compute_facial_features(const FaceLandmarks& landmarks, const MeasuredParts& parts) {
+    FacialFeatures out = compute_facial_features(landmarks.extended, parts);
+    if (!parts.mouth) return out;
+    const auto& s = landmarks.shape;
+    const auto& e = landmarks.extended;
+    const P m1{e[ext_mouth].x, e[ext_mouth].y}, m2{e[ext_mouth + 1].x, e[ext_mouth + 1].y};
+    const double w = dist(m1, m2);
+    if (!(w > 1e-9)) return out;
+    // The face's vertical: perpendicular to the mouth-corner line.
+    const double ux = (m2.x - m1.x) / w, uy = (m2.y - m1.y) / w;
+    const double nx = -uy, ny = ux;
+    double upper = 0.0, lower = 0.0;
+    for (int i : {61, 62, 63}) upper += (s[std::size_t(i)].x * nx + s[std::size_t(i)].y * ny) / 3.0;
+    for (int i : {65, 66, 67}) lower += (s[std::size_t(i)].x * nx + s[std::size_t(i)].y * ny) / 3.0;
+    const double gap = std::max(0.0, lower - upper) / w;
+    if (std::isfinite(gap)) {
+        out.value[feat_mouth_inner_gap] = gap;
+        out.measured[feat_mouth_inner_gap] = true;
+    }
+    return out;
+}
+
 const std::vector<int>& element_feature_indices(FacialElement element) {
     static const std::vector<int> brow = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
     static const std::vector<int> eye = {feat_eye_openness, feat_eye_openness + 1};
-    static const std::vector<int> vmouth = {feat_mouth_upper, feat_mouth_lower, feat_mouth_aspect};
+    static const std::vector<int> vmouth = {feat_mouth_upper, feat_mouth_lower, feat_mouth_aspect, feat_mouth_inner_gap};
     static const std::vector<int> hmouth = {feat_mouth_width, feat_mouth_aspect, feat_mouth_lip_ratio, feat_mouth_upper,
                                             feat_mouth_lower};
     static const std::vector<int> none;
@@ -213,13 +235,18 @@ FeatureBaseline::FeatureBaseline() {
     defined_.fill(true);
 }
 
+bool baseline_scaled(int feature, const BaselineOptions& options) {
+    return baseline_scaled(feature) ||
+           (options.scale_eyes && (feature == feat_eye_openness || feature == feat_eye_openness + 1));
+}
+
 FeatureBaseline FeatureBaseline::compute(const std::vector<FacialFeatures>& frames, const BaselineOptions& options) {
     if (options.frames < 0 || (options.method == BaselineMethod::first_frames_mean && options.frames < 1))
         throw Error(ErrorCode::invalid_argument, "baseline: frames must be >= 1 for the first-frames mean and >= 0 for the median");
     FeatureBaseline b;
     if (options.method == BaselineMethod::none) return b;
     for (int f = 0; f < facial_feature_count; ++f) {
-        if (!baseline_scaled(f)) continue;
+        if (!baseline_scaled(f, options)) continue;
         std::vector<double> values;
         if (options.method == BaselineMethod::first_frames_mean) {
             for (const auto& fr : frames) {

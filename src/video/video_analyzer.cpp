@@ -52,7 +52,7 @@ struct VideoAnalyzer::Impl {
         const EnsembleLandmarks ext = ensemble.locate(image, lm);
         obs.landmarks.extended = ext.points;
         obs.point_source = ext.source;
-        obs.features = compute_facial_features(ext.points);
+        obs.features = compute_facial_features(obs.landmarks);
         return obs;
     }
 
