@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "slface/elan.hpp"
+#include "slface/elan_tiers.hpp"
 #include "slface/types.hpp"
 #include "slface/video.hpp"
 
@@ -407,10 +408,39 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
             tiers.pitch.min_duration_ms = opts->min_duration_ms;
             tiers.roll.min_duration_ms = opts->min_duration_ms;
         }
-        const slface::EafDocument doc = slface::head_pose_document(track->track, tiers);
+        slface::TrackDocumentOptions document;
+        document.head_pose = tiers;
+        const slface::EafDocument doc = slface::track_document(track->track, document);
         slface::write_eaf(doc, eaf_path, overwrite);
         return SLFACE_OK;
     });
+}
+
+int slface_track_state(const slface_track* track, size_t i, int element, int* state, double* confidence) {
+    static const char* const fn = "slface_track_state";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!state) return null_argument(fn, "state");
+        if (i >= track->track.frames.size())
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": frame " + std::to_string(i) + " is beyond the " +
+                                                       std::to_string(track->track.frames.size()) + " frames");
+        if (element < 0 || element >= SLFACE_ELEMENT_COUNT)
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": element " + std::to_string(element) + " is not 0..3");
+        const slface::StatePrediction& p = track->track.frames[i].states[std::size_t(element)];
+        *state = p.known() ? p.state : -1;
+        if (confidence) *confidence = p.known() ? p.confidence : 0.0;
+        return SLFACE_OK;
+    });
+}
+
+const char* slface_track_state_name(const slface_track* track, int element, int state) {
+    if (!track || element < 0 || element >= SLFACE_ELEMENT_COUNT) return nullptr;
+    const auto& labels = track->track.state_labels[std::size_t(element)];
+    if (!labels) return nullptr;
+    const auto e = slface::FacialElement(element);
+    if (state == -1) return "unknown";
+    if (state < 0 || state >= slface::state_count(e, *labels)) return nullptr;
+    return slface::state_name(e, *labels, state);
 }
 
 }  // extern "C"

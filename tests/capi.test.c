@@ -486,6 +486,32 @@ static void test_track_and_eaf(slface_analyzer *a, const char *scratch) {
     CHECK_STATUS(slface_track_frame(t, 0, NULL), SLFACE_E_INVALID_ARGUMENT, "track_frame(out NULL)");
     CHECK(slface_track_frame_count(NULL) == 0, "track_frame_count(NULL) == 0");
 
+    /* Facial states: the shipped models give a named state for every element of face frames. */
+    {
+        int all_named = 1, state = 7;
+        double confidence = -1.0;
+        size_t e;
+        for (i = 0; i < n; ++i) {
+            if (slface_track_frame(t, i, &frame) != SLFACE_OK) all_named = 0;
+            for (e = 0; e < SLFACE_ELEMENT_COUNT; ++e) {
+                const char *name;
+                if (slface_track_state(t, i, (int)e, &state, &confidence) != SLFACE_OK) all_named = 0;
+                name = slface_track_state_name(t, (int)e, state);
+                if (!name || (frame.has_face && (state < 0 || confidence < 0.0 || confidence > 1.0))) all_named = 0;
+                if (!frame.has_face && state != -1) all_named = 0;
+            }
+        }
+        CHECK(all_named, "track_state: a named state per element in face frames, -1 elsewhere");
+        state = 7;
+        CHECK_STATUS(slface_track_state(t, n, 0, &state, NULL), SLFACE_E_INVALID_ARGUMENT, "track_state(i == count)");
+        CHECK_STATUS(slface_track_state(t, 0, SLFACE_ELEMENT_COUNT, &state, NULL), SLFACE_E_INVALID_ARGUMENT,
+                     "track_state(element out of range)");
+        CHECK(state == 7, "track_state leaves *state untouched on failure");
+        CHECK_STATUS(slface_track_state(t, 0, 0, NULL, NULL), SLFACE_E_INVALID_ARGUMENT, "track_state(state NULL)");
+        CHECK(slface_track_state_name(t, SLFACE_ELEMENT_EYE, 99) == NULL, "track_state_name(out of range) is NULL");
+        CHECK(slface_track_state_name(NULL, 0, 0) == NULL, "track_state_name(NULL) is NULL");
+    }
+
     /* EAF: a new file. */
     path_join(eaf, sizeof eaf, scratch, "clip.eaf");
     remove(eaf);

@@ -259,6 +259,18 @@ class VideoTest(Base):
             self.assertEqual(track[-1].index, len(track) - 1)
             with self.assertRaises(IndexError):
                 track[len(track)]
+            # The facial states of the shipped models: named states where the face is.
+            for f in frames:
+                states = track.states(f.index)
+                self.assertEqual(set(states), set(track.ELEMENTS))
+                for name, (label, conf) in states.items():
+                    if f.has_face:
+                        self.assertIsNotNone(label, name)
+                        self.assertTrue(0.0 <= conf <= 1.0)
+                    else:
+                        self.assertIsNone(label)
+            with self.assertRaises(IndexError):
+                track.states(len(track))
 
             eaf = os.path.join(SCRATCH, "clip.eaf")
             track.write_eaf(eaf)

@@ -176,6 +176,9 @@ def _load():
         "slface_track_frame_count": (c.c_size_t, [c.c_void_p]),
         "slface_track_faces_found": (c.c_size_t, [c.c_void_p]),
         "slface_track_frame": (c.c_int, [c.c_void_p, c.c_size_t, c.POINTER(_Frame)]),
+        "slface_track_state": (c.c_int, [c.c_void_p, c.c_size_t, c.c_int, c.POINTER(c.c_int),
+                                         c.POINTER(c.c_double)]),
+        "slface_track_state_name": (c.c_char_p, [c.c_void_p, c.c_int, c.c_int]),
         "slface_track_video_info": (c.c_int, [c.c_void_p, c.POINTER(c.c_int), c.POINTER(c.c_int),
                                               c.POINTER(c.c_double), c.POINTER(c.c_double)]),
         "slface_eaf_options_init": (c.c_int, [c.POINTER(EafOptions), c.c_uint]),
@@ -326,6 +329,23 @@ class Track(_Handle):
     def faces_found(self):
         return lib.slface_track_faces_found(self._live())
 
+    ELEMENTS = ("eyebrow", "eye", "mouth_v", "mouth_h")
+
+    def states(self, i):
+        """Frame i's facial states: {element: (state name or None when unknown, confidence)}."""
+        n = len(self)
+        if i < 0:
+            i += n
+        if not 0 <= i < n:
+            raise IndexError("frame %d of %d" % (i, n))
+        out = {}
+        for e, name in enumerate(self.ELEMENTS):
+            state, conf = ctypes.c_int(), ctypes.c_double()
+            _check(lib.slface_track_state(self._handle, i, e, ctypes.byref(state), ctypes.byref(conf)))
+            label = lib.slface_track_state_name(self._handle, e, state.value) if state.value >= 0 else None
+            out[name] = (label.decode() if label else None, conf.value)
+        return out
+
     def video_info(self):
         """(width, height, fps, duration_ms) of the video."""
         w, h, fps, dur = ctypes.c_int(), ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
@@ -335,7 +355,7 @@ class Track(_Handle):
 
     def write_eaf(self, path, overwrite=False, yaw_threshold=None, pitch_threshold=None,
                   roll_threshold=None, min_duration_ms=None):
-        """Writes the head-pose tiers as an ELAN .eaf (atomically; never clobbers an existing
+        """Writes the head-pose, head-movement, facial-state and blink tiers as an ELAN .eaf (atomically; never clobbers an existing
         file unless overwrite). None = the library's default for that option."""
         opts = EafOptions()
         _check(lib.slface_eaf_options_init(ctypes.byref(opts), EAF_OPTIONS_VERSION))

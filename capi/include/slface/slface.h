@@ -302,6 +302,33 @@ SLFACE_C_API size_t slface_track_faces_found(const slface_track *track);
  * Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
 SLFACE_C_API int slface_track_frame(const slface_track *track, size_t i, slface_frame *out);
 
+/* The facial elements whose states a track holds (paper Table 4). Values are pinned. */
+typedef enum slface_element {
+    SLFACE_ELEMENT_EYEBROW = 0,
+    SLFACE_ELEMENT_EYE = 1,
+    SLFACE_ELEMENT_MOUTH_VERTICAL = 2,
+    SLFACE_ELEMENT_MOUTH_HORIZONTAL = 3,
+    SLFACE_ELEMENT_COUNT = 4
+} slface_element;
+
+/* The state of one facial element in frame `i`, median-filtered, as the analyzer's state models
+ * (MODELS/states.txt) estimate it.
+ *   track       [in]  must not be NULL.
+ *   i           [in]  0 .. slface_track_frame_count(track) - 1.
+ *   element     [in]  an slface_element below SLFACE_ELEMENT_COUNT.
+ *   state       [out] the state's index in its label set (see slface_track_state_name), or -1
+ *                     when unknown (no face, the element not measured, or no model); must not
+ *                     be NULL.
+ *   confidence  [out] in [0, 1], 0 when unknown; may be NULL.
+ * Both untouched on failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_state(const slface_track *track, size_t i, int element, int *state,
+                                    double *confidence);
+
+/* The name of state `state` of `element` in the track's label set ("raised", "closed", ...;
+ * "unknown" for -1), or NULL when the track has no states for the element or `state` is out of
+ * range. The string is static: never free it. */
+SLFACE_C_API const char *slface_track_state_name(const slface_track *track, int element, int state);
+
 /* The video a track came from. Each out-pointer may be NULL when that value is not wanted.
  *   track        [in]  must not be NULL.
  *   width, height [out] frame size in pixels.
@@ -335,7 +362,9 @@ typedef struct slface_eaf_options {
  * Returns SLFACE_OK, SLFACE_E_INVALID_ARGUMENT or SLFACE_E_VERSION. */
 SLFACE_C_API int slface_eaf_options_init(slface_eaf_options *opts, unsigned int version);
 
-/* Writes the track's head-pose tiers as an ELAN 3.0 .eaf file linked to the track's video.
+/* Writes the track as an ELAN 3.0 .eaf file linked to the track's video: the head-pose tiers
+ * (HeadYaw, HeadPitch, HeadRoll, quantised as the options say), HeadMovement, the facial-state
+ * tiers (Eyebrows, Eyes, MouthVertical, MouthHorizontal) when the track has states, and Blink.
  * The file is written atomically (a temporary file in the same folder, then a rename): on
  * failure no file is left behind and an existing one is unchanged.
  *   track     [in] must not be NULL.
