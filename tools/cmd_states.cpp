@@ -35,13 +35,16 @@ const char* train_help =
     "                            wide, ...) or absolute (two states each)\n"
     "  --classifier KIND         nb or svm for every element (default: per element, see below)\n"
     "  --eyebrow KIND, --eye KIND, --mouth-v KIND, --mouth-h KIND\n"
-    "                            the classifier of one element (defaults: nb, svm, svm, svm)\n"
+    "                            the classifier of one element (defaults: nb, nb, nb, svm)\n"
     "  --landmarks METHOD        the 22 points: ensemble (default), lem or dlib\n"
     "  --baseline B              per-video scaling of the size features: first (the paper: the\n"
     "                            mean of the first 5 frames), first:N, median (the median over\n"
     "                            the whole video, default), median:N (over the first N frames)\n"
     "                            or none\n"
     "  --scale-eyes              also divide the eye openness by its baseline (beyond the paper)\n"
+    "  --scale-mouth             also divide the lip heights and mouth aspect by their baseline\n"
+    "  --pca ELEMENT=N           PCA dimensions of an element (default: the paper's eyebrow 4,\n"
+    "                            eye 2, mouth_v 1, mouth_h 3)\n"
     "  --tier ELEMENT=NAME       the tier of an element (eyebrow, eye, mouth_v, mouth_h;\n"
     "                            defaults Eyebrows, Eyes, MouthVertical, MouthHorizontal)\n"
     "  --max-frames N            analyse only the first N frames of each video\n"
@@ -62,7 +65,8 @@ const char* eval_help =
     "  --classifiers LIST        default nb,svm\n"
     "  --label-sets LIST         default progressive,absolute\n"
     "  --baseline B              as in train-states (default median)\n"
-    "  --scale-eyes              as in train-states\n"
+    "  --scale-eyes, --scale-mouth  as in train-states\n"
+    "  --pca ELEMENT=N           as in train-states\n"
     "  --median N                median filter length in frames (default 5; 1 = none)\n"
     "  --tier ELEMENT=NAME       as in train-states\n"
     "  --plot OUT.png            box-and-whisker plot of the MCCs per row (Figure 4)\n"
@@ -111,7 +115,7 @@ BaselineOptions parse_baseline(const std::string& text) {
 }
 
 std::string baseline_text(const BaselineOptions& o) {
-    const std::string eyes = o.scale_eyes ? " with the eyes" : "";
+    const std::string eyes = std::string(o.scale_eyes ? " +eyes" : "") + (o.scale_mouth ? " +mouth" : "");
     switch (o.method) {
         case BaselineMethod::none: return "none";
         case BaselineMethod::first_frames_mean: return "first:" + std::to_string(o.frames) + eyes;
@@ -233,8 +237,30 @@ void add_samples(std::vector<StateSample>& samples, const LabelledVideo& v, Faci
     }
 }
 
-ElementModelOptions element_options(ClassifierKind kind, LabelSet labels) {
+// --pca ELEMENT=N: PCA dimensions per element (0 = the paper's 4, 2, 1, 3).
+std::array<int, facial_element_count> parse_pca(const Args& args) {
+    std::array<int, facial_element_count> dims{};
+    for (const std::string& t : args.values("--pca")) {
+        const auto eq = t.find('=');
+        if (eq == std::string::npos) throw UsageError("--pca: expected ELEMENT=N, got '" + t + "'");
+        const FacialElement e = parse_element_arg(t.substr(0, eq));
+        int n = 0;
+        try {
+            n = std::stoi(t.substr(eq + 1));
+        } catch (const std::exception&) {
+            n = -1;
+        }
+        const int features = int(element_feature_indices(e).size());
+        if (n < 1 || n > features)
+            throw UsageError("--pca: " + t + ": N must be 1.." + std::to_string(features) + " for " + element_name(e));
+        dims[std::size_t(e)] = n;
+    }
+    return dims;
+}
+
+ElementModelOptions element_options(ClassifierKind kind, LabelSet labels, int pca = 0) {
     ElementModelOptions o;
+    o.pca_components = pca;
     o.classifier = kind;
     o.labels = labels;
     o.svm.probability = false;
@@ -244,9 +270,11 @@ ElementModelOptions element_options(ClassifierKind kind, LabelSet labels) {
 }
 
 ClassifierKind default_classifier(FacialElement e) {
-    // The paper's best per element (4.3.3): NB for the eyebrow, SVM for the eye and the
-    // horizontal mouth; for the vertical mouth our eval-states measured SVM at least as good.
-    return e == FacialElement::eyebrow ? ClassifierKind::naive_bayes : ClassifierKind::svm;
+    // From eval-states on the annotated videos (docs/RESULTS.md): naive Bayes scored higher
+    // than the SVM for the eye and the vertical mouth; the eyebrow follows the paper (NB), the
+    // horizontal mouth too (SVM), since our data cannot tell (their states do not overlap
+    // between the two videos).
+    return e == FacialElement::horizontal_mouth ? ClassifierKind::svm : ClassifierKind::naive_bayes;
 }
 
 ClassifierKind parse_kind(const std::string& s) {
@@ -266,8 +294,8 @@ std::string fmt(double v, int decimals = 3) {
 int cmd_train_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--output", "--labels", "--classifier", "--eyebrow", "--eye", "--mouth-v",
-                     "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor"},
-                    {"--force", "--quiet", "--help", "--scale-eyes"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
+                     "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor", "--pca"},
+                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << train_help;
         return 0;
@@ -286,6 +314,8 @@ int cmd_train_states(const std::vector<std::string>& argv) {
         if (const auto k = args.value(per_element[e])) kinds[std::size_t(e)] = parse_kind(*k);
     BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
     baseline.scale_eyes = args.flag("--scale-eyes");
+    baseline.scale_mouth = args.flag("--scale-mouth");
+    const auto pca = parse_pca(args);
     const std::string method = args.value_or("--landmarks", "ensemble");
     parse_landmark_method(method);
 
@@ -321,7 +351,7 @@ int cmd_train_states(const std::vector<std::string>& argv) {
                         samples.size(), dist.empty() ? "none" : dist.c_str());
             continue;
         }
-        set.set(train_element_model(samples, element, element_options(kinds[std::size_t(e)], *labels)));
+        set.set(train_element_model(samples, element, element_options(kinds[std::size_t(e)], *labels, pca[std::size_t(e)])));
         std::printf("%-16s %s on %zu frames (%s)\n", element_name(element), classifier_name(kinds[std::size_t(e)]),
                     samples.size(), dist.c_str());
     }
@@ -336,8 +366,8 @@ int cmd_train_states(const std::vector<std::string>& argv) {
 int cmd_eval_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--landmarks", "--classifiers", "--label-sets", "--baseline", "--median", "--tier",
-                     "--plot", "--csv", "--max-frames", "--models", "--shape-predictor"},
-                    {"--force", "--quiet", "--help", "--scale-eyes"}, {{"-h", "--help"}, {"-q", "--quiet"}});
+                     "--plot", "--csv", "--max-frames", "--models", "--shape-predictor", "--pca"},
+                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth"}, {{"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << eval_help;
         return 0;
@@ -358,6 +388,8 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     if (methods.empty() || kinds.empty() || sets.empty()) throw UsageError("empty --landmarks, --classifiers or --label-sets");
     BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
     baseline.scale_eyes = args.flag("--scale-eyes");
+    baseline.scale_mouth = args.flag("--scale-mouth");
+    const auto pca = parse_pca(args);
     const int median = int(args.integer("--median", 5, 0, 999));
     if (median > 1 && median % 2 == 0) throw UsageError("--median: the filter length must be odd");
     const auto plot = args.value("--plot");
@@ -401,7 +433,7 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
                     std::vector<StateSample> samples;
                     const auto& vids = analysed[method];
                     for (std::size_t v = 0; v < vids.size(); ++v) add_samples(samples, vids[v], element, set, baseline, int(v));
-                    const auto result = leave_one_group_out(samples, element, element_options(kind, set), median);
+                    const auto result = leave_one_group_out(samples, element, element_options(kind, set, pca[std::size_t(e)]), median);
                     std::string row = std::string(element_name(element)) + "," + label_set_name(set) + "," +
                                       classifier_name(kind) + "," + method;
                     std::printf("%-17s %-11s %-4s %-9s", element_name(element), label_set_name(set), classifier_name(kind),

@@ -141,12 +141,17 @@ struct BaselineOptions {
     /// usual opening), so that "closed" and "wide" mean the same for people whose eyes are
     /// narrower or rounder at rest.
     bool scale_eyes = false;
+    /// Beyond the paper: also divide the lip heights and the mouth aspect (o^M1, o^M2, o^M3) by
+    /// their references, so that thin and full lips read alike. The inner-lip gap is never
+    /// scaled (its reference, a closed mouth, is about 0).
+    bool scale_mouth = false;
 };
 
 /// Whether the baseline scales this feature: o^B1, o^B2, o^B5 (both sides) and o^Mw, as the
 /// paper does.
 SLFACE_API bool baseline_scaled(int feature);
-/// baseline_scaled, plus o^E of both eyes when options.scale_eyes.
+/// baseline_scaled, plus o^E of both eyes when options.scale_eyes, and o^M1, o^M2, o^M3 when
+/// options.scale_mouth.
 SLFACE_API bool baseline_scaled(int feature, const BaselineOptions& options);
 
 /// The per-video reference values that o^B1, o^B2, o^B5 and o^Mw are divided by. A plain value.

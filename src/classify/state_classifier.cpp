@@ -607,6 +607,7 @@ void StateModelSet::save(std::ostream& out) const {
     for (const auto& m : models_) n += m != nullptr;
     out << "slface-states v1\nbaseline " << baseline_method_name(baseline_.method) << " " << baseline_.frames;
     if (baseline_.scale_eyes) out << " scale_eyes";
+    if (baseline_.scale_mouth) out << " scale_mouth";
     out << "\nelements " << n << "\n";
     for (const auto& m : models_)
         if (m) m->save(out);
@@ -628,8 +629,8 @@ StateModelSet StateModelSet::load(std::istream& in) {
         throw model_error("bad baseline frame count");
     set.baseline_.frames = frames;
     if (!(in >> w)) throw model_error("expected 'elements N' (0..4)");
-    if (w == "scale_eyes") {
-        set.baseline_.scale_eyes = true;
+    for (int k = 0; k < 2 && (w == "scale_eyes" || w == "scale_mouth"); ++k) {
+        (w == "scale_eyes" ? set.baseline_.scale_eyes : set.baseline_.scale_mouth) = true;
         if (!(in >> w)) throw model_error("expected 'elements N' (0..4)");
     }
     if (!(in >> n) || w != "elements" || n < 0 || n > facial_element_count) throw model_error("expected 'elements N' (0..4)");

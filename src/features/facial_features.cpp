@@ -237,7 +237,9 @@ FeatureBaseline::FeatureBaseline() {
 
 bool baseline_scaled(int feature, const BaselineOptions& options) {
     return baseline_scaled(feature) ||
-           (options.scale_eyes && (feature == feat_eye_openness || feature == feat_eye_openness + 1));
+           (options.scale_eyes && (feature == feat_eye_openness || feature == feat_eye_openness + 1)) ||
+           (options.scale_mouth &&
+            (feature == feat_mouth_upper || feature == feat_mouth_lower || feature == feat_mouth_aspect));
 }
 
 FeatureBaseline FeatureBaseline::compute(const std::vector<FacialFeatures>& frames, const BaselineOptions& options) {
