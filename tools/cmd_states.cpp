@@ -166,6 +166,17 @@ Inputs parse_inputs(const Args& args) {
     return in;
 }
 
+// The analysis of training videos: the given landmark method, no states (they are being made).
+AnalyzerOptions analyzer_options(const Args& args, const Inputs& in, const std::string& method) {
+    AnalyzerOptions options;
+    options.landmark_method = method;
+    options.state_models = "none";
+    options.max_frames = in.max_frames;
+    options.models_dir = args.value_or("--models", "");
+    options.shape_predictor_path = args.value_or("--shape-predictor", "");
+    return options;
+}
+
 // Checks every input before any long analysis: files readable, tiers present.
 std::vector<EafContents> check_inputs(const Inputs& in) {
     std::vector<EafContents> eafs;
@@ -325,13 +336,7 @@ int cmd_train_states(const std::vector<std::string>& argv) {
         throw Error(ErrorCode::exists, model_path.string() + ": file exists (use --force to overwrite)");
     const std::vector<EafContents> eafs = check_inputs(in);
 
-    AnalyzerOptions options;
-    options.landmark_method = method;
-    options.state_models = "none";
-    options.max_frames = in.max_frames;
-    options.models_dir = args.value_or("--models", "");
-    options.shape_predictor_path = args.value_or("--shape-predictor", "");
-    VideoAnalyzer analyzer(options);
+    VideoAnalyzer analyzer(analyzer_options(args, in, method));
     std::vector<LabelledVideo> videos;
     for (std::size_t i = 0; i < in.pairs.size(); ++i)
         videos.push_back(analyse(analyzer, in.pairs[i].first, in.pairs[i].second, eafs[i], in, method));
@@ -404,13 +409,7 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     // Analyse each video once per landmark method.
     std::map<std::string, std::vector<LabelledVideo>> analysed;
     for (const auto& method : methods) {
-        AnalyzerOptions options;
-        options.landmark_method = method;
-        options.state_models = "none";
-        options.max_frames = in.max_frames;
-        options.models_dir = args.value_or("--models", "");
-        options.shape_predictor_path = args.value_or("--shape-predictor", "");
-        VideoAnalyzer analyzer(options);
+        VideoAnalyzer analyzer(analyzer_options(args, in, method));
         for (std::size_t i = 0; i < in.pairs.size(); ++i)
             analysed[method].push_back(analyse(analyzer, in.pairs[i].first, in.pairs[i].second, eafs[i], in, method));
     }

@@ -25,22 +25,13 @@
 #include <pugixml.hpp>
 
 #include "common/atomic_file.hpp"
+#include "elan/eaf_detail.hpp"
 #include "slface/elan.hpp"
 #include "slface/types.hpp"
 
 namespace slface {
 inline namespace v1 {
-namespace eaf_detail {  // defined in eaf_writer.cpp
-std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
-struct DigestItem {
-    long long start = 0, end = 0;
-    std::string value;
-};
-std::string tier_digest(const std::vector<DigestItem>& annotations);
-std::string tier_digest_property(const std::string& tier_id);
-std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path);
-std::string elan_empty_tags(const std::string& xml);
-}  // namespace eaf_detail
+// eaf_detail helpers: elan/eaf_detail.hpp
 
 namespace {
 

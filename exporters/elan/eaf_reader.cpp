@@ -23,14 +23,13 @@
 
 #include <pugixml.hpp>
 
+#include "elan/eaf_detail.hpp"
 #include "slface/elan.hpp"
 #include "slface/types.hpp"
 
 namespace slface {
 inline namespace v1 {
-namespace eaf_detail {  // defined in eaf_writer.cpp
-std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
-}  // namespace eaf_detail
+// eaf_detail helpers: elan/eaf_detail.hpp
 
 namespace {
 
