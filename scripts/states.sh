@@ -11,11 +11,11 @@ build=${2:-$here/build}
 M=$here/.cache/media
 A=$here/data/annotations
 pairs="--video $M/cap13_edit2.mp4 --eaf $A/cap13_edit2.eaf --video $M/franck.mp4 --eaf $A/franck.eaf"
-config="--baseline median --scale-eyes --scale-mouth --pca mouth_v=4"
+config="--baseline median --scale-mouth --pca mouth_v=4"
 mkdir -p "$here/out"
 case $what in
   eval)  "$build/bin/slface" eval-states $pairs $config --quiet --force \
              --plot "$here/out/eval_states.png" --csv "$here/out/eval_states.csv" ;;
-  train) "$build/bin/slface" train-states $pairs $config --quiet --force -o "$here/models" ;;
+  train) "$build/bin/slface" train-states $pairs $config --element-labels eye=absolute --quiet --force -o "$here/models" ;;
   *) echo "usage: scripts/states.sh eval|train [BUILD_DIR]" >&2; exit 2 ;;
 esac

@@ -89,7 +89,10 @@ TEST_CASE("annotate --merge adds every tier to a linguist's file and keeps all o
     REQUIRE(after.vocabulary(eyes->vocabulary_id));
     std::set<std::string> values;
     for (const auto& e : after.vocabulary(eyes->vocabulary_id)->entries) values.insert(e.value);
-    CHECK(values == std::set<std::string>{"closed", "squint", "open", "wide"});
+    // Progressive or absolute, whichever set the shipped eye model was trained on.
+    CHECK((values == std::set<std::string>{"closed", "squint", "open", "wide"} ||
+           values == std::set<std::string>{"closed", "open"}));
+    for (const auto& a : eyes->annotations) CHECK(values.count(a.value) == 1);
 
     // The timeline and the overlay exist and are real images / video of the clip.
     const cv::Mat png = cv::imread((dir / "t.png").string());
@@ -134,11 +137,12 @@ TEST_CASE("train-states and eval-states on the hand annotations") {
     const std::string pairs = " --video " + q(slface_test::media("cap13_edit2.mp4")) + " --eaf " + q(cap13_eaf) +
                               " --video " + q(slface_test::media("franck.mp4")) + " --eaf " + q(franck_eaf) +
                               " --max-frames 300 --quiet";
-    Run r = run_slface("train-states" + pairs + " -o " + q(dir / "m"), dir);
+    Run r = run_slface("train-states" + pairs + " --element-labels eye=absolute -o " + q(dir / "m"), dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
     const auto set = slface::StateModelSet::load((dir / "m" / "states.txt").string());
-    CHECK(set.get(slface::FacialElement::eye) != nullptr);
+    REQUIRE(set.get(slface::FacialElement::eye) != nullptr);
+    CHECK(set.get(slface::FacialElement::eye)->labels() == slface::LabelSet::absolute);
     CHECK(set.get(slface::FacialElement::vertical_mouth) != nullptr);
     // Refuses to overwrite.
     r = run_slface("train-states" + pairs + " -o " + q(dir / "m"), dir);
@@ -150,6 +154,8 @@ TEST_CASE("train-states and eval-states on the hand annotations") {
                    dir);
     CHECK(r.status != 0);
     CHECK(r.err.find("Nope") != std::string::npos);
+    r = run_slface("train-states" + pairs + " --element-labels eye=sideways -o " + q(dir / "n"), dir);
+    CHECK(r.status == 2);
     // Unpaired inputs.
     r = run_slface("train-states --video a.mp4 -o " + q(dir / "n"), dir);
     CHECK(r.status == 2);

@@ -33,6 +33,7 @@ const char* train_help =
     "                            unless --force)\n"
     "  --labels SET              progressive (default: down/neutral/raised, closed/squint/open/\n"
     "                            wide, ...) or absolute (two states each)\n"
+    "  --element-labels ELEMENT=SET  the state set of one element (e.g. eye=absolute)\n"
     "  --classifier KIND         nb or svm for every element (default: per element, see below)\n"
     "  --eyebrow KIND, --eye KIND, --mouth-v KIND, --mouth-h KIND\n"
     "                            the classifier of one element (defaults: nb, nb, nb, svm)\n"
@@ -305,7 +306,7 @@ std::string fmt(double v, int decimals = 3) {
 int cmd_train_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--output", "--labels", "--classifier", "--eyebrow", "--eye", "--mouth-v",
-                     "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor", "--pca"},
+                     "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor", "--pca", "--element-labels"},
                     {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << train_help;
@@ -317,6 +318,14 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     if (!out_dir) throw UsageError("-o DIR is required");
     const auto labels = parse_label_set(args.value_or("--labels", "progressive"));
     if (!labels) throw UsageError("--labels: '" + args.value_or("--labels", "") + "' is not progressive or absolute");
+    std::array<LabelSet, facial_element_count> element_labels{};
+    element_labels.fill(*labels);
+    for (const std::string& t : args.values("--element-labels")) {
+        const auto eq = t.find('=');
+        const auto set = eq == std::string::npos ? std::nullopt : parse_label_set(t.substr(eq + 1));
+        if (!set) throw UsageError("--element-labels: expected ELEMENT=progressive|absolute, got '" + t + "'");
+        element_labels[std::size_t(parse_element_arg(t.substr(0, eq)))] = *set;
+    }
     std::array<ClassifierKind, facial_element_count> kinds{};
     for (int e = 0; e < facial_element_count; ++e) kinds[std::size_t(e)] = default_classifier(FacialElement(e));
     if (const auto k = args.value("--classifier")) kinds.fill(parse_kind(*k));
@@ -346,25 +355,26 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     for (int e = 0; e < facial_element_count; ++e) {
         const auto element = FacialElement(e);
         std::vector<StateSample> samples;
-        for (std::size_t v = 0; v < videos.size(); ++v) add_samples(samples, videos[v], element, *labels, baseline, int(v));
+        const LabelSet set_e = element_labels[std::size_t(e)];
+        for (std::size_t v = 0; v < videos.size(); ++v) add_samples(samples, videos[v], element, set_e, baseline, int(v));
         std::map<int, long> counts;
         for (const auto& s : samples) ++counts[s.state];
         std::string dist;
-        for (const auto& [state, n] : counts) dist += std::string(dist.empty() ? "" : ", ") + state_name(element, *labels, state) + " " + std::to_string(n);
+        for (const auto& [state, n] : counts) dist += std::string(dist.empty() ? "" : ", ") + state_name(element, set_e, state) + " " + std::to_string(n);
         if (counts.size() < 2) {
             std::printf("%-16s skipped: %zu labelled frames (%s); needs at least two states\n", element_name(element),
                         samples.size(), dist.empty() ? "none" : dist.c_str());
             continue;
         }
-        set.set(train_element_model(samples, element, element_options(kinds[std::size_t(e)], *labels, pca[std::size_t(e)])));
-        std::printf("%-16s %s on %zu frames (%s)\n", element_name(element), classifier_name(kinds[std::size_t(e)]),
-                    samples.size(), dist.c_str());
+        set.set(train_element_model(samples, element, element_options(kinds[std::size_t(e)], set_e, pca[std::size_t(e)])));
+        std::printf("%-16s %s, %s states, on %zu frames (%s)\n", element_name(element),
+                    classifier_name(kinds[std::size_t(e)]), label_set_name(set_e), samples.size(), dist.c_str());
     }
     std::filesystem::create_directories(*out_dir, ec);
     if (!std::filesystem::is_directory(*out_dir)) throw Error(ErrorCode::io, *out_dir + ": cannot create the folder");
     set.save(model_path.string());
-    std::printf("wrote %s (labels %s, landmarks %s, baseline %s)\n", model_path.string().c_str(), label_set_name(*labels),
-                method.c_str(), baseline_text(baseline).c_str());
+    std::printf("wrote %s (landmarks %s, baseline %s)\n", model_path.string().c_str(), method.c_str(),
+                baseline_text(baseline).c_str());
     return 0;
 }
 
