@@ -50,7 +50,10 @@ const char* train_help =
     "                            defaults Eyebrows, Eyes, MouthVertical, MouthHorizontal)\n"
     "  --max-frames N            analyse only the first N frames of each video\n"
     "  --force                   replace an existing DIR/states.txt\n"
-    "  --quiet                   no progress on stderr\n";
+    "  --quiet                   no progress on stderr\n"
+    "\n"
+    "The shipped models/states.txt were made by scripts/states.sh train: --baseline median\n"
+    "--scale-mouth --pca mouth_v=4 --element-labels eye=absolute (docs/RESULTS.md says why).\n";
 
 const char* eval_help =
     "usage: slface eval-states --video V --eaf A.eaf --video V2 --eaf A2.eaf [...] [options]\n"
