@@ -1,9 +1,12 @@
 #!/bin/sh
 # The facial-state models and their evaluation, from the hand annotations in data/annotations.
 #   scripts/states.sh eval  [BUILD_DIR]  leave-one-video-out MCC -> out/eval_states.{csv,png}
+#   scripts/states.sh eval3 [BUILD_DIR]  the same with OpenCV's animated Megamind.avi as a third
+#                                        video (from Debian's opencv-doc, about 95 MB, installed
+#                                        here when missing) -> out/eval_states3.{csv,png}
 #   scripts/states.sh train [BUILD_DIR]  the shipped models      -> models/states.txt
 # The configuration (baseline, PCA, classifiers) is the one docs/RESULTS.md reports; the held-out
-# video cap12_edit.mp4 is used by neither.
+# video cap12_edit.mp4 is used by none of them.
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 what=${1:-eval}
@@ -16,6 +19,15 @@ mkdir -p "$here/out"
 case $what in
   eval)  "$build/bin/slface" eval-states $pairs $config --quiet --force \
              --plot "$here/out/eval_states.png" --csv "$here/out/eval_states.csv" ;;
+  eval3)
+    megamind=/usr/share/doc/opencv-doc/examples/data/Megamind.avi
+    if [ ! -f "$megamind" ]; then
+      sudo=""; [ "$(id -u)" = 0 ] || sudo=sudo
+      echo "states.sh: installing opencv-doc for $megamind" >&2
+      $sudo apt-get install -y -qq --no-install-recommends opencv-doc >/dev/null
+    fi
+    "$build/bin/slface" eval-states $pairs --video "$megamind" --eaf "$A/Megamind.eaf" $config --quiet --force \
+        --plot "$here/out/eval_states3.png" --csv "$here/out/eval_states3.csv" ;;
   train) "$build/bin/slface" train-states $pairs $config --element-labels eye=absolute --quiet --force -o "$here/models" ;;
-  *) echo "usage: scripts/states.sh eval|train [BUILD_DIR]" >&2; exit 2 ;;
+  *) echo "usage: scripts/states.sh eval|eval3|train [BUILD_DIR]" >&2; exit 2 ;;
 esac
