@@ -32,6 +32,7 @@
 
 #include "slface/elan.hpp"
 #include "slface/video.hpp"
+#include "elan/eaf_detail.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -56,51 +57,19 @@ struct Problems {
     }
 };
 
-std::optional<long long> parse_integer(const char* s) {
-    if (!s || !*s) return std::nullopt;
-    errno = 0;
-    char* end = nullptr;
-    const long long v = std::strtoll(s, &end, 10);
-    if (errno != 0 || *end != '\0') return std::nullopt;
-    return v;
-}
 
 std::string in_quotes(const std::string& s) { return "\"" + s + "\""; }
 
-std::string percent_decode(const std::string& s) {
-    std::string out;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-        if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-            std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-            out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
-            i += 2;
-        } else {
-            out.push_back(s[i]);
-        }
-    }
-    return out;
-}
 
 // The media file on this machine, if it can be found: the relative URL first (it survives
 // moving a corpus folder), then the absolute one.
 std::optional<std::string> local_media(const pugi::xml_node& header, const std::string& eaf_path) {
     const auto md = header.child("MEDIA_DESCRIPTOR");
     if (!md) return std::nullopt;
+    const std::string p = eaf_detail::local_path(md.attribute("MEDIA_URL").value(),
+                                                 md.attribute("RELATIVE_MEDIA_URL").value(), eaf_path);
     std::error_code ec;
-    const std::string rel = md.attribute("RELATIVE_MEDIA_URL").value();
-    if (!rel.empty() && rel.find("://") == std::string::npos) {
-        std::string r = percent_decode(rel);
-        if (r.rfind("file:", 0) == 0) r.erase(0, 5);
-        const fs::path p = fs::absolute(eaf_path).parent_path() / r;
-        if (fs::is_regular_file(p, ec)) return p.string();
-    }
-    std::string abs = md.attribute("MEDIA_URL").value();
-    if (abs.rfind("file:", 0) == 0) {
-        abs = percent_decode(abs.substr(5));
-        // file:///x, file:/x
-        while (abs.size() > 1 && abs[0] == '/' && abs[1] == '/') abs.erase(0, 1);
-        if (fs::is_regular_file(abs, ec)) return abs;
-    }
+    if (!p.empty() && fs::is_regular_file(p, ec)) return p;
     return std::nullopt;
 }
 
@@ -194,7 +163,7 @@ std::vector<std::string> check_eaf(const std::string& eaf_path) {
             const std::string id = ts.attribute("TIME_SLOT_ID").value();
             std::optional<long long> value;
             if (const auto attr = ts.attribute("TIME_VALUE")) {
-                value = parse_integer(attr.value());
+                value = eaf_detail::parse_integer(attr.value());
                 if (!value) problems.add(ts, "time slot " + id + ": TIME_VALUE " + in_quotes(attr.value()) + " is not an integer");
                 else if (*value < 0) problems.add(ts, "time slot " + id + ": negative time " + std::to_string(*value));
                 else if (static_cast<double>(*value) > limit)
@@ -294,7 +263,7 @@ std::vector<std::string> check_eaf(const std::string& eaf_path) {
                 const std::string aid = a.attribute("ANNOTATION_ID").value();
                 annotations.emplace(aid, AnnotationInfo{a, id, alignable});
                 if (aid.size() > 1 && aid[0] == 'a' && aid.find_first_not_of("0123456789", 1) == std::string::npos)
-                    if (const auto n = parse_integer(aid.c_str() + 1)) highest_numeric_id = std::max(highest_numeric_id, *n);
+                    if (const auto n = eaf_detail::parse_integer(aid.c_str() + 1)) highest_numeric_id = std::max(highest_numeric_id, *n);
             }
         }
     }
@@ -436,7 +405,7 @@ std::vector<std::string> check_eaf(const std::string& eaf_path) {
     if (!last_used) {
         if (annotation_count > 0) problems.add(header, "no PROPERTY lastUsedAnnotationId");
     } else {
-        const auto n = parse_integer(last_used.text().get());
+        const auto n = eaf_detail::parse_integer(last_used.text().get());
         if (!n || *n < 0)
             problems.add(last_used, "lastUsedAnnotationId " + in_quotes(last_used.text().get()) + " is not a number");
         else if (*n < highest_numeric_id)

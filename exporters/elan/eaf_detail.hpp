@@ -2,6 +2,7 @@
 // the library: not installed, hidden symbols.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,8 @@ struct FileUrls {
 };
 FileUrls file_urls(const std::string& file_path, const std::string& eaf_path);
 std::string percent_decode(const std::string& s);
+/// A whole decimal integer, or nullopt (empty, trailing text, out of range).
+std::optional<long long> parse_integer(const char* s);
 std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
 struct DigestItem {
     long long start = 0, end = 0;

@@ -47,14 +47,6 @@ struct Lines {
     }
 };
 
-std::optional<long long> parse_integer(const char* s) {
-    if (!s || !*s) return std::nullopt;
-    errno = 0;
-    char* end = nullptr;
-    const long long v = std::strtoll(s, &end, 10);
-    if (errno != 0 || *end != '\0') return std::nullopt;
-    return v;
-}
 
 std::string trimmed(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r\n");
@@ -185,7 +177,7 @@ EafContents read_eaf(const std::string& eaf_path) {
     for (const auto& ts : root.child("TIME_ORDER").children("TIME_SLOT")) {
         std::optional<long long> v;
         if (const auto a = ts.attribute("TIME_VALUE")) {
-            v = parse_integer(a.value());
+            v = eaf_detail::parse_integer(a.value());
             if (!v || *v < 0)
                 r.fail(ts, std::string("time slot ") + ts.attribute("TIME_SLOT_ID").value() + ": TIME_VALUE \"" + a.value() +
                                "\" is not a time in ms");

@@ -16,6 +16,8 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <cerrno>
+#include <cstdlib>
 #include <string>
 
 #include <pugixml.hpp>
@@ -158,6 +160,15 @@ FileUrls file_urls(const std::string& file_path, const std::string& eaf_path) {
         urls.relative = percent_encode(r);
     }
     return urls;
+}
+
+std::optional<long long> parse_integer(const char* s) {
+    if (!s || !*s) return std::nullopt;
+    errno = 0;
+    char* end = nullptr;
+    const long long v = std::strtoll(s, &end, 10);
+    if (errno != 0 || *end != '\0') return std::nullopt;
+    return v;
 }
 
 std::string percent_decode(const std::string& s) {

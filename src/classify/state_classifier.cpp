@@ -20,6 +20,8 @@
 
 #include <libsvm/svm.h>
 
+#include "model/libsvm_quiet.hpp"
+
 #include "common/atomic_file.hpp"
 #include "slface/states.hpp"
 
@@ -28,10 +30,7 @@ inline namespace v1 {
 
 namespace {
 
-void quiet_libsvm() {
-    static std::once_flag once;
-    std::call_once(once, [] { svm_set_print_string_function([](const char*) {}); });
-}
+using detail::quiet_libsvm;
 
 Error model_error(const std::string& what) { return Error(ErrorCode::model, "state model: " + what); }
 

@@ -16,15 +16,14 @@
 
 #include <libsvm/svm.h>
 
+#include "model/libsvm_quiet.hpp"
+
 namespace slface {
 inline namespace v1 {
 
 namespace {
 
-void quiet_libsvm() {
-    static std::once_flag once;
-    std::call_once(once, [] { svm_set_print_string_function([](const char*) {}); });
-}
+using detail::quiet_libsvm;
 
 // libsvm reads and writes models only through file names: a private temporary file bridges it
 // to streams.
