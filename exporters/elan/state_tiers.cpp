@@ -119,31 +119,6 @@ ControlledVocabulary head_movement_vocabulary(bool with_directions) {
     return cv;
 }
 
-std::vector<Segment> track_blinks(const Track& track, const BlinkOptions& options) {
-    std::vector<double> times;
-    times.reserve(track.frames.size());
-    for (const auto& f : track.frames) times.push_back(f.time_ms);
-    BlinkOptions o = options;
-    if (o.frame_ms <= 0.0 && !track.frames.empty() && track.duration_ms > track.frames.back().time_ms)
-        o.frame_ms = track.duration_ms - track.frames.back().time_ms;
-    const auto eye = std::size_t(FacialElement::eye);
-    if (track.state_labels[eye]) {
-        std::vector<int> states;
-        states.reserve(track.frames.size());
-        for (const auto& f : track.frames) states.push_back(f.states[eye].state);
-        return blink_events(times, states, 0, o);
-    }
-    std::vector<std::optional<double>> openness;
-    openness.reserve(track.frames.size());
-    for (const auto& f : track.frames) {
-        if (f.features && f.features->measured[feat_eye_openness] && f.features->measured[feat_eye_openness + 1])
-            openness.push_back(0.5 * (f.features->value[feat_eye_openness] + f.features->value[feat_eye_openness + 1]));
-        else
-            openness.push_back(std::nullopt);
-    }
-    return blink_events_from_openness(times, openness, {}, o);
-}
-
 TimeSeries track_time_series(const Track& track) {
     TimeSeries series = head_pose_time_series(track);
     struct Pick {

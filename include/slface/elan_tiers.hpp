@@ -47,12 +47,6 @@ struct TrackDocumentOptions {
 /// The controlled vocabulary of the HeadMovement tier ("HeadMovementEvent").
 SLFACE_API ControlledVocabulary head_movement_vocabulary(bool with_directions);
 
-/// The blinks of `track`: from the eye states when the track has them (the closed state is
-/// index 0 in both label sets), otherwise from the eye openness of the features
-/// (blink_events_from_openness, the mean of both eyes). Values "blink" and, for closures longer
-/// than options.max_blink_ms, "closed".
-SLFACE_API std::vector<Segment> track_blinks(const Track& track, const BlinkOptions& options = {});
-
 /// The continuous values of `track` for ELAN's time-series viewer: head_pose_time_series (the
 /// smoothed yaw, pitch, roll) and, per frame, the raw geometric features that show the states
 /// best: the eye openness of each eye (o^E), the brow height over each eye (o^B5), the mouth

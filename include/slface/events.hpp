@@ -177,5 +177,11 @@ SLFACE_API std::vector<Segment> blink_events_from_openness(const std::vector<dou
                                                            const OpennessOptions& openness_options = {},
                                                            const BlinkOptions& options = {});
 
+/// The blinks of `track`: from the eye states when the track has them (the closed state is
+/// index 0 in both label sets), otherwise from the eye openness of the features
+/// (blink_events_from_openness, the mean of both eyes). Values "blink" and, for closures longer
+/// than options.max_blink_ms, "closed".
+SLFACE_API std::vector<Segment> track_blinks(const Track& track, const BlinkOptions& options = {});
+
 }  // namespace v1
 }  // namespace slface
