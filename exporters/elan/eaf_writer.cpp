@@ -366,6 +366,13 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
     auto last_id = header.append_child("PROPERTY");
     last_id.append_attribute("NAME") = "lastUsedAnnotationId";
     last_id.text().set(std::to_string(annotation_count).c_str());
+    for (const auto& [name, text] : doc.properties) {
+        if (name.empty() || name == "URN" || name == "lastUsedAnnotationId")
+            invalid("header property \"" + name + "\" is the writer's own or empty");
+        auto prop = header.append_child("PROPERTY");
+        prop.append_attribute("NAME") = xml_safe(name).c_str();
+        prop.text().set(xml_safe(text).c_str());
+    }
     for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
         std::vector<DigestItem> items;
         for (const auto& a : placed[t]) items.push_back({a.start, a.end, xml_safe(a.segment->value)});

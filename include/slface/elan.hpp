@@ -59,6 +59,11 @@ struct EafDocument {
     std::vector<ControlledVocabulary> vocabularies;
     std::vector<EafTier> tiers;
     std::vector<LinkedFile> linked_files = {};
+    /// Extra header PROPERTYs (NAME -> text), written after URN and lastUsedAnnotationId, in
+    /// name order; merge_eaf adds those the existing file does not have. Names starting with
+    /// "slface:" are the library's (e.g. "slface:frames-decoded"); URN and
+    /// lastUsedAnnotationId are the writer's own and are refused here.
+    std::map<std::string, std::string> properties = {};
 };
 
 struct HeadPoseTierOptions {
