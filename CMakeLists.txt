@@ -88,6 +88,7 @@ add_library(slface SHARED
   exporters/elan/head_pose_tiers.cpp
   exporters/elan/eaf_reader.cpp
   exporters/elan/eaf_merge.cpp
+  exporters/elan/eaf_xml.cpp
   exporters/elan/state_tiers.cpp
   exporters/plot/timeline.cpp
   exporters/plot/boxplot.cpp

@@ -105,27 +105,15 @@ struct TypeInfo {
 std::vector<std::string> check_eaf(const std::string& eaf_path) {
     Problems problems;
 
-    std::ifstream in(eaf_path, std::ios::binary);
-    if (!in) {
-        problems.lines.push_back(eaf_path + ": cannot read: " + std::strerror(errno));
+    std::unique_ptr<eaf_detail::EafXml> loaded;  // the loader (and limits) of every EAF parse
+    try {
+        loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default, pugi::encoding_auto);
+    } catch (const Error& e) {
+        problems.lines.push_back(e.what());
         return problems.lines;
     }
-    std::ostringstream buffer;
-    buffer << in.rdbuf();
-    const std::string content = buffer.str();
-    for (std::size_t i = 0; i < content.size(); ++i)
-        if (content[i] == '\n') problems.newline_offsets.push_back(i);
-
-    pugi::xml_document xml;
-    const auto parsed = xml.load_buffer(content.data(), content.size(), pugi::parse_default, pugi::encoding_auto);
-    if (!parsed) {
-        const auto off = static_cast<std::size_t>(std::max<std::ptrdiff_t>(parsed.offset, 0));
-        const std::size_t line = static_cast<std::size_t>(std::upper_bound(problems.newline_offsets.begin(),
-                                                                           problems.newline_offsets.end(), off) -
-                                                          problems.newline_offsets.begin()) + 1;
-        problems.lines.push_back("line " + std::to_string(line) + ": not well-formed XML: " + parsed.description());
-        return problems.lines;
-    }
+    problems.newline_offsets = loaded->newlines;
+    const pugi::xml_document& xml = loaded->doc;
 
     const auto root = xml.document_element();
     if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0) {

@@ -2,9 +2,14 @@
 // the library: not installed, hidden symbols.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <pugixml.hpp>
 
 #include "slface/elan.hpp"
 
@@ -29,6 +34,40 @@ std::string tier_digest_property(const std::string& tier_id);
 std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path);
 std::string linked_mime_for(const std::string& path);
 std::string elan_empty_tags(const std::string& xml);
+
+// ---- the one XML loader of every EAF parse (read_eaf, merge_eaf, check_merge, check_eaf):
+// eaf_xml.cpp.
+
+/// The largest .eaf file read, merged or checked. ELAN files of a long corpus session are a few
+/// MB to tens of MB; pugixml's tree takes a few times the file's size in memory.
+constexpr std::uintmax_t eaf_max_bytes = std::uintmax_t{512} << 20;  // 512 MiB
+/// The deepest element nesting taken. EAF nests 5 deep (ANNOTATION_DOCUMENT / TIER /
+/// ANNOTATION / ALIGNABLE_ANNOTATION / ANNOTATION_VALUE); the margin is for foreign elements.
+constexpr std::size_t eaf_max_depth = 256;
+
+/// A parsed .eaf: the file's bytes, its tree, and line numbers for messages.
+struct EafXml {
+    std::string path;
+    std::string text;                  // the bytes as read
+    pugi::xml_document doc;
+    std::vector<std::size_t> newlines;  // byte offsets of '\n' in text
+
+    /// 1-based line of a byte offset of text (0 for a negative offset).
+    std::size_t line_of(std::ptrdiff_t offset) const;
+    /// The line where `node` starts (0 when unknown).
+    std::size_t line_of(const pugi::xml_node& node) const;
+    /// Error(decode) "<path>:<line>: <what>" (no line when `where` is empty or unknown).
+    Error error(const pugi::xml_node& where, const std::string& what) const;
+};
+
+/// Reads `path` (at most eaf_max_bytes, checked before reading and while reading) and parses it
+/// with pugixml `parse_flags` and `encoding`; then checks, without recursion, that no element is
+/// nested deeper than eaf_max_depth.
+/// Throws Error(io) "<path>: cannot read: <reason>" (missing, unreadable, a directory),
+/// Error(decode) "<path>: <size> bytes, larger than the 512 MiB an EAF file may have",
+/// "<path>:<line>: not well-formed XML: <reason>", "<path>:<line>: elements nested deeper than 256".
+std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_flags,
+                                     pugi::xml_encoding encoding = pugi::encoding_auto);
 }  // namespace eaf_detail
 }  // namespace v1
 }  // namespace slface

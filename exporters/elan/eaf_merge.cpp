@@ -1,21 +1,26 @@
 // Merging our tiers into a linguist's .eaf. The existing file is edited as a DOM (pugixml), never
-// rebuilt: every node it had is kept, in its order, with its attributes in their order; only
-// new nodes are inserted (where the schema's sequence puts them) and the text of
-// lastUsedAnnotationId is raised. What we add comes from the same writer as write_eaf (so it
-// is checked the same way), parsed, renamed so that no ID clashes, and copied in.
+// rebuilt: every node it had is kept, in its order, with its attributes in their order, and with
+// the white space between elements as it was (parsed with parse_ws_pcdata, saved raw), so the
+// output is the input plus what we add. Only new nodes are inserted (where the schema's sequence
+// puts them, indented like their neighbours) and the text of lastUsedAnnotationId is raised.
+// What we add comes from the same writer as write_eaf (so it is checked the same way), parsed,
+// renamed so that no ID clashes, and copied in.
 //
 // Ownership of a tier (for TierClash::replace_ours): ANNOTATOR="libslface" says we wrote it; the
 // header PROPERTY "slface:tier-digest:<id>" (FNV-1a of its annotations' times and values, written
 // with it) says whether anyone edited it since. A tier that fails either test, or that another
 // tier depends on (PARENT_REF), is never replaced.
+//
+// Work is linear (or n log n, through maps) in the size of the existing file and of what is
+// added: no walk recurses, no search repeats over the whole document.
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
+#include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -37,15 +42,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Whitespace-only text is kept where it is an element's only content (an annotation value of
-// one space); indentation between elements is dropped and rewritten in ELAN's four spaces.
-constexpr unsigned kParse = pugi::parse_default | pugi::parse_declaration | pugi::parse_comments | pugi::parse_pi |
-                            pugi::parse_doctype | pugi::parse_ws_pcdata_single;
+// The existing file: every node, white space included, so that a raw save gives it back.
+constexpr unsigned kExistingParse = pugi::parse_default | pugi::parse_declaration | pugi::parse_comments |
+                                    pugi::parse_pi | pugi::parse_doctype | pugi::parse_ws_pcdata;
+// Our writer's output: its indentation is dropped (new nodes are indented like the existing
+// file's); white space that is an element's only content (an annotation value of one space) is kept.
+constexpr unsigned kOursParse = pugi::parse_default | pugi::parse_declaration | pugi::parse_ws_pcdata_single;
 
-std::size_t line_of(const std::string& text, std::ptrdiff_t offset) {
-    if (offset < 0) return 0;
-    return static_cast<std::size_t>(std::count(text.begin(), text.begin() + std::min<std::ptrdiff_t>(offset, static_cast<std::ptrdiff_t>(text.size())), '\n')) + 1;
-}
+// ELAN reads lastUsedAnnotationId and the number N of each annotation ID "aN" with Java's
+// Integer.parseInt and ignores what does not parse (ACMTranscriptionStore), so its next ID is
+// one past the highest int among them: our new IDs stay within an int too.
+constexpr long long kMaxAnnotationNumber = 2147483647;
+constexpr long long kMaxSlotNumber = LLONG_MAX;
 
 bool is(const pugi::xml_node& n, const char* name) { return n.type() == pugi::node_element && std::strcmp(n.name(), name) == 0; }
 
@@ -64,42 +72,169 @@ int header_rank(const char* name) {
     return 100;
 }
 
-// Inserts a copy of `node` after the last element child of `parent` that the schema's sequence
-// puts at or before it (so that a new TIER goes after the last TIER), or first.
-pugi::xml_node insert_in_order(pugi::xml_node parent, const pugi::xml_node& node, int (*rank)(const char*)) {
-    const int r = rank(node.name());
-    pugi::xml_node after;
-    for (auto c = parent.first_child(); c; c = c.next_sibling())
-        if (c.type() == pugi::node_element && rank(c.name()) <= r) after = c;
-    return after ? parent.insert_copy_after(node, after) : parent.prepend_copy(node);
+// ---- layout of new nodes: the white space of their neighbours
+
+bool blank(const pugi::xml_node& n) {
+    if (n.type() != pugi::node_pcdata) return false;
+    for (const char* c = n.value(); *c; ++c)
+        if (*c != ' ' && *c != '\t' && *c != '\n' && *c != '\r') return false;
+    return true;
 }
 
+// The white space that puts `n` on its own line ("\n" and the indentation), or "" when `n` does
+// not start a line (a file written on one line).
+std::string lead_of(const pugi::xml_node& n) {
+    const pugi::xml_node p = n.previous_sibling();
+    if (!blank(p)) return {};
+    const std::string s = p.value();
+    const auto k = s.rfind('\n');
+    return k == std::string::npos ? std::string() : s.substr(k);
+}
+
+pugi::xml_node last_element(const pugi::xml_node& parent) {
+    for (auto c = parent.last_child(); c; c = c.previous_sibling())
+        if (c.type() == pugi::node_element) return c;
+    return {};
+}
+
+pugi::xml_node first_element(const pugi::xml_node& parent) {
+    for (auto c = parent.first_child(); c; c = c.next_sibling())
+        if (c.type() == pugi::node_element) return c;
+    return {};
+}
+
+struct Layout {
+    std::string unit = "    ";  // one level of indentation, as the existing file has it
+
+    // Indents the inside of a new subtree (copied without white space) whose first line starts
+    // with `lead`: each element with only element children gets them on lines of their own.
+    void indent_inside(pugi::xml_node top, const std::string& lead) const {
+        if (lead.empty()) return;
+        std::vector<std::pair<pugi::xml_node, std::size_t>> stack{{top, 0}};
+        std::vector<pugi::xml_node> kids;
+        while (!stack.empty()) {
+            auto [n, depth] = stack.back();
+            stack.pop_back();
+            kids.clear();
+            bool only_elements = true;
+            for (auto c = n.first_child(); c; c = c.next_sibling()) {
+                if (c.type() == pugi::node_element) kids.push_back(c);
+                else only_elements = false;
+            }
+            if (kids.empty() || !only_elements) continue;
+            std::string inner = lead;
+            for (std::size_t d = 0; d <= depth; ++d) inner += unit;
+            for (const auto& c : kids) {
+                n.insert_child_before(pugi::node_pcdata, c).set_value(inner.c_str());
+                stack.push_back({c, depth + 1});
+            }
+            std::string closing = lead;
+            for (std::size_t d = 0; d < depth; ++d) closing += unit;
+            n.append_child(pugi::node_pcdata).set_value(closing.c_str());
+        }
+    }
+
+    pugi::xml_node insert_after(pugi::xml_node parent, const pugi::xml_node& src, const pugi::xml_node& sibling) const {
+        const std::string lead = lead_of(sibling);
+        const pugi::xml_node n = parent.insert_copy_after(src, sibling);
+        if (!lead.empty()) parent.insert_child_before(pugi::node_pcdata, n).set_value(lead.c_str());
+        indent_inside(n, lead);
+        return n;
+    }
+
+    pugi::xml_node insert_before(pugi::xml_node parent, const pugi::xml_node& src, const pugi::xml_node& sibling) const {
+        const std::string lead = lead_of(sibling);
+        const pugi::xml_node n = parent.insert_copy_before(src, sibling);
+        if (!lead.empty()) parent.insert_child_after(pugi::node_pcdata, n).set_value(lead.c_str());
+        indent_inside(n, lead);
+        return n;
+    }
+
+    // As the first element of `parent`.
+    pugi::xml_node insert_first(pugi::xml_node parent, const pugi::xml_node& src) const {
+        if (const auto first = first_element(parent)) return insert_before(parent, src, first);
+        const std::string outer = lead_of(parent);
+        if (outer.empty()) {
+            const pugi::xml_node n = parent.append_copy(src);
+            return n;
+        }
+        const std::string lead = outer + unit;
+        pugi::xml_node n;
+        const pugi::xml_node tail = parent.last_child();
+        if (blank(tail)) {  // <X>\n    </X>: before the closing line
+            n = parent.insert_copy_before(src, tail);
+        } else {
+            n = parent.append_copy(src);
+            parent.append_child(pugi::node_pcdata).set_value(outer.c_str());
+        }
+        parent.insert_child_before(pugi::node_pcdata, n).set_value(lead.c_str());
+        indent_inside(n, lead);
+        return n;
+    }
+
+    // After the last element child of `parent` that the schema's sequence puts at or before
+    // `src` (so that a new TIER goes after the last TIER), or first.
+    pugi::xml_node insert_in_order(pugi::xml_node parent, const pugi::xml_node& src, int (*rank)(const char*)) const {
+        const int r = rank(src.name());
+        pugi::xml_node after;
+        for (auto c = parent.last_child(); c && !after; c = c.previous_sibling())
+            if (c.type() == pugi::node_element && rank(c.name()) <= r) after = c;
+        return after ? insert_after(parent, src, after) : insert_first(parent, src);
+    }
+
+    // Removes `n` and the white space that put it on its line.
+    static void remove(pugi::xml_node n) {
+        pugi::xml_node parent = n.parent();
+        const pugi::xml_node p = n.previous_sibling();
+        if (blank(p) && std::strchr(p.value(), '\n')) parent.remove_child(p);
+        parent.remove_child(n);
+    }
+};
+
 // Element trees equal in name, attributes (as a set), text and element children, ignoring the
-// attribute `skip` at the top.
-bool same_tree(const pugi::xml_node& a, const pugi::xml_node& b, const char* skip = "") {
-    if (std::strcmp(a.name(), b.name()) != 0) return false;
-    std::map<std::string, std::string> aa, ba;
-    for (const auto& x : a.attributes())
-        if (std::strcmp(x.name(), skip) != 0) aa[x.name()] = x.value();
-    for (const auto& x : b.attributes())
-        if (std::strcmp(x.name(), skip) != 0) ba[x.name()] = x.value();
-    if (aa != ba) return false;
-    if (std::strcmp(a.text().get(), b.text().get()) != 0) return false;
-    auto ca = a.first_child(), cb = b.first_child();
+// attribute `skip` at the top. Iterative: the trees are walked side by side.
+bool same_tree(const pugi::xml_node& a0, const pugi::xml_node& b0, const char* skip) {
     auto next_element = [](pugi::xml_node n) {
         while (n && n.type() != pugi::node_element) n = n.next_sibling();
         return n;
     };
-    for (ca = next_element(ca), cb = next_element(cb); ca && cb; ca = next_element(ca.next_sibling()), cb = next_element(cb.next_sibling()))
-        if (!same_tree(ca, cb)) return false;
-    return !ca && !cb;
+    // The text, but not the layout around element children (the existing file keeps its white space).
+    auto content = [](const pugi::xml_node& n) {
+        std::string t = n.text().get();
+        if (first_element(n) && t.find_first_not_of(" \t\r\n") == std::string::npos) t.clear();
+        return t;
+    };
+    std::vector<std::pair<pugi::xml_node, pugi::xml_node>> stack{{a0, b0}};
+    bool top = true;
+    while (!stack.empty()) {
+        const auto [a, b] = stack.back();
+        stack.pop_back();
+        const char* ignore = top ? skip : "";
+        top = false;
+        if (std::strcmp(a.name(), b.name()) != 0) return false;
+        std::map<std::string, std::string> aa, ba;
+        for (const auto& x : a.attributes())
+            if (std::strcmp(x.name(), ignore) != 0) aa[x.name()] = x.value();
+        for (const auto& x : b.attributes())
+            if (std::strcmp(x.name(), ignore) != 0) ba[x.name()] = x.value();
+        if (aa != ba) return false;
+        if (content(a) != content(b)) return false;
+        auto ca = next_element(a.first_child()), cb = next_element(b.first_child());
+        for (; ca && cb; ca = next_element(ca.next_sibling()), cb = next_element(cb.next_sibling())) stack.push_back({ca, cb});
+        if (ca || cb) return false;
+    }
+    return true;
 }
 
-std::optional<long long> numbered(const std::string& id, const char* prefix) {
+// N of "<prefix>N" when N is a whole number in [0, limit].
+std::optional<long long> numbered(const char* id, const char* prefix, long long limit) {
     const std::size_t n = std::strlen(prefix);
-    if (id.size() <= n || id.compare(0, n, prefix) != 0 || id.find_first_not_of("0123456789", n) != std::string::npos) return std::nullopt;
-    if (id.size() - n > 17) return std::nullopt;
-    return std::stoll(id.substr(n));
+    if (std::strncmp(id, prefix, n) != 0 || !id[n]) return std::nullopt;
+    for (const char* c = id + n; *c; ++c)
+        if (*c < '0' || *c > '9') return std::nullopt;
+    const auto v = eaf_detail::parse_integer(id + n);
+    if (!v || *v > limit) return std::nullopt;
+    return v;
 }
 
 std::string path_key(const std::string& p) {
@@ -116,91 +251,159 @@ bool same_file(const std::string& a, const std::string& b) {
     return path_key(a) == path_key(b);
 }
 
-std::string read_bytes(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(ErrorCode::io, path + ": cannot read: " + std::strerror(errno));
-    std::ostringstream s;
-    s << in.rdbuf();
-    if (in.bad()) throw Error(ErrorCode::io, path + ": cannot read: " + std::strerror(errno));
-    return s.str();
+// Offset of the first byte that does not belong to a well-formed UTF-8 sequence, or npos.
+std::size_t invalid_utf8(const std::string& s) {
+    const auto* p = reinterpret_cast<const unsigned char*>(s.data());
+    const std::size_t n = s.size();
+    for (std::size_t i = 0; i < n;) {
+        const unsigned c = p[i];
+        std::size_t len;
+        unsigned lo = 0x80, hi = 0xBF;  // the allowed range of the second byte
+        if (c < 0x80) len = 1;
+        else if (c >= 0xC2 && c <= 0xDF) len = 2;
+        else if (c >= 0xE0 && c <= 0xEF) {
+            len = 3;
+            if (c == 0xE0) lo = 0xA0;
+            if (c == 0xED) hi = 0x9F;  // no surrogates
+        } else if (c >= 0xF0 && c <= 0xF4) {
+            len = 4;
+            if (c == 0xF0) lo = 0x90;
+            if (c == 0xF4) hi = 0x8F;
+        } else return i;
+        if (i + len > n) return i;
+        for (std::size_t k = 1; k < len; ++k) {
+            const unsigned b = p[i + k];
+            if (b < (k == 1 ? lo : 0x80u) || b > (k == 1 ? hi : 0xBFu)) return i;
+        }
+        i += len;
+    }
+    return std::string::npos;
 }
 
-}  // namespace
+// ---- the existing file, checked as merge_eaf needs it (shared by merge_eaf and check_merge)
 
-MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added, const std::string& out_path,
-                      const MergeOptions& options) {
-    const std::string original = read_bytes(existing_path);
-    auto fail = [&](const pugi::xml_node& where, const std::string& what) -> Error {
-        const std::size_t line = where ? line_of(original, where.offset_debug()) : 0;
-        return Error(ErrorCode::decode, existing_path + (line ? ":" + std::to_string(line) : std::string()) + ": " + what);
-    };
-    if (original.size() >= 2 && ((original[0] == '\xff' && original[1] == '\xfe') || (original[0] == '\xfe' && original[1] == '\xff')))
-        throw Error(ErrorCode::decode, existing_path + ": a UTF-16 file; only UTF-8 EAF files (as ELAN writes them) can be merged into");
+struct Existing {
+    std::unique_ptr<eaf_detail::EafXml> xml;
+    pugi::xml_node root, header, time_order;
+    std::map<std::string, pugi::xml_node> tiers;
+    std::map<std::string, std::string> a_child_of;  // TIER_ID -> a tier whose PARENT_REF it is
+    std::map<std::string, std::optional<long long>> slot_time;
+    std::map<std::string, pugi::xml_node> properties;  // NAME -> the first PROPERTY of that name
+    std::set<std::string> taken;  // every xsd:ID-like value of the document
+    long long max_slot = 0, max_annotation = 0;
+    pugi::xml_node last_used;                 // PROPERTY lastUsedAnnotationId, if any
+    std::optional<long long> last_used_value;  // its value as ELAN reads it (an int >= 0)
+    // The tiers that replace_ours replaces, in the order of the tier IDs given.
+    std::vector<pugi::xml_node> replaced;
+    std::map<std::string, pugi::xml_node> replaced_by_id;
 
-    pugi::xml_document xml;
-    const auto parsed = xml.load_buffer(original.data(), original.size(), kParse, pugi::encoding_utf8);
-    if (!parsed)
-        throw Error(ErrorCode::decode, existing_path + ":" + std::to_string(line_of(original, parsed.offset)) +
-                                           ": not well-formed XML: " + parsed.description());
-    bool has_declaration = false;
-    for (auto n = xml.first_child(); n; n = n.next_sibling()) {
+    pugi::xml_node property(const std::string& name) const {
+        const auto it = properties.find(name);
+        return it == properties.end() ? pugi::xml_node() : it->second;
+    }
+};
+
+Error no_id_left(const std::string& path, const char* what, long long limit, const char* prefix) {
+    return Error(ErrorCode::decode, path + ": no " + what + " ID is left: \"" + prefix + std::to_string(limit) +
+                                        "\" is the highest one " +
+                                        (limit == kMaxAnnotationNumber ? "ELAN can number (lastUsedAnnotationId is an int in ELAN)"
+                                                                       : "there can be"));
+}
+
+// Reads and checks `path` as merge_eaf needs it: readable, within the size and depth limits,
+// UTF-8, an ANNOTATION_DOCUMENT with HEADER and TIME_ORDER, IDs left for new annotations.
+std::unique_ptr<Existing> open_existing(const std::string& path) {
+    auto ex = std::make_unique<Existing>();
+    ex->xml = eaf_detail::load_eaf_xml(path, kExistingParse, pugi::encoding_auto);
+    const eaf_detail::EafXml& x = *ex->xml;
+    const std::string& bytes = x.text;
+    const bool utf16_bom = bytes.size() >= 2 && ((bytes[0] == '\xff' && bytes[1] == '\xfe') || (bytes[0] == '\xfe' && bytes[1] == '\xff'));
+    if (utf16_bom || bytes.find('\0') < 4)
+        throw Error(ErrorCode::decode, path + ": a UTF-16 or UTF-32 file; only UTF-8 EAF files (as ELAN writes them) can be merged into");
+    for (auto n = x.doc.first_child(); n; n = n.next_sibling()) {
         if (n.type() != pugi::node_declaration) continue;
-        has_declaration = true;
         std::string enc = n.attribute("encoding").value();
         std::transform(enc.begin(), enc.end(), enc.begin(), [](unsigned char c) { return std::tolower(c); });
         if (!enc.empty() && enc != "utf-8" && enc != "utf8")
-            throw fail(n, "encoding \"" + std::string(n.attribute("encoding").value()) +
-                              "\"; only UTF-8 EAF files (as ELAN writes them) can be merged into");
+            throw x.error(n, "encoding \"" + std::string(n.attribute("encoding").value()) +
+                                 "\"; only UTF-8 EAF files (as ELAN writes them) can be merged into");
     }
-    pugi::xml_node root = xml.document_element();
-    if (!is(root, "ANNOTATION_DOCUMENT"))
-        throw fail(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
-    pugi::xml_node header = root.child("HEADER");
-    pugi::xml_node time_order = root.child("TIME_ORDER");
-    if (!header) throw fail(root, "not an EAF file: no HEADER");
-    if (!time_order) throw fail(root, "not an EAF file: no TIME_ORDER");
+    if (const std::size_t bad = invalid_utf8(bytes); bad != std::string::npos)
+        throw Error(ErrorCode::decode, path + ":" + std::to_string(x.line_of(static_cast<std::ptrdiff_t>(bad))) +
+                                           ": not UTF-8 (byte " + std::to_string(static_cast<unsigned char>(bytes[bad])) +
+                                           "); only UTF-8 EAF files (as ELAN writes them) can be merged into");
+    ex->root = x.doc.document_element();
+    if (!is(ex->root, "ANNOTATION_DOCUMENT"))
+        throw x.error(ex->root, std::string("not an EAF file: the root element is \"") + ex->root.name() + "\", not ANNOTATION_DOCUMENT");
+    ex->header = ex->root.child("HEADER");
+    ex->time_order = ex->root.child("TIME_ORDER");
+    if (!ex->header) throw x.error(ex->root, "not an EAF file: no HEADER");
+    if (!ex->time_order) throw x.error(ex->root, "not an EAF file: no TIME_ORDER");
 
-    // ---- what we add, from the writer (which refuses what would not pass check_eaf)
-    const std::string ours_text = eaf_detail::eaf_document_xml(added, out_path);
-    pugi::xml_document ours;
-    if (!ours.load_buffer(ours_text.data(), ours_text.size(), kParse, pugi::encoding_utf8))
-        throw Error(ErrorCode::internal, "merge_eaf: the writer's output does not parse");
-    pugi::xml_node oroot = ours.document_element();
-
-    // ---- the existing document's tiers, slot times and properties
-    std::map<std::string, pugi::xml_node> tiers;
-    for (auto t : root.children("TIER")) tiers[t.attribute("TIER_ID").value()] = t;
-    std::map<std::string, std::optional<long long>> slot_time;
-    for (auto ts : time_order.children("TIME_SLOT")) {
+    for (auto t : ex->root.children("TIER")) {
+        ex->tiers.emplace(t.attribute("TIER_ID").value(), t);
+        if (const auto parent = t.attribute("PARENT_REF")) ex->a_child_of.emplace(parent.value(), t.attribute("TIER_ID").value());
+    }
+    for (auto ts : ex->time_order.children("TIME_SLOT")) {
         std::optional<long long> v;
-        if (auto a = ts.attribute("TIME_VALUE")) v = a.as_llong();
-        slot_time[ts.attribute("TIME_SLOT_ID").value()] = v;
+        if (auto a = ts.attribute("TIME_VALUE")) v = eaf_detail::parse_integer(a.value());
+        ex->slot_time[ts.attribute("TIME_SLOT_ID").value()] = v;
     }
-    auto property = [&](const std::string& name) {
-        for (auto p : header.children("PROPERTY"))
-            if (name == p.attribute("NAME").value()) return p;
-        return pugi::xml_node();
-    };
+    for (auto p : ex->header.children("PROPERTY")) ex->properties.emplace(p.attribute("NAME").value(), p);
 
-    // ---- clashes: refuse, or check that the tier is ours and untouched
-    MergeResult result;
-    std::vector<pugi::xml_node> replaced;  // existing TIERs to replace, in our order
-    std::map<std::string, pugi::xml_node> replaced_by_id;
-    for (auto t : oroot.children("TIER")) {
-        const std::string id = t.attribute("TIER_ID").value();
-        const auto it = tiers.find(id);
-        if (it == tiers.end()) continue;
-        const std::string where = existing_path + ": tier \"" + id + "\" already exists";
+    // IDs: every xsd:ID of the document shares one space; keep clear of all of them.
+    {
+        std::vector<pugi::xml_node> stack{ex->root};
+        while (!stack.empty()) {
+            const auto n = stack.back();
+            stack.pop_back();
+            for (const auto& a : n.attributes()) {
+                const char* name = a.name();
+                const std::size_t len = std::strlen(name);
+                if ((len > 3 && std::strcmp(name + len - 3, "_ID") == 0) || std::strcmp(name, "LANGUAGE_CODE") == 0 ||
+                    std::strcmp(name, "STEREOTYPE") == 0)
+                    ex->taken.insert(a.value());
+                if (std::strcmp(name, "TIME_SLOT_ID") == 0)
+                    if (const auto k = numbered(a.value(), "ts", kMaxSlotNumber)) ex->max_slot = std::max(ex->max_slot, *k);
+                if (std::strcmp(name, "ANNOTATION_ID") == 0)
+                    if (const auto k = numbered(a.value(), "a", kMaxAnnotationNumber))
+                        ex->max_annotation = std::max(ex->max_annotation, *k);
+            }
+            for (auto c = n.first_child(); c; c = c.next_sibling())
+                if (c.type() == pugi::node_element) stack.push_back(c);
+        }
+    }
+    ex->last_used = ex->property("lastUsedAnnotationId");
+    if (ex->last_used) {
+        // What ELAN reads; anything else (text, a number beyond an int) it ignores, and so do we.
+        const auto v = eaf_detail::parse_integer(ex->last_used.text().get());
+        if (v && *v >= 0 && *v <= kMaxAnnotationNumber) {
+            ex->last_used_value = v;
+            ex->max_annotation = std::max(ex->max_annotation, *v);
+        }
+    }
+    if (ex->max_annotation >= kMaxAnnotationNumber) throw no_id_left(path, "annotation", kMaxAnnotationNumber, "a");
+    if (ex->max_slot >= kMaxSlotNumber) throw no_id_left(path, "time slot", kMaxSlotNumber, "ts");
+    return ex;
+}
+
+// Clashes of `tier_ids` with the existing tiers: refuse, or check that each clashing tier is ours
+// and untouched (and record it in ex.replaced).
+void judge_clashes(Existing& ex, const std::vector<std::string>& tier_ids, const MergeOptions& options) {
+    const std::string& path = ex.xml->path;
+    for (const auto& id : tier_ids) {
+        const auto it = ex.tiers.find(id);
+        if (it == ex.tiers.end() || ex.replaced_by_id.count(id)) continue;
+        const std::string where = path + ": tier \"" + id + "\" already exists";
         if (options.on_clash == TierClash::refuse)
             throw Error(ErrorCode::exists, where + " (merge with replace_ours to replace a tier libslface wrote)");
         const pugi::xml_node old = it->second;
         if (std::string(old.attribute("ANNOTATOR").value()) != eaf_slface_annotator)
             throw Error(ErrorCode::exists, where + " and was not written by libslface (its ANNOTATOR is \"" +
                                                old.attribute("ANNOTATOR").value() + "\"); it is left alone");
-        for (const auto& [other_id, other] : tiers)
-            if (id == other.attribute("PARENT_REF").value())
-                throw Error(ErrorCode::exists, where + " and tier \"" + other_id + "\" depends on it; it is left alone");
-        if (const auto digest = property(eaf_detail::tier_digest_property(id))) {
+        if (const auto child = ex.a_child_of.find(id); child != ex.a_child_of.end())
+            throw Error(ErrorCode::exists, where + " and tier \"" + child->second + "\" depends on it; it is left alone");
+        if (const auto digest = ex.property(eaf_detail::tier_digest_property(id))) {
             std::vector<eaf_detail::DigestItem> items;
             bool comparable = true;
             for (auto ann : old.children("ANNOTATION")) {
@@ -210,9 +413,9 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                         comparable = false;
                         continue;
                     }
-                    const auto t1 = slot_time.find(a.attribute("TIME_SLOT_REF1").value());
-                    const auto t2 = slot_time.find(a.attribute("TIME_SLOT_REF2").value());
-                    if (t1 == slot_time.end() || t2 == slot_time.end() || !t1->second || !t2->second) {
+                    const auto t1 = ex.slot_time.find(a.attribute("TIME_SLOT_REF1").value());
+                    const auto t2 = ex.slot_time.find(a.attribute("TIME_SLOT_REF2").value());
+                    if (t1 == ex.slot_time.end() || t2 == ex.slot_time.end() || !t1->second || !t2->second) {
                         comparable = false;
                         continue;
                     }
@@ -222,18 +425,72 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
             if (!comparable || eaf_detail::tier_digest(items) != digest.text().get())
                 throw Error(ErrorCode::exists, where + " and was edited since libslface wrote it; it is left alone");
         }
-        replaced.push_back(old);
-        replaced_by_id[id] = old;
+        ex.replaced.push_back(old);
+        ex.replaced_by_id[id] = old;
+    }
+}
+
+// The document as text: the nodes at document level (declaration, comments, the root) one to a
+// line, each saved raw (its white space is in the tree), a final newline when the file had one.
+std::string save_raw(const pugi::xml_document& xml, const std::string& original) {
+    std::ostringstream out;
+    if (original.compare(0, 3, "\xEF\xBB\xBF") == 0) out << "\xEF\xBB\xBF";
+    bool first = true;
+    for (auto n = xml.first_child(); n; n = n.next_sibling()) {
+        if (!first) out << '\n';
+        n.print(out, "", pugi::format_raw, pugi::encoding_utf8);
+        first = false;
+    }
+    if (!original.empty() && original.back() == '\n') out << '\n';
+    return out.str();
+}
+
+}  // namespace
+
+void check_merge(const std::string& existing_path, const std::vector<std::string>& tier_ids, const MergeOptions& options) {
+    const auto ex = open_existing(existing_path);
+    judge_clashes(*ex, tier_ids, options);
+}
+
+MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added, const std::string& out_path,
+                      const MergeOptions& options) {
+    const auto ex_owner = open_existing(existing_path);
+    Existing& ex = *ex_owner;
+    const std::string& original = ex.xml->text;
+    pugi::xml_document& xml = ex.xml->doc;
+    pugi::xml_node root = ex.root, header = ex.header, time_order = ex.time_order;
+
+    // ---- what we add, from the writer (which refuses what would not pass check_eaf)
+    const std::string ours_text = eaf_detail::eaf_document_xml(added, out_path);
+    pugi::xml_document ours;
+    if (!ours.load_buffer(ours_text.data(), ours_text.size(), kOursParse, pugi::encoding_utf8))
+        throw Error(ErrorCode::internal, "merge_eaf: the writer's output does not parse");
+    pugi::xml_node oroot = ours.document_element();
+
+    // ---- clashes: the same judgement as check_merge, on the tier IDs as written
+    {
+        std::vector<std::string> ids;
+        for (auto t : oroot.children("TIER")) ids.push_back(t.attribute("TIER_ID").value());
+        judge_clashes(ex, ids, options);
+    }
+    MergeResult result;
+    const auto& replaced_by_id = ex.replaced_by_id;
+
+    // The indentation unit of the existing file: its first child element's lead.
+    Layout layout;
+    if (const auto first = first_element(root)) {
+        const std::string lead = lead_of(first);
+        if (lead.size() > 1) layout.unit = lead.substr(1);
     }
 
     // ---- linguistic types and vocabularies that only the replaced tiers used may go
     std::map<std::string, pugi::xml_node> types, vocabularies;
-    for (auto lt : root.children("LINGUISTIC_TYPE")) types[lt.attribute("LINGUISTIC_TYPE_ID").value()] = lt;
-    for (auto cv : root.children("CONTROLLED_VOCABULARY")) vocabularies[cv.attribute("CV_ID").value()] = cv;
+    for (auto lt : root.children("LINGUISTIC_TYPE")) types.emplace(lt.attribute("LINGUISTIC_TYPE_ID").value(), lt);
+    for (auto cv : root.children("CONTROLLED_VOCABULARY")) vocabularies.emplace(cv.attribute("CV_ID").value(), cv);
     std::set<std::string> orphan_types, orphan_vocabularies;
     {
         std::set<std::string> used_by_kept, used_by_replaced;
-        for (const auto& [id, t] : tiers)
+        for (const auto& [id, t] : ex.tiers)
             (replaced_by_id.count(id) ? used_by_replaced : used_by_kept).insert(t.attribute("LINGUISTIC_TYPE_REF").value());
         for (const auto& lt : used_by_replaced)
             if (!used_by_kept.count(lt) && types.count(lt)) orphan_types.insert(lt);
@@ -244,36 +501,15 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
             if (!cv.empty() && !cv_kept.count(cv) && vocabularies.count(cv)) orphan_vocabularies.insert(cv);
     }
 
-    // ---- IDs: every xsd:ID of the document shares one space; keep clear of all of them
-    std::set<std::string> taken;
-    long long max_slot = 0, max_annotation = 0;
-    {
-        std::vector<pugi::xml_node> stack{root};
-        while (!stack.empty()) {
-            const auto n = stack.back();
-            stack.pop_back();
-            for (const auto& a : n.attributes()) {
-                const std::string name = a.name();
-                if ((name.size() > 3 && name.compare(name.size() - 3, 3, "_ID") == 0) || name == "LANGUAGE_CODE" || name == "STEREOTYPE")
-                    taken.insert(a.value());
-                if (name == "TIME_SLOT_ID")
-                    if (const auto k = numbered(a.value(), "ts")) max_slot = std::max(max_slot, *k);
-                if (name == "ANNOTATION_ID")
-                    if (const auto k = numbered(a.value(), "a")) max_annotation = std::max(max_annotation, *k);
-            }
-            for (auto c = n.first_child(); c; c = c.next_sibling())
-                if (c.type() == pugi::node_element) stack.push_back(c);
-        }
-    }
-    pugi::xml_node last_used = property("lastUsedAnnotationId");
-    if (last_used) {
-        const long long v = std::atoll(last_used.text().get());
-        if (v > max_annotation) max_annotation = v;
-    }
-    auto fresh = [&](const char* prefix, long long& counter) {
+    // ---- IDs
+    std::set<std::string>& taken = ex.taken;
+    long long max_slot = ex.max_slot, max_annotation = ex.max_annotation;
+    auto fresh = [&](const char* prefix, long long& counter, long long limit, const char* what) {
         std::string id;
-        do id = prefix + std::to_string(++counter);
-        while (taken.count(id));
+        do {
+            if (counter >= limit) throw no_id_left(existing_path, what, limit, prefix);
+            id = prefix + std::to_string(++counter);
+        } while (taken.count(id));
         taken.insert(id);
         return id;
     };
@@ -292,7 +528,7 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                 cv_reused.insert(id);
                 orphan_vocabularies.erase(id);
             } else if (!orphan_vocabularies.count(id)) {
-                for (int k = 2; vocabularies.count(name) || our_cv_ids.count(name); ++k) name = id + "-" + std::to_string(k);
+                for (long long k = 2; vocabularies.count(name) || our_cv_ids.count(name); ++k) name = id + "-" + std::to_string(k);
             }
         }
         cv_rename[id] = name;
@@ -320,7 +556,7 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                 lt_reused.insert(id);
                 orphan_types.erase(id);
             } else if (!orphan_types.count(id)) {
-                for (int k = 2; types.count(name) || our_lt_ids.count(name); ++k) name = id + "-" + std::to_string(k);
+                for (long long k = 2; types.count(name) || our_lt_ids.count(name); ++k) name = id + "-" + std::to_string(k);
             }
         }
         lt_rename[id] = name;
@@ -330,18 +566,20 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
     for (auto lt : oroot.children("LINGUISTIC_TYPE"))
         lt.attribute("LINGUISTIC_TYPE_ID") = lt_rename[lt.attribute("LINGUISTIC_TYPE_ID").value()].c_str();
 
-    // Time slots and annotations: continue the numbering.
+    // Time slots and annotations: continue the numbering (this is the last step that can refuse).
     std::map<std::string, std::string> slot_rename;
     for (auto ts : oroot.child("TIME_ORDER").children("TIME_SLOT")) {
-        const std::string id = fresh("ts", max_slot);
+        const std::string id = fresh("ts", max_slot, kMaxSlotNumber, "time slot");
         slot_rename[ts.attribute("TIME_SLOT_ID").value()] = id;
         ts.attribute("TIME_SLOT_ID") = id.c_str();
     }
+    std::set<std::string> our_types_used;
     for (auto t : oroot.children("TIER")) {
         t.attribute("LINGUISTIC_TYPE_REF") = lt_rename[t.attribute("LINGUISTIC_TYPE_REF").value()].c_str();
+        our_types_used.insert(t.attribute("LINGUISTIC_TYPE_REF").value());
         for (auto ann : t.children("ANNOTATION")) {
             for (auto a : ann.children("ALIGNABLE_ANNOTATION")) {
-                a.attribute("ANNOTATION_ID") = fresh("a", max_annotation).c_str();
+                a.attribute("ANNOTATION_ID") = fresh("a", max_annotation, kMaxAnnotationNumber, "annotation").c_str();
                 a.attribute("TIME_SLOT_REF1") = slot_rename[a.attribute("TIME_SLOT_REF1").value()].c_str();
                 a.attribute("TIME_SLOT_REF2") = slot_rename[a.attribute("TIME_SLOT_REF2").value()].c_str();
                 ++result.annotations_added;
@@ -356,17 +594,18 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
         const std::string id = t.attribute("TIER_ID").value();
         const auto old = replaced_by_id.find(id);
         if (old != replaced_by_id.end()) {
-            root.insert_copy_before(t, old->second);
+            const pugi::xml_node n = root.insert_copy_before(t, old->second);  // takes the old one's line
+            layout.indent_inside(n, lead_of(n));
             for (auto ann : old->second.children("ANNOTATION"))
                 for (auto a : ann.children("ALIGNABLE_ANNOTATION")) {
                     freed_slots.insert(a.attribute("TIME_SLOT_REF1").value());
                     freed_slots.insert(a.attribute("TIME_SLOT_REF2").value());
                 }
             root.remove_child(old->second);
-            if (auto digest = property(eaf_detail::tier_digest_property(id))) header.remove_child(digest);
+            if (auto digest = ex.property(eaf_detail::tier_digest_property(id))) Layout::remove(digest);
             result.replaced_tiers.push_back(id);
         } else {
-            insert_in_order(root, t, root_rank);
+            layout.insert_in_order(root, t, root_rank);
             result.added_tiers.push_back(id);
         }
     }
@@ -381,24 +620,28 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
         for (auto ts = time_order.child("TIME_SLOT"); ts;) {
             const auto next = ts.next_sibling("TIME_SLOT");
             const std::string id = ts.attribute("TIME_SLOT_ID").value();
-            if (freed_slots.count(id) && !still_used.count(id)) time_order.remove_child(ts);
+            if (freed_slots.count(id) && !still_used.count(id)) Layout::remove(ts);
             ts = next;
         }
     }
-    for (const auto& id : orphan_types) root.remove_child(types[id]);
-    for (const auto& id : orphan_vocabularies) root.remove_child(vocabularies[id]);
+    for (const auto& id : orphan_types) Layout::remove(types[id]);
+    for (const auto& id : orphan_vocabularies) Layout::remove(vocabularies[id]);
 
     // Time slots in time order: each before the first existing slot with a later time.
     {
         std::vector<pugi::xml_node> existing;
         for (auto ts : time_order.children("TIME_SLOT")) existing.push_back(ts);
         std::size_t p = 0;
+        pugi::xml_node last = last_element(time_order);
         for (auto ts : oroot.child("TIME_ORDER").children("TIME_SLOT")) {
             const long long t = ts.attribute("TIME_VALUE").as_llong();
-            while (p < existing.size() && !(existing[p].attribute("TIME_VALUE") && existing[p].attribute("TIME_VALUE").as_llong() > t)) ++p;
-            if (p < existing.size()) time_order.insert_copy_before(ts, existing[p]);
-            else if (!existing.empty()) time_order.insert_copy_after(ts, time_order.last_child());
-            else time_order.append_copy(ts);
+            while (p < existing.size()) {
+                const auto v = eaf_detail::parse_integer(existing[p].attribute("TIME_VALUE").value());
+                if (v && *v > t) break;
+                ++p;
+            }
+            if (p < existing.size()) layout.insert_before(time_order, ts, existing[p]);
+            else last = last ? layout.insert_after(time_order, ts, last) : layout.insert_first(time_order, ts);
         }
     }
 
@@ -406,25 +649,24 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
         const std::string id = lt.attribute("LINGUISTIC_TYPE_ID").value();
         if (lt_reused.count(id)) continue;
         // Only the types our tiers use (the writer always lays out the free-text type).
-        bool used = false;
-        for (auto t : oroot.children("TIER")) used = used || id == t.attribute("LINGUISTIC_TYPE_REF").value();
-        if (used) insert_in_order(root, lt, root_rank);
+        if (our_types_used.count(id)) layout.insert_in_order(root, lt, root_rank);
     }
     bool adds_vocabulary = false;
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
         if (cv_reused.count(cv.attribute("CV_ID").value())) continue;
-        insert_in_order(root, cv, root_rank);
+        layout.insert_in_order(root, cv, root_rank);
         adds_vocabulary = true;
     }
     if (adds_vocabulary) {
+        std::set<std::string> languages;
+        for (auto l : root.children("LANGUAGE")) languages.insert(l.attribute("LANG_ID").value());
         for (auto lang : oroot.children("LANGUAGE")) {
-            bool present = false;
-            for (auto l : root.children("LANGUAGE")) present = present || std::strcmp(l.attribute("LANG_ID").value(), lang.attribute("LANG_ID").value()) == 0;
-            if (!present && !taken.count(lang.attribute("LANG_ID").value())) insert_in_order(root, lang, root_rank);
+            const std::string id = lang.attribute("LANG_ID").value();
+            if (!languages.count(id) && !taken.count(id)) layout.insert_in_order(root, lang, root_rank);
         }
     }
 
-    // Header: media and links only when new; our digests; lastUsedAnnotationId.
+    // Header: media and links only when new; our properties; lastUsedAnnotationId.
     if (auto md = oroot.child("HEADER").child("MEDIA_DESCRIPTOR")) {
         const std::string ours_path = fs::absolute(added.media_path).lexically_normal().string();
         bool known = false;
@@ -433,36 +675,49 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                                                               e.attribute("RELATIVE_MEDIA_URL").value(), existing_path),
                                        ours_path);
         if (!known) {
-            insert_in_order(header, md, header_rank);
+            layout.insert_in_order(header, md, header_rank);
             result.media_added = true;
         }
     }
     {
+        std::vector<std::string> known_links;
+        for (auto e : header.children("LINKED_FILE_DESCRIPTOR"))
+            known_links.push_back(eaf_detail::local_path(e.attribute("LINK_URL").value(), e.attribute("RELATIVE_LINK_URL").value(),
+                                                         existing_path));
         std::size_t k = 0;
         for (auto lf : oroot.child("HEADER").children("LINKED_FILE_DESCRIPTOR")) {
             const std::string ours_path = fs::absolute(added.linked_files.at(k++).path).lexically_normal().string();
-            bool known = false;
-            for (auto e : header.children("LINKED_FILE_DESCRIPTOR"))
-                known = known || same_file(eaf_detail::local_path(e.attribute("LINK_URL").value(),
-                                                                  e.attribute("RELATIVE_LINK_URL").value(), existing_path),
-                                           ours_path);
-            if (!known) insert_in_order(header, lf, header_rank);
+            const bool known = std::any_of(known_links.begin(), known_links.end(),
+                                           [&](const std::string& p) { return same_file(p, ours_path); });
+            if (!known) layout.insert_in_order(header, lf, header_rank);
         }
     }
+    // Our PROPERTYs: the digests of our tiers; the document's own properties where the file has
+    // no PROPERTY of that name. A "slface:" property the file has takes our value when tiers of
+    // ours are replaced (it described the run that wrote them); any other stays as it is.
     for (auto p : oroot.child("HEADER").children("PROPERTY")) {
         const std::string name = p.attribute("NAME").value();
-        if (name.rfind("slface:tier-digest:", 0) == 0) insert_in_order(header, p, header_rank);
+        if (name == "URN" || name == "lastUsedAnnotationId") continue;
+        if (name.rfind("slface:tier-digest:", 0) == 0) {
+            layout.insert_in_order(header, p, header_rank);
+            continue;
+        }
+        const pugi::xml_node theirs = ex.property(name);
+        if (!theirs) layout.insert_in_order(header, p, header_rank);
+        else if (!replaced_by_id.empty() && name.rfind("slface:", 0) == 0 && std::strcmp(theirs.text().get(), p.text().get()) != 0)
+            theirs.text().set(p.text().get());
     }
+    pugi::xml_node last_used = ex.last_used;
     if (result.annotations_added > 0 || !last_used) {
         const std::string value = std::to_string(max_annotation);
         if (last_used) {
-            if (std::atoll(last_used.text().get()) != max_annotation) last_used.text().set(value.c_str());
+            if (ex.last_used_value != max_annotation) last_used.text().set(value.c_str());
         } else {
             pugi::xml_document tmp;
             auto p = tmp.append_child("PROPERTY");
             p.append_attribute("NAME") = "lastUsedAnnotationId";
             p.text().set(value.c_str());
-            insert_in_order(header, p, header_rank);
+            layout.insert_in_order(header, p, header_rank);
         }
     }
 
@@ -479,9 +734,7 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                 if (c.type() == pugi::node_element) stack.push_back(c);
         }
     }
-    std::ostringstream out;
-    xml.save(out, "    ", pugi::format_indent | (has_declaration ? 0u : pugi::format_no_declaration), pugi::encoding_utf8);
-    const std::string merged = eaf_detail::elan_empty_tags(out.str());
+    const std::string merged = save_raw(xml, original);
 
     // ---- write: in place with a backup, else as a new file
     std::error_code ec;

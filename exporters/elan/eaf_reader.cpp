@@ -13,7 +13,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -33,21 +32,6 @@ inline namespace v1 {
 
 namespace {
 
-// Byte offset -> line number, for messages.
-struct Lines {
-    std::vector<std::size_t> newlines;
-    explicit Lines(const std::string& text) {
-        for (std::size_t i = 0; i < text.size(); ++i)
-            if (text[i] == '\n') newlines.push_back(i);
-    }
-    std::size_t at(std::ptrdiff_t offset) const {
-        if (offset < 0) return 0;
-        return static_cast<std::size_t>(std::upper_bound(newlines.begin(), newlines.end(), static_cast<std::size_t>(offset)) -
-                                        newlines.begin()) + 1;
-    }
-};
-
-
 std::string trimmed(const std::string& s) {
     const auto b = s.find_first_not_of(" \t\r\n");
     if (b == std::string::npos) return {};
@@ -60,25 +44,17 @@ std::string lower(std::string s) {
     return s;
 }
 
-struct Reader {
-    std::string path;
-    Lines lines;
-
-    [[noreturn]] void fail(const pugi::xml_node& where, const std::string& what) const {
-        const std::size_t line = where ? lines.at(where.offset_debug()) : 0;
-        throw Error(ErrorCode::decode, path + (line ? ":" + std::to_string(line) : std::string()) + ": " + what);
-    }
-};
-
 struct RawAnnotation {
     pugi::xml_node node;
     std::size_t tier = 0;
     bool alignable = false;
+    std::string id;
     std::string ref1, ref2;             // alignable
     std::string parent, previous;       // reference
     std::optional<double> start, end;   // resolved
     bool interpolated = false;
     bool resolving = false;
+    std::size_t sibling_index = 0, sibling_count = 1;  // place among a subdivided parent's children
 };
 
 }  // namespace
@@ -103,23 +79,12 @@ const ControlledVocabulary* EafContents::vocabulary(const std::string& id) const
 }
 
 EafContents read_eaf(const std::string& eaf_path) {
-    std::ifstream in(eaf_path, std::ios::binary);
-    if (!in) throw Error(ErrorCode::io, eaf_path + ": cannot read: " + std::strerror(errno));
-    std::ostringstream buffer;
-    buffer << in.rdbuf();
-    if (in.bad()) throw Error(ErrorCode::io, eaf_path + ": cannot read: " + std::strerror(errno));
-    const std::string content = buffer.str();
-    Reader r{eaf_path, Lines(content)};
-
-    pugi::xml_document xml;
-    const auto parsed = xml.load_buffer(content.data(), content.size(), pugi::parse_default | pugi::parse_ws_pcdata_single,
-                                        pugi::encoding_auto);
-    if (!parsed)
-        throw Error(ErrorCode::decode, eaf_path + ":" + std::to_string(r.lines.at(parsed.offset)) +
-                                           ": not well-formed XML: " + parsed.description());
+    const auto loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default | pugi::parse_ws_pcdata_single);
+    const eaf_detail::EafXml& r = *loaded;
+    const pugi::xml_document& xml = r.doc;
     const auto root = xml.document_element();
     if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0)
-        r.fail(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
+        throw r.error(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
 
     EafContents out;
     out.path = eaf_path;
@@ -179,7 +144,7 @@ EafContents read_eaf(const std::string& eaf_path) {
         if (const auto a = ts.attribute("TIME_VALUE")) {
             v = eaf_detail::parse_integer(a.value());
             if (!v || *v < 0)
-                r.fail(ts, std::string("time slot ") + ts.attribute("TIME_SLOT_ID").value() + ": TIME_VALUE \"" + a.value() +
+                throw r.error(ts, std::string("time slot ") + ts.attribute("TIME_SLOT_ID").value() + ": TIME_VALUE \"" + a.value() +
                                "\" is not a time in ms");
         }
         slots[ts.attribute("TIME_SLOT_ID").value()] = v;
@@ -198,11 +163,11 @@ EafContents read_eaf(const std::string& eaf_path) {
         t.annotator = tier.attribute("ANNOTATOR").value();
         t.participant = tier.attribute("PARTICIPANT").value();
         const auto type = types.find(t.linguistic_type);
-        if (type == types.end()) r.fail(tier, "tier \"" + t.id + "\": unknown linguistic type \"" + t.linguistic_type + "\"");
+        if (type == types.end()) throw r.error(tier, "tier \"" + t.id + "\": unknown linguistic type \"" + t.linguistic_type + "\"");
         t.time_alignable = type->second.time_alignable;
         t.constraint = type->second.constraint;
         t.vocabulary_id = type->second.vocabulary;
-        if (!tier_index.emplace(t.id, out.tiers.size()).second) r.fail(tier, "duplicate tier \"" + t.id + "\"");
+        if (!tier_index.emplace(t.id, out.tiers.size()).second) throw r.error(tier, "duplicate tier \"" + t.id + "\"");
         tier_annotations.emplace_back();
         for (const auto& ann : tier.children("ANNOTATION")) {
             for (const auto& a : ann.children()) {
@@ -212,6 +177,7 @@ EafContents read_eaf(const std::string& eaf_path) {
                 ra.node = a;
                 ra.tier = out.tiers.size();
                 ra.alignable = alignable;
+                ra.id = a.attribute("ANNOTATION_ID").value();
                 ra.ref1 = a.attribute("TIME_SLOT_REF1").value();
                 ra.ref2 = a.attribute("TIME_SLOT_REF2").value();
                 ra.parent = a.attribute("ANNOTATION_REF").value();
@@ -221,7 +187,7 @@ EafContents read_eaf(const std::string& eaf_path) {
                 e.value = a.child("ANNOTATION_VALUE").text().get();
                 e.parent_id = ra.parent;
                 e.cve_ref = a.attribute("CVE_REF").value();
-                if (!by_id.emplace(e.id, raw.size()).second) r.fail(a, "duplicate annotation ID \"" + e.id + "\"");
+                if (!by_id.emplace(e.id, raw.size()).second) throw r.error(a, "duplicate annotation ID \"" + e.id + "\"");
                 tier_annotations.back().push_back(raw.size());
                 raw.push_back(ra);
                 t.annotations.push_back(e);
@@ -229,13 +195,28 @@ EafContents read_eaf(const std::string& eaf_path) {
         }
         out.tiers.push_back(std::move(t));
     }
-    for (const auto& t : out.tiers) {
-        std::set<std::string> seen{t.id};
-        for (std::string p = t.parent_id; !p.empty();) {
-            const auto it = tier_index.find(p);
-            if (it == tier_index.end()) throw Error(ErrorCode::decode, eaf_path + ": tier \"" + t.id + "\": unknown parent tier \"" + p + "\"");
-            if (!seen.insert(p).second) throw Error(ErrorCode::decode, eaf_path + ": tier \"" + t.id + "\": its parent tiers form a cycle");
-            p = out.tiers[it->second].parent_id;
+    // Parent tiers: every one exists, no chain loops. Each tier is settled once (memoised), so
+    // a chain of n tiers costs n steps in all, not n^2.
+    {
+        enum : char { unvisited, on_path, settled };
+        std::vector<char> state(out.tiers.size(), unvisited);
+        std::vector<std::size_t> path;
+        for (std::size_t start = 0; start < out.tiers.size(); ++start) {
+            path.clear();
+            std::size_t t = start;
+            while (state[t] == unvisited) {
+                state[t] = on_path;
+                path.push_back(t);
+                const std::string& p = out.tiers[t].parent_id;
+                if (p.empty()) break;
+                const auto it = tier_index.find(p);
+                if (it == tier_index.end())
+                    throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": unknown parent tier \"" + p + "\"");
+                t = it->second;
+                if (state[t] == on_path)
+                    throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": its parent tiers form a cycle");
+            }
+            for (std::size_t k : path) state[k] = settled;
         }
     }
 
@@ -254,19 +235,29 @@ EafContents read_eaf(const std::string& eaf_path) {
                 const auto s = slots.find(chain[k]);
                 const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
                 if (s == slots.end())
-                    r.fail(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                    throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
                                                 ": unresolved time slot \"" + chain[k] + "\"");
                 if (s->second) times[k] = static_cast<double>(*s->second);
             }
+            // Unaligned slots between the nearest aligned ones, found in two passes (linear in
+            // the chain, however long its unaligned runs).
             std::vector<bool> guessed(chain.size(), false);
+            const std::size_t none = chain.size();
+            std::vector<std::size_t> before(chain.size(), none), after(chain.size(), none);
+            for (std::size_t k = 0, last = none; k < chain.size(); ++k) {
+                if (times[k]) last = k;
+                before[k] = last;
+            }
+            for (std::size_t k = chain.size(), next = none; k-- > 0;) {
+                if (times[k]) next = k;
+                after[k] = next;
+            }
             for (std::size_t k = 0; k < chain.size(); ++k) {
                 if (times[k]) continue;
-                std::size_t a = k, b = k;
-                while (a > 0 && !times[a]) --a;
-                while (b + 1 < chain.size() && !times[b]) ++b;
-                if (!times[a] || !times[b]) {
+                const std::size_t a = before[k], b = after[k];
+                if (a == none || b == none) {
                     const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
-                    r.fail(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                    throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
                                                 ": time slot \"" + chain[k] + "\" has no time and no aligned slot on both sides");
                 }
                 times[k] = *times[a] + (*times[b] - *times[a]) * static_cast<double>(k - a) / static_cast<double>(b - a);
@@ -282,7 +273,7 @@ EafContents read_eaf(const std::string& eaf_path) {
     }
 
     // ---- reference annotations: the parent's interval, subdivided where the type says so
-    std::map<std::pair<std::size_t, std::string>, std::vector<std::size_t>> children;  // (tier, parent) -> ordered
+    std::vector<bool> placed(raw.size(), false);  // each annotation has one parent: no reset needed
     for (std::size_t t = 0; t < out.tiers.size(); ++t) {
         if (out.tiers[t].constraint != "Symbolic_Subdivision") continue;
         std::map<std::string, std::vector<std::size_t>> by_parent;
@@ -293,43 +284,53 @@ EafContents read_eaf(const std::string& eaf_path) {
             std::map<std::string, std::size_t> next_of;
             for (std::size_t k : list) next_of[raw[k].previous] = k;
             std::vector<std::size_t> ordered;
-            std::set<std::size_t> placed;
-            for (auto it = next_of.find(""); it != next_of.end() && placed.insert(it->second).second;
-                 it = next_of.find(raw[it->second].node.attribute("ANNOTATION_ID").value()))
+            for (auto it = next_of.find(""); it != next_of.end() && !placed[it->second]; it = next_of.find(raw[it->second].id)) {
+                placed[it->second] = true;
                 ordered.push_back(it->second);
+            }
             for (std::size_t k : list)
-                if (!placed.count(k)) ordered.push_back(k);
-            children[{t, parent}] = ordered;
+                if (!placed[k]) ordered.push_back(k);
+            for (std::size_t pos = 0; pos < ordered.size(); ++pos) {
+                raw[ordered[pos]].sibling_index = pos;
+                raw[ordered[pos]].sibling_count = ordered.size();
+            }
         }
     }
-    std::function<void(std::size_t)> resolve = [&](std::size_t k) {
-        RawAnnotation& a = raw[k];
-        if (a.start) return;
-        if (a.alignable) return;  // resolved above
-        if (a.resolving) r.fail(a.node, "annotation references form a cycle");
-        a.resolving = true;
-        const auto p = by_id.find(a.parent);
-        if (p == by_id.end())
-            r.fail(a.node, std::string("annotation ") + a.node.attribute("ANNOTATION_ID").value() + ": parent annotation \"" +
-                               a.parent + "\" does not exist");
-        resolve(p->second);
-        double start = *raw[p->second].start, end = *raw[p->second].end;
-        bool interpolated = raw[p->second].interpolated;
-        const auto c = children.find({a.tier, a.parent});
-        if (c != children.end() && c->second.size() > 1) {
-            const auto& list = c->second;
-            const auto pos = static_cast<double>(std::find(list.begin(), list.end(), k) - list.begin());
-            const double step = (end - start) / static_cast<double>(list.size());
-            end = start + step * (pos + 1);
-            start = start + step * pos;
-            interpolated = true;
+    // Each reference annotation takes its parent's interval: walk up the parents (iteratively)
+    // to the first resolved one, then resolve the walked chain top-down. Every annotation is
+    // resolved once, so the work is linear however deep the chains of references go.
+    std::vector<std::size_t> chain;
+    for (std::size_t k0 = 0; k0 < raw.size(); ++k0) {
+        chain.clear();
+        for (std::size_t k = k0; !raw[k].start;) {
+            RawAnnotation& a = raw[k];
+            if (a.resolving) throw r.error(a.node, "annotation references form a cycle");
+            a.resolving = true;
+            chain.push_back(k);
+            const auto p = by_id.find(a.parent);
+            if (p == by_id.end())
+                throw r.error(a.node, std::string("annotation ") + a.node.attribute("ANNOTATION_ID").value() + ": parent annotation \"" +
+                                          a.parent + "\" does not exist");
+            k = p->second;
         }
-        a.start = start;
-        a.end = end;
-        a.interpolated = interpolated;
-        a.resolving = false;
-    };
-    for (std::size_t k = 0; k < raw.size(); ++k) resolve(k);
+        for (std::size_t c = chain.size(); c-- > 0;) {
+            RawAnnotation& a = raw[chain[c]];
+            const RawAnnotation& parent = raw[by_id.find(a.parent)->second];
+            double start = *parent.start, end = *parent.end;
+            bool interpolated = parent.interpolated;
+            if (a.sibling_count > 1) {
+                const auto pos = static_cast<double>(a.sibling_index);
+                const double step = (end - start) / static_cast<double>(a.sibling_count);
+                end = start + step * (pos + 1);
+                start = start + step * pos;
+                interpolated = true;
+            }
+            a.start = start;
+            a.end = end;
+            a.interpolated = interpolated;
+            a.resolving = false;
+        }
+    }
 
     for (std::size_t t = 0; t < out.tiers.size(); ++t) {
         for (std::size_t i = 0; i < tier_annotations[t].size(); ++i) {

@@ -199,6 +199,11 @@ struct SLFACE_API EafContents {
 /// ANNOTATION_DOCUMENT, or not resolvable: an annotation whose time slot or parent annotation
 /// does not exist, an unaligned slot with no aligned neighbour to place it, a tier whose
 /// linguistic type does not exist, a parent chain that loops.
+/// Bounded work for any input: a file larger than 512 MiB ("<path>: ... larger than the 512 MiB
+/// an EAF file may have") or with elements nested more than 256 deep ("<path>:<line>: elements
+/// nested deeper than 256") is refused with Error(decode) (the same limits as merge_eaf,
+/// check_merge and check_eaf); beyond that, time is linear in the file's size (n log n through
+/// the ID maps), whatever the chains of parent tiers, reference annotations or subdivisions.
 SLFACE_API EafContents read_eaf(const std::string& eaf_path);
 
 // ---------------------------------------------------------------------------------------------
@@ -280,15 +285,24 @@ struct MergeResult {
 /// and media) to the .eaf at `existing_path` and writes the result to `out_path`, atomically.
 ///
 /// Ensures: every element, attribute, text and comment of the existing file is kept as it was, in
-/// its order, except the text of PROPERTY lastUsedAnnotationId (raised past the new annotations)
-/// and, with replace_ours, the replaced tiers with what only they used (their time slots,
-/// digest properties, and linguistic types and vocabularies no other tier uses). New nodes go
-/// where the schema's order puts them (time slots in time order among the existing ones). New
-/// IDs never clash: time slots continue "ts<N>" and annotations "a<N>" past the highest in use
-/// (and past lastUsedAnnotationId); a vocabulary or linguistic type whose ID exists is reused
-/// when it is identical and renamed ("<id>-2", ...) when it is not. The LANGUAGE "eng" our
-/// vocabularies use is added when missing. Our MEDIA_DESCRIPTOR is added only when no existing
-/// one names the same file, linked files likewise.
+/// its order, with the white space between elements as it was (only line ends become "\n", as
+/// XML reads them), except the text of PROPERTY lastUsedAnnotationId (raised past the new
+/// annotations), the "slface:" PROPERTYs described below, and, with replace_ours, the replaced
+/// tiers with what only they used (their time slots, digest properties, and linguistic types and
+/// vocabularies no other tier uses). The output is the input plus what is added: its size is
+/// linear in theirs and ours. New nodes go where the schema's order puts them (time slots in
+/// time order among the existing ones), indented like their neighbours. New IDs never clash:
+/// time slots continue "ts<N>" and annotations "a<N>" past the highest in use (and past
+/// lastUsedAnnotationId when ELAN can read it: an int, as ELAN parses it; otherwise ELAN, and
+/// so the merge, ignore it and it is set to the highest annotation ID); annotation numbers stay
+/// within ELAN's int (at most a2147483647); a vocabulary or linguistic type whose ID exists is
+/// reused when it is identical and renamed ("<id>-2", ...) when it is not. The LANGUAGE "eng"
+/// our vocabularies use is added when missing. Our MEDIA_DESCRIPTOR is added only when no
+/// existing one names the same file, linked files likewise.
+/// Header properties (EafDocument::properties): those the existing file has no PROPERTY of that
+/// NAME for are added after its PROPERTYs, in name order, before our tiers' digests. One it has
+/// is left as it is, except an "slface:" property (it describes the run that wrote our tiers)
+/// when tiers of ours are replaced: it takes the new run's value.
 ///
 /// A tier ID that already exists: with TierClash::refuse, Error(exists) naming it; with
 /// replace_ours, the tier is replaced when its ANNOTATOR is eaf_slface_annotator, its digest
@@ -298,10 +312,27 @@ struct MergeResult {
 /// When out_path is existing_path, the original bytes are first kept in "<file>.bak" (or the
 /// first free of "<file>.bak.1", ".bak.2", ...; an older backup is never replaced).
 /// Otherwise an existing out_path is replaced only with options.overwrite (else Error(exists)).
-/// Throws as read_eaf for an unreadable existing file (and Error(decode) for a non-UTF-8
-/// one), as write_eaf for an invalid `added`, Error(io) when it cannot write.
+/// Throws, in this order: what check_merge(existing_path, <the tier IDs of added>, options)
+/// throws for the existing file itself (as read_eaf for an unreadable or oversized file,
+/// Error(decode) for a non-UTF-8 one, one without HEADER or TIME_ORDER, or one with no annotation
+/// or time-slot ID left); as write_eaf for an invalid `added` (Error(invalid_argument)); the
+/// tier clashes as check_merge; Error(decode) when the IDs left are fewer than the annotations
+/// added; Error(io) when it cannot write.
 SLFACE_API MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added,
                                  const std::string& out_path, const MergeOptions& options = {});
+
+/// Every check merge_eaf makes before it writes, without writing anything: that the existing
+/// file is readable, within the limits of read_eaf (512 MiB, 256 levels), UTF-8, an
+/// ANNOTATION_DOCUMENT with HEADER and TIME_ORDER, with annotation and time-slot IDs left, and
+/// that tiers with these IDs (as they will be written: no control characters) can go in under
+/// options.on_clash (refuse: none exists; replace_ours: each existing one is ours, unedited, and
+/// no tier depends on it). Throws exactly the Error merge_eaf would throw for that file and a
+/// valid document with these tiers (the same code does both); returns when merge_eaf would get
+/// as far as writing. What it cannot know without the document: whether the document is valid,
+/// and whether more annotations are added than IDs are left. Run it before a long analysis
+/// whose result is to be merged. options.overwrite plays no part (the output is not looked at).
+SLFACE_API void check_merge(const std::string& existing_path, const std::vector<std::string>& tier_ids,
+                            const MergeOptions& options = {});
 
 }  // namespace v1
 }  // namespace slface
