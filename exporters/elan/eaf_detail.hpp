@@ -62,12 +62,17 @@ struct EafXml {
 
 /// Reads `path` (at most eaf_max_bytes, checked before reading and while reading) and parses it
 /// with pugixml `parse_flags` and `encoding`; then checks, without recursion, that no element is
-/// nested deeper than eaf_max_depth.
+/// nested deeper than eaf_max_depth. (read_eaf_bytes, then parse_eaf_xml.)
 /// Throws Error(io) "<path>: cannot read: <reason>" (missing, unreadable, a directory),
 /// Error(decode) "<path>: <size> bytes, larger than the 512 MiB an EAF file may have",
 /// "<path>:<line>: not well-formed XML: <reason>", "<path>:<line>: elements nested deeper than 256".
 std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_flags,
                                      pugi::xml_encoding encoding = pugi::encoding_auto);
+/// The first half of load_eaf_xml: path, text and newlines, not parsed yet (for checks of the
+/// bytes before parsing).
+std::unique_ptr<EafXml> read_eaf_bytes(const std::string& path);
+/// The second half: parses x.text into x.doc and checks the depth.
+void parse_eaf_xml(EafXml& x, unsigned parse_flags, pugi::xml_encoding encoding);
 }  // namespace eaf_detail
 }  // namespace v1
 }  // namespace slface

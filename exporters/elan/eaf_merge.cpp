@@ -314,12 +314,17 @@ Error no_id_left(const std::string& path, const char* what, long long limit, con
 // UTF-8, an ANNOTATION_DOCUMENT with HEADER and TIME_ORDER, IDs left for new annotations.
 std::unique_ptr<Existing> open_existing(const std::string& path) {
     auto ex = std::make_unique<Existing>();
-    ex->xml = eaf_detail::load_eaf_xml(path, kExistingParse, pugi::encoding_auto);
-    const eaf_detail::EafXml& x = *ex->xml;
+    ex->xml = eaf_detail::read_eaf_bytes(path);
+    eaf_detail::EafXml& x = *ex->xml;
     const std::string& bytes = x.text;
     const bool utf16_bom = bytes.size() >= 2 && ((bytes[0] == '\xff' && bytes[1] == '\xfe') || (bytes[0] == '\xfe' && bytes[1] == '\xff'));
     if (utf16_bom || bytes.find('\0') < 4)
         throw Error(ErrorCode::decode, path + ": a UTF-16 or UTF-32 file; only UTF-8 EAF files (as ELAN writes them) can be merged into");
+    if (const std::size_t bad = invalid_utf8(bytes); bad != std::string::npos)
+        throw Error(ErrorCode::decode, path + ":" + std::to_string(x.line_of(static_cast<std::ptrdiff_t>(bad))) +
+                                           ": not UTF-8 (byte " + std::to_string(static_cast<unsigned char>(bytes[bad])) +
+                                           "); only UTF-8 EAF files (as ELAN writes them) can be merged into");
+    eaf_detail::parse_eaf_xml(x, kExistingParse, pugi::encoding_utf8);
     for (auto n = x.doc.first_child(); n; n = n.next_sibling()) {
         if (n.type() != pugi::node_declaration) continue;
         std::string enc = n.attribute("encoding").value();
@@ -328,10 +333,6 @@ std::unique_ptr<Existing> open_existing(const std::string& path) {
             throw x.error(n, "encoding \"" + std::string(n.attribute("encoding").value()) +
                                  "\"; only UTF-8 EAF files (as ELAN writes them) can be merged into");
     }
-    if (const std::size_t bad = invalid_utf8(bytes); bad != std::string::npos)
-        throw Error(ErrorCode::decode, path + ":" + std::to_string(x.line_of(static_cast<std::ptrdiff_t>(bad))) +
-                                           ": not UTF-8 (byte " + std::to_string(static_cast<unsigned char>(bytes[bad])) +
-                                           "); only UTF-8 EAF files (as ELAN writes them) can be merged into");
     ex->root = x.doc.document_element();
     if (!is(ex->root, "ANNOTATION_DOCUMENT"))
         throw x.error(ex->root, std::string("not an EAF file: the root element is \"") + ex->root.name() + "\", not ANNOTATION_DOCUMENT");

@@ -80,13 +80,24 @@ Error EafXml::error(const pugi::xml_node& where, const std::string& what) const 
     return Error(ErrorCode::decode, path + (line ? ":" + std::to_string(line) : std::string()) + ": " + what);
 }
 
-std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_flags, pugi::xml_encoding encoding) {
+std::unique_ptr<EafXml> read_eaf_bytes(const std::string& path) {
     auto out = std::make_unique<EafXml>();
     out->path = path;
     out->text = read_bounded(path);
     for (std::size_t i = 0; i < out->text.size(); ++i)
         if (out->text[i] == '\n') out->newlines.push_back(i);
+    return out;
+}
 
+std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_flags, pugi::xml_encoding encoding) {
+    auto out = read_eaf_bytes(path);
+    parse_eaf_xml(*out, parse_flags, encoding);
+    return out;
+}
+
+void parse_eaf_xml(EafXml& x, unsigned parse_flags, pugi::xml_encoding encoding) {
+    EafXml* const out = &x;
+    const std::string& path = x.path;
     const auto parsed = out->doc.load_buffer(out->text.data(), out->text.size(), parse_flags, encoding);
     if (!parsed)
         throw Error(ErrorCode::decode, path + ":" + std::to_string(out->line_of(parsed.offset)) +
@@ -114,7 +125,6 @@ std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_fla
         n = n.next_sibling();
         if (n.type() == pugi::node_element) ++depth;
     }
-    return out;
 }
 
 }  // namespace eaf_detail
