@@ -20,6 +20,8 @@ std::string percent_decode(const std::string& s);
 /// A whole decimal integer, or nullopt (empty, trailing text, out of range).
 std::optional<long long> parse_integer(const char* s);
 std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
+/// The file ELAN itself would open for these URLs (no %XX decoding), or "" when it finds none.
+std::string elan_local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path);
 struct DigestItem {
     long long start = 0, end = 0;
     std::string value;

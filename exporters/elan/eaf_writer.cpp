@@ -90,23 +90,6 @@ std::string uuid_v4() {
     return s;
 }
 
-// Percent-encodes everything but RFC 3986's unreserved characters and the path separator:
-// spaces and non-ASCII names survive the trip through ELAN's URL handling.
-std::string percent_encode(const std::string& path) {
-    static const char* hex = "0123456789ABCDEF";
-    std::string out;
-    for (unsigned char c : path) {
-        if (std::isalnum(c) || c == '-' || c == '.' || c == '_' || c == '~' || c == '/') {
-            out.push_back(static_cast<char>(c));
-        } else {
-            out.push_back('%');
-            out.push_back(hex[c >> 4]);
-            out.push_back(hex[c & 15]);
-        }
-    }
-    return out;
-}
-
 // ELAN's own mapping (MediaDescriptorUtility.mimeTypeForExtension): it knows MPEG-1/2, MPEG-4,
 // QuickTime and WAV by name and calls every other video "video/*". Its isVideoType() knows only
 // these four video types, so "video/webm" or "video/x-matroska" could make ELAN treat a video
@@ -144,21 +127,69 @@ struct Slot {
 
 namespace eaf_detail {
 
+namespace {
+
+// ELAN's FileUtility.pathToURLString: "file:///" + the path without its leading slashes (two
+// leading slashes, a network path, give "file://"). No percent-encoding: ELAN turns these URLs
+// back into files by cutting off "file:" (FileUtility.urlToAbsPath, MediaDescriptorUtility.
+// checkLinkStatus), so "my%20clip.mp4" would name a file that does not exist.
+std::string elan_file_url(std::string path) {
+    int slashes = 0;
+    while (!path.empty() && path.front() == '/') {
+        path.erase(0, 1);
+        ++slashes;
+    }
+    return (slashes == 2 ? "file://" : "file:///") + path;
+}
+
+// What XML 1.0 can carry in an attribute, as it is: valid UTF-8 without control characters.
+// A path with anything else cannot be written so that ELAN finds the file.
+void check_url_path(const std::string& path) {
+    for (std::size_t i = 0; i < path.size();) {
+        const auto c = static_cast<unsigned char>(path[i]);
+        if (c < 0x20 || c == 0x7f) invalid("the path \"" + path + "\" has a control character; ELAN cannot link such a file");
+        std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+        bool ok = n != 0 && i + n <= path.size() && !(n == 2 && c < 0xc2);
+        for (std::size_t k = 1; ok && k < n; ++k) ok = (static_cast<unsigned char>(path[i + k]) & 0xc0) == 0x80;
+        if (!ok) invalid("the path \"" + path + "\" is not valid UTF-8; an EAF file cannot name it");
+        i += n;
+    }
+}
+
+}  // namespace
+
 FileUrls file_urls(const std::string& file_path, const std::string& eaf_path) {
     // Lexical, not canonical: ELAN resolves the relative URL against the .eaf's path as the
     // user sees it, symlinks included, and the file need not exist yet.
     const fs::path media = fs::absolute(fs::path(file_path)).lexically_normal();
-    const fs::path base = fs::absolute(fs::path(eaf_path)).parent_path().lexically_normal();
-    FileUrls urls;
+    const fs::path eaf = fs::absolute(fs::path(eaf_path)).lexically_normal();
     std::string abs = media.generic_string();
-    if (abs.empty() || abs.front() != '/') abs.insert(abs.begin(), '/');  // C:/x -> /C:/x
-    urls.absolute = "file://" + percent_encode(abs);
-    const fs::path rel = media.lexically_relative(base);
-    if (!rel.empty()) {
-        std::string r = rel.generic_string();
-        if (r.rfind("../", 0) != 0 && r != "..") r = "./" + r;
-        urls.relative = percent_encode(r);
+    check_url_path(abs);
+    FileUrls urls;
+    urls.absolute = elan_file_url(abs);
+    // ELAN's FileUtility.getRelativePath(eaf URL, media URL), with which its StoreCommand sets
+    // RELATIVE_MEDIA_URL and RELATIVE_LINK_URL: "./" when the file is in the .eaf's folder or
+    // below, else one "../" per folder up; none at all when the two paths differ from their
+    // first component on (ELAN takes that for another drive).
+    std::vector<std::string> ref, res;
+    for (const auto& part : eaf) if (part != "/" && !part.empty()) ref.push_back(part.string());
+    for (const auto& part : media) if (part != "/" && !part.empty()) res.push_back(part.string());
+    if (!ref.empty() && !res.empty() && ref.front() != res.front()) return urls;
+    std::size_t i = 0;
+    while (i < ref.size() && i < res.size() && ref[i] == res[i]) ++i;
+    std::size_t rest = i;
+    std::string rel;
+    if (i + 1 == ref.size()) {
+        rel = "./";
+    } else if (i == ref.size()) {  // the file is the .eaf itself
+        rel = "./";
+        --rest;
+    } else {
+        for (; i + 1 < ref.size(); ++i) rel += "../";
     }
+    if (rest >= res.size()) return urls;  // the .eaf lies inside "file_path": not a file
+    for (std::size_t k = rest; k < res.size(); ++k) rel += (k > rest ? "/" : "") + res[k];
+    urls.relative = rel;
     return urls;
 }
 
@@ -185,23 +216,94 @@ std::string percent_decode(const std::string& s) {
     return out;
 }
 
-// The relative URL first (it survives moving a corpus folder) when its file exists, then the
-// absolute one's path whether or not it exists; "" for a non-file URL.
-std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path) {
+namespace {
+
+// The path part of a file URL as ELAN takes it (FileUtility.urlToAbsPath): what follows
+// "file:", leading slashes reduced to one (java.io.File does that). Empty for another scheme
+// ("http://", "rtsp://": not a local file). A value without a scheme is a path already.
+std::string url_path(const std::string& url) {
+    std::string p;
+    if (url.rfind("file:", 0) == 0) p = url.substr(5);
+    else if (url.find("://") != std::string::npos) return {};
+    else p = url;
+    if (p.size() > 1 && p[0] == '/')
+        while (p.size() > 1 && p[1] == '/') p.erase(0, 1);
+    return p;
+}
+
+// Whether `s` has a %XX escape and nothing that a percent-encoder would have escaped (a space,
+// a non-ASCII byte): then it was written encoded (by slface before 2026-12, or another tool)
+// and the decoded form is the file's name.
+bool looks_encoded(const std::string& s) {
+    bool escape = false;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        if (c == ' ' || c >= 0x80) return false;
+        if (c == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(s[i + 2])))
+            escape = true;
+    }
+    return escape;
+}
+
+}  // namespace
+
+// ELAN's way to the file (ElanFrame2.checkMedia, MediaDescriptorUtility.checkLinkStatus,
+// FileUtility.getAbsolutePath), step by step, the first that exists: the absolute URL's path;
+// a file of that name in the .eaf's folder; the relative URL ("file:/" in front removed)
+// resolved against the .eaf's folder; a file of that name in ../Media or ../media. ELAN never
+// decodes %XX; here each step also tries the decoded form, for URLs that older slface
+// versions and other tools percent-encoded. When nothing exists: the absolute URL's path
+// (decoded when it looks encoded). Two departures, where ELAN would use its own working
+// folder: a relative URL without "./" or "../", and a MEDIA_URL that is a relative path, are
+// taken from the .eaf's folder. "" for a URL of another scheme.
+namespace {
+
+std::string find_local(const std::string& url, const std::string& relative_url, const std::string& eaf_path, bool decode) {
+    const fs::path eaf_dir = fs::absolute(fs::path(eaf_path)).parent_path();
+    auto resolve = [&](std::string p) -> fs::path {
+        while (p.size() > 1 && p[0] == '/' && p[1] == '/') p.erase(0, 1);
+        const fs::path path(p);
+        return (path.is_absolute() ? path : eaf_dir / path).lexically_normal();
+    };
     std::error_code ec;
+    auto exists = [&](const fs::path& p) { return !p.empty() && fs::exists(p, ec); };
+    std::vector<fs::path> candidates;
+    auto add = [&](const std::string& p) {
+        if (p.empty()) return;
+        candidates.push_back(resolve(p));
+        const std::string decoded = decode ? percent_decode(p) : p;
+        if (decoded != p) candidates.push_back(resolve(decoded));
+    };
+
+    const std::string abs = url_path(url);
+    add(abs);
+    const std::string name = abs.empty() ? std::string() : fs::path(abs).filename().string();
+    if (!name.empty()) add((eaf_dir / name).string());
     if (!relative_url.empty() && relative_url.find("://") == std::string::npos) {
-        std::string r = percent_decode(relative_url);
-        if (r.rfind("file:", 0) == 0) r.erase(0, 5);
-        const fs::path p = (fs::absolute(eaf_path).parent_path() / r).lexically_normal();
-        if (fs::exists(p, ec)) return p.string();
+        std::string r = relative_url;
+        if (r.rfind("file:/", 0) == 0) r.erase(0, 6);
+        else if (r.rfind("file:", 0) == 0) r.erase(0, 5);
+        add(r);
     }
-    if (url.rfind("file:", 0) == 0) {
-        std::string abs = percent_decode(url.substr(5));
-        while (abs.size() > 1 && abs[0] == '/' && abs[1] == '/') abs.erase(0, 1);  // file:///x, file:/x
-        return fs::path(abs).lexically_normal().string();
+    if (!name.empty()) {
+        add((eaf_dir / ".." / "Media" / name).string());
+        add((eaf_dir / ".." / "media" / name).string());
     }
-    if (url.find("://") == std::string::npos && !url.empty()) return fs::path(url).lexically_normal().string();
-    return {};
+    for (const auto& c : candidates)
+        if (exists(c)) return c.string();
+    if (abs.empty() || !decode) return {};
+    return resolve(looks_encoded(abs) ? percent_decode(abs) : abs).string();
+}
+
+}  // namespace
+
+std::string local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path) {
+    return find_local(url, relative_url, eaf_path, true);
+}
+
+std::string elan_local_path(const std::string& url, const std::string& relative_url, const std::string& eaf_path) {
+    return find_local(url, relative_url, eaf_path, false);
 }
 
 // FNV-1a (64 bit) over "start,end,value\n" of each annotation: a fingerprint, not a security
@@ -576,9 +678,11 @@ void write_tsconf(const TimeSeries& series, const std::string& csv_path, const s
     root.append_attribute("version") = "1.0";
     auto source = root.append_child("tracksource");
     source.append_attribute("sample-type") = "Discontinuous Rate";
-    // ELAN's CSV reader strips "file:" and opens the rest as a path: no percent-encoding here.
-    std::string abs = fs::absolute(csv_path).lexically_normal().generic_string();
-    source.append_attribute("source-url") = xml_safe("file://" + abs).c_str();
+    // Exactly the LINK_URL that write_eaf gives the CSV (the same function makes both):
+    // ELAN's LinkedFileDescriptorUtil shows a track source only when its source-url equals
+    // one of the document's LINK_URLs, and its CSV reader opens the path after "file:".
+    const std::string source_url = eaf_detail::file_urls(csv_path, tsconf_path).absolute;
+    source.append_attribute("source-url") = source_url.c_str();
     source.append_attribute("time-column") = "0";
     if (time_origin_ms != 0) source.append_attribute("time-origin") = std::to_string(time_origin_ms).c_str();
     auto provider = source.append_child("property");

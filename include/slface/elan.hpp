@@ -45,7 +45,8 @@ struct EafTier {
 };
 
 /// A file linked to the document (ELAN's LINKED_FILE_DESCRIPTOR: a time-series CSV, its
-/// _tsconf.xml, ...). Written, like the media, as an absolute file:// URL and a relative one.
+/// _tsconf.xml, ...). Written, like the media, as an absolute file URL and a relative one,
+/// exactly as ELAN writes them (see EafDocument::media_path).
 struct LinkedFile {
     std::string path;
     std::string mime_type = {};  ///< empty: "text/xml" for .xml, "text/plain" for anything else
@@ -53,7 +54,13 @@ struct LinkedFile {
 };
 
 struct EafDocument {
-    std::string media_path;   ///< the video; written as an absolute file:// URL and a relative one
+    /// The video. Written as ELAN writes a file it links (FileUtility.pathToURLString and
+    /// getRelativePath): MEDIA_URL "file:///<absolute path>" and RELATIVE_MEDIA_URL "./<name>"
+    /// or "../<folder>/<name>" from the .eaf's folder (none when the two paths share no first
+    /// folder), both without percent-encoding: ELAN never decodes URLs, so spaces, '#', '%' and
+    /// accented letters stay as they are. A path that is not valid UTF-8 or has a control
+    /// character cannot be written: Error(invalid_argument).
+    std::string media_path;
     std::string mime_type;    ///< empty = guessed from the extension
     std::string author;
     std::vector<ControlledVocabulary> vocabularies;
@@ -84,11 +91,30 @@ SLFACE_API EafDocument head_pose_document(const Track& track, const HeadPoseTier
 /// when the file exists and !overwrite, Error(io) when it cannot write.
 SLFACE_API void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwrite = false);
 
-/// The project's own structural checks of an .eaf file: well-formed XML, unique annotation
-/// and time-slot IDs, every reference resolves, time values ascend and lie in the media,
-/// the annotations of a tier are ordered and do not overlap, lastUsedAnnotationId is right,
-/// every value of a tier with a vocabulary is in it. Empty when all pass; otherwise one line
-/// per problem.
+/// What check_eaf_report finds in an .eaf file, judged as ELAN judges it (from ELAN's source:
+/// its EAF parsers, ACM28TranscriptionStore, TimeOrderImpl, ElanFrame2.checkMedia).
+/// One line per problem, "line <n>: <what>" when it has a place in the file.
+struct EafCheckReport {
+    /// What ELAN refuses to open or opens and misreads: not well-formed XML, a reference that
+    /// does not resolve (time slot, parent annotation, linguistic type, parent tier), a
+    /// duplicate ID within one kind (slots, annotations, tiers, types, vocabularies), a parent
+    /// chain or PREVIOUS_ANNOTATION chain that loops, a non-integer or negative time, an
+    /// annotation that ends before it starts, an annotation that does not fit its tier's type.
+    std::vector<std::string> errors;
+    /// What ELAN opens as meant: time slots out of time order, no or a low
+    /// lastUsedAnnotationId, a value outside its vocabulary, overlapping annotations on a
+    /// tier, a 0 ms annotation, times past the end of the media, unknown language or locale
+    /// references, schema-only faults (an ID shared by two kinds, no CONSTRAINT element), a
+    /// percent-encoded file URL ELAN will not find, a _tsconf.xml source-url that is no LINK_URL.
+    std::vector<std::string> warnings;
+};
+
+/// Checks the .eaf at `eaf_path` (EAF 2.7 to 3.0) in time and memory linear in its size.
+/// A file that cannot be read gives one error "<path>: cannot read: <reason>". Never throws
+/// for a bad file.
+SLFACE_API EafCheckReport check_eaf_report(const std::string& eaf_path);
+
+/// check_eaf_report(eaf_path).errors: empty when ELAN opens the file as it is meant.
 SLFACE_API std::vector<std::string> check_eaf(const std::string& eaf_path);
 
 // ---------------------------------------------------------------------------------------------
@@ -130,7 +156,9 @@ SLFACE_API std::string tsconf_path_for(const std::string& eaf_path);
 /// Writes ELAN's time-series configuration (<timeseries version="1.0">, one <tracksource> with
 /// ELAN's CSV provider, time column 0, sample-type "Discontinuous Rate", and one <track> per
 /// column: its sample position (row 0, column index + 1), description, units, range, colour)
-/// for the CSV at `csv_path`, as written by write_time_series_csv. Atomic, as write_eaf.
+/// for the CSV at `csv_path`, as written by write_time_series_csv. Its source-url is the CSV's
+/// file URL exactly as write_eaf writes it in LINK_URL (ELAN shows the tracks only when the two
+/// are equal). Atomic, as write_eaf.
 /// Throws Error(invalid_argument) for an empty or unnamed column list, duplicate names, or a
 /// range with max <= min; Error(exists) / Error(io) as write_eaf.
 SLFACE_API void write_tsconf(const TimeSeries& series, const std::string& csv_path, const std::string& tsconf_path,
@@ -174,8 +202,12 @@ struct SLFACE_API EafReadTier {
 };
 
 /// A MEDIA_DESCRIPTOR or LINKED_FILE_DESCRIPTOR as read: the URLs as written, and `path`, the
-/// local file they name (the relative URL resolved against the .eaf's folder when that file
-/// exists, else the absolute URL's path; empty for a non-file URL).
+/// local file they name, found as ELAN finds it (ElanFrame2.checkMedia), the first that
+/// exists: the absolute URL's path; a file of that name in the .eaf's folder; the relative
+/// URL resolved against the .eaf's folder; a file of that name in ../Media or ../media. Each
+/// step also tries the %XX-decoded form (URLs written by older slface versions and other
+/// tools; ELAN itself does not decode). When none exists, the absolute URL's path (decoded
+/// when it has %XX escapes and no space or non-ASCII letter). Empty for a non-file URL.
 struct EafFileRef {
     std::string url, relative_url, mime_type, path;
     long long time_origin_ms = 0;
