@@ -1,6 +1,7 @@
 // The EAF writer, the checker and the CSV export: files written from hand-made tracks, checked
-// by check_eaf and (when ../shared is there) by the EAF 3.0 schema through xmllint; broken
-// files must be caught; existing files must survive.
+// by check_eaf and by the EAF 3.0 schema through xmllint (../shared's copy, else the project's
+// own in tests/data); broken files must be caught; existing files must survive. How check_eaf
+// compares with ELAN and pympi-ling, and the URLs with ELAN's, is in eaf_compat.test.cpp.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -46,14 +47,9 @@ std::string joined(const std::vector<std::string>& lines) {
     return s;
 }
 
-// Schema validation through xmllint, when the schema is beside the checkout.
+// Schema validation through xmllint.
 void require_schema_valid(const fs::path& file) {
-    const std::string shared = slface_test::shared_dir();
-    if (shared.empty()) {
-        WARN("../shared not found: " << file << " checked by check_eaf only, not by the EAF 3.0 schema");
-        return;
-    }
-    const std::string cmd = "xmllint --noout --schema '" + shared + "/schemas/EAFv3.0.xsd' '" + file.string() +
+    const std::string cmd = "xmllint --noout --schema '" + slface_test::schema_path() + "' '" + file.string() +
                             "' > '" + file.string() + ".xmllint.log' 2>&1";
     const int rc = std::system(cmd.c_str());
     INFO(read(file.string() + ".xmllint.log"));
@@ -151,15 +147,20 @@ std::vector<fs::path> files_in(const fs::path& dir) {
 
 }  // namespace
 
-TEST_CASE("ELAN's own sample passes check_eaf", "[elan]") {
-    const std::string shared = slface_test::shared_dir();
-    if (shared.empty()) {
-        WARN("../shared not found: the ELAN sample cannot be checked");
-        return;
+TEST_CASE("ELAN's own sample and the project's linguist file pass check_eaf", "[elan]") {
+    {
+        const auto report = check_eaf_report(slface_test::linguist_eaf());
+        INFO(joined(report.errors) << joined(report.warnings));
+        CHECK(report.errors.empty());
+        CHECK(report.warnings.empty());
+        require_schema_valid(slface_test::linguist_eaf());
     }
-    const auto problems = check_eaf(shared + "/elan/elan-sample-3.0.eaf");
-    INFO(joined(problems));
-    CHECK(problems.empty());
+    const std::string shared = slface_test::shared_dir();
+    if (shared.empty()) return;  // the ELAN sample is not ours to copy; the fixture above stands in
+    const auto report = check_eaf_report(shared + "/elan/elan-sample-3.0.eaf");
+    INFO(joined(report.errors) << joined(report.warnings));
+    CHECK(report.errors.empty());
+    CHECK(report.warnings.empty());
 }
 
 TEST_CASE("head-pose EAF: valid, checked, and says what it means", "[elan]") {
@@ -278,7 +279,7 @@ TEST_CASE("write_eaf refuses documents that would not pass check_eaf", "[elan]")
     CHECK(files_in(dir).empty());
 }
 
-TEST_CASE("media URLs: absolute file URL, relative to the .eaf's folder, percent-encoded", "[elan]") {
+TEST_CASE("media URLs: absolute file URL, relative to the .eaf's folder, as ELAN writes them", "[elan]") {
     const auto dir = slface_test::scratch_dir("elan_urls");
     fs::create_directories(dir / "media");
     fs::create_directories(dir / "eaf" / "deep");
@@ -287,9 +288,10 @@ TEST_CASE("media URLs: absolute file URL, relative to the .eaf's folder, percent
 
     write_eaf(doc, (dir / "eaf" / "deep" / "x.eaf").string());
     std::string text = read(dir / "eaf" / "deep" / "x.eaf");
-    CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "RELATIVE_MEDIA_URL") == "../../media/my%20clip%20%C3%A9.avi");
+    // No percent-encoding: ELAN never decodes (see eaf_compat.test.cpp).
+    CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "RELATIVE_MEDIA_URL") == "../../media/my clip é.avi");
     CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "MEDIA_URL") ==
-          "file://" + fs::absolute(dir).string() + "/media/my%20clip%20%C3%A9.avi");
+          "file://" + fs::absolute(dir).string() + "/media/my clip é.avi");
     CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "MIME_TYPE") == "video/*");  // what ELAN writes for .avi
     CHECK(check_eaf((dir / "eaf" / "deep" / "x.eaf").string()).empty());
     require_schema_valid(dir / "eaf" / "deep" / "x.eaf");
@@ -358,21 +360,24 @@ TEST_CASE("an existing file is never clobbered and no temporary file is left beh
     CHECK(files_in(dir).size() == 2);  // out.eaf and locked/
 }
 
-TEST_CASE("check_eaf reports each kind of broken file", "[elan]") {
+TEST_CASE("check_eaf reports each kind of broken file, as an error or a warning", "[elan]") {
     const auto dir = slface_test::scratch_dir("elan_broken");
     MiniEaf good;
     write(dir / "good.eaf", good.text());
     {
-        const auto problems = check_eaf((dir / "good.eaf").string());
-        INFO(joined(problems));
-        REQUIRE(problems.empty());
+        const auto report = check_eaf_report((dir / "good.eaf").string());
+        INFO(joined(report.errors) << joined(report.warnings));
+        REQUIRE(report.errors.empty());
+        REQUIRE(report.warnings.empty());
     }
     require_schema_valid(dir / "good.eaf");
 
+    enum Level { error, warning };
     struct Case {
         const char* name;
         std::string text;
         const char* expected;
+        Level level = error;
     };
     std::vector<Case> cases;
     {
@@ -390,27 +395,27 @@ TEST_CASE("check_eaf reports each kind of broken file", "[elan]") {
         m.slots = replaced(m.slots, "TIME_SLOT_ID=\"ts2\" TIME_VALUE=\"100\"", "TIME_SLOT_ID=\"ts2\" TIME_VALUE=\"50\"");
         m.a1 = replaced(m.a1, "TIME_SLOT_REF2=\"ts2\"", "TIME_SLOT_REF2=\"ts3\"");
         m.a2 = replaced(m.a2, "TIME_SLOT_REF1=\"ts3\"", "TIME_SLOT_REF1=\"ts2\"");
-        cases.push_back({"overlapping annotations", m.text(), "overlaps"});
+        cases.push_back({"overlapping annotations", m.text(), "overlaps", warning});
     }
     {
         MiniEaf m;
         m.slots = replaced(m.slots, "TIME_SLOT_ID=\"ts3\" TIME_VALUE=\"100\"", "TIME_SLOT_ID=\"ts3\" TIME_VALUE=\"90\"");
-        cases.push_back({"descending time values", m.text(), "time values must ascend"});
+        cases.push_back({"descending time values", m.text(), "not in time order (ELAN sorts them)", warning});
     }
     {
         MiniEaf m;
         m.a2 = replaced(m.a2, "TIME_SLOT_REF1=\"ts3\" TIME_SLOT_REF2=\"ts4\"", "TIME_SLOT_REF1=\"ts4\" TIME_SLOT_REF2=\"ts3\"");
-        cases.push_back({"an annotation that ends before it starts", m.text(), "not after its start"});
+        cases.push_back({"an annotation that ends before it starts", m.text(), "before its start"});
     }
     {
         MiniEaf m;
         m.last_used = "2";
-        cases.push_back({"wrong lastUsedAnnotationId", m.text(), "lastUsedAnnotationId is 2 but annotation a3 exists"});
+        cases.push_back({"wrong lastUsedAnnotationId", m.text(), "lastUsedAnnotationId is 2 but annotation a3 exists", warning});
     }
     {
         MiniEaf m;
         m.a2 = replaced(m.a2, ">right<", ">up<");
-        cases.push_back({"a value not in the vocabulary", m.text(), "\"up\" is not in vocabulary \"Dir\""});
+        cases.push_back({"a value not in the vocabulary", m.text(), "\"up\" is not in vocabulary \"Dir\"", warning});
     }
     {
         MiniEaf m;
@@ -437,9 +442,15 @@ TEST_CASE("check_eaf reports each kind of broken file", "[elan]") {
     for (const auto& c : cases) {
         const auto file = dir / (std::string(c.name) + ".eaf");
         write(file, c.text);
-        const auto problems = check_eaf(file.string());
-        INFO(c.name << ":\n" << joined(problems));
-        CHECK(joined(problems).find(c.expected) != std::string::npos);
+        const auto report = check_eaf_report(file.string());
+        INFO(c.name << ":\nerrors:\n" << joined(report.errors) << "warnings:\n" << joined(report.warnings));
+        if (c.level == error) {
+            CHECK(joined(report.errors).find(c.expected) != std::string::npos);
+            CHECK(check_eaf(file.string()) == report.errors);
+        } else {
+            CHECK(report.errors.empty());
+            CHECK(joined(report.warnings).find(c.expected) != std::string::npos);
+        }
     }
 
     const auto missing = check_eaf((dir / "no-such-file.eaf").string());
@@ -447,7 +458,7 @@ TEST_CASE("check_eaf reports each kind of broken file", "[elan]") {
     CHECK(missing[0].find("cannot read") != std::string::npos);
 }
 
-TEST_CASE("check_eaf: times must lie in the media when the media is at hand", "[elan]") {
+TEST_CASE("check_eaf: times should lie in the media when the media is at hand", "[elan]") {
     std::string video;
     try {
         video = slface_test::media("franck.mp4");
@@ -465,13 +476,17 @@ TEST_CASE("check_eaf: times must lie in the media when the media is at hand", "[
     doc.media_path = video;
     doc.tiers = {{"T", "", {{0.0, length_ms, "the whole video"}}}};
     write_eaf(doc, (dir / "inside.eaf").string());
-    const auto inside = check_eaf((dir / "inside.eaf").string());
-    INFO(joined(inside));
-    CHECK(inside.empty());
+    const auto inside = check_eaf_report((dir / "inside.eaf").string());
+    INFO(joined(inside.errors) << joined(inside.warnings));
+    CHECK(inside.errors.empty());
+    CHECK(inside.warnings.empty());
 
+    // ELAN shows such annotations past the end: a warning.
     doc.tiers = {{"T", "", {{0.0, length_ms + 60'000.0, "a minute too long"}}}};
     write_eaf(doc, (dir / "outside.eaf").string());
-    CHECK(joined(check_eaf((dir / "outside.eaf").string())).find("past the end of the media") != std::string::npos);
+    const auto outside = check_eaf_report((dir / "outside.eaf").string());
+    CHECK(outside.errors.empty());
+    CHECK(joined(outside.warnings).find("past the end of the media") != std::string::npos);
 }
 
 TEST_CASE("check_eaf catches a broken copy of a file we wrote", "[elan]") {
@@ -484,7 +499,8 @@ TEST_CASE("check_eaf catches a broken copy of a file we wrote", "[elan]") {
     write(dir / "dup.eaf", replaced(text, "ANNOTATION_ID=\"a2\"", "ANNOTATION_ID=\"a1\""));
     CHECK_FALSE(check_eaf((dir / "dup.eaf").string()).empty());
     write(dir / "cv.eaf", replaced(text, ">frontal</ANNOTATION_VALUE>", ">sideways</ANNOTATION_VALUE>"));
-    CHECK(joined(check_eaf((dir / "cv.eaf").string())).find("\"sideways\" is not in vocabulary") != std::string::npos);
+    CHECK(joined(check_eaf_report((dir / "cv.eaf").string()).warnings).find("\"sideways\" is not in vocabulary") !=
+          std::string::npos);
 }
 
 TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face", "[csv]") {
@@ -570,7 +586,13 @@ TEST_CASE("time series for ELAN: CSV, _tsconf.xml and linked files in the EAF", 
 
     write_eaf(doc, eaf.string());
     const std::string text = read(eaf);
-    CHECK(check_eaf(eaf.string()).empty());
+    {
+        // No warning either: the _tsconf.xml's source-url is the CSV's LINK_URL.
+        const auto report = check_eaf_report(eaf.string());
+        INFO(joined(report.errors) << joined(report.warnings));
+        CHECK(report.errors.empty());
+        CHECK(report.warnings.empty());
+    }
     require_schema_valid(eaf);
     CHECK(text.find("<LINKED_FILE_DESCRIPTOR LINK_URL=\"file://" + fs::absolute(dir).string() +
                     "/v_timeseries.csv\" MIME_TYPE=\"text/plain\" RELATIVE_LINK_URL=\"./v_timeseries.csv\"/>") != std::string::npos);
