@@ -671,6 +671,13 @@ TEST_CASE("file URLs are exactly what ELAN writes, and ELAN's reading rule finds
         INFO(joined(report.errors) << joined(report.warnings));
         CHECK(report.errors.empty());
         CHECK(report.warnings.empty());
+        // The schema's xsd:anyURI, as libxml2 checks it, takes spaces and accented letters but
+        // not a second '#' or a '%' without two hex digits after it. ELAN writes such URLs all
+        // the same (its parser reports schema errors and reads on), and so do we.
+        const bool strict_uri = std::count(media_url.begin(), media_url.end(), '#') <= 1 &&
+                                std::regex_match(media_url, std::regex("([^%]|%[0-9A-Fa-f]{2})*"));
+        std::string log;
+        CHECK(schema_valid(eaf, "3.0", &log) == strict_uri);
 
         // ELAN finds the files; so does read_eaf.
         CHECK(elan_finds(media_url, relative, eaf) == fs::absolute(media).lexically_normal().string());
@@ -753,4 +760,50 @@ TEST_CASE("a path ELAN cannot be given is refused, nothing written", "[eaf_compa
     CHECK(text.find("RELATIVE_MEDIA_URL") == std::string::npos);
     CHECK_FALSE(elan_get_relative_path(elan_path_to_url_string(fs::absolute(dir / "x.eaf").string()), "file:///tmp/slface elsewhere/v.mp4")
                     .has_value());
+}
+
+TEST_CASE("the linguist fixture: read with its dependent tiers, merged into, still valid", "[eaf_compat]") {
+    const auto dir = slface_test::scratch_dir("eaf_compat_linguist");
+    const auto eaf = dir / "linguist.eaf";
+    fs::copy_file(slface_test::linguist_eaf(), eaf);
+    const std::string original = read(eaf);
+
+    const EafContents in = read_eaf(eaf.string());
+    REQUIRE(in.tiers.size() == 8);
+    CHECK(in.media.size() == 3);
+    CHECK(in.media[0].path == "/corpus/NGT/séance 3/media/signer A.mp4");  // ELAN's raw URL, not there
+    CHECK(in.linked_files.size() == 1);
+    const auto* phase = in.tier("Phase@A");
+    REQUIRE(phase);
+    CHECK(phase->constraint == "Time_Subdivision");
+    REQUIRE(phase->annotations.size() == 5);
+    // HUIS (1000-2200 ms) in three phases over two unaligned slots: 400 ms each, as ELAN shows it.
+    CHECK(phase->annotations[0].end_ms == Approx(1400.0));
+    CHECK(phase->annotations[1].end_ms == Approx(1800.0));
+    CHECK(phase->annotations[1].interpolated);
+    const auto* morph = in.tier("Morph@A");
+    REQUIRE(morph);
+    REQUIRE(morph->annotations.size() == 3);
+    CHECK(morph->annotations[0].end_ms == Approx(1600.0));
+    const auto* function = in.tier("Function@A");
+    REQUIRE(function);
+    CHECK(function->annotations[1].start_ms == Approx(1600.0));
+    REQUIRE(in.vocabulary("Phases"));
+    CHECK(in.vocabulary("Phases")->entries.size() == 3);
+    REQUIRE(in.vocabulary("Mouthings"));
+    CHECK(in.vocabulary("Mouthings")->external_ref == "ecv1");
+
+    const auto merged = dir / "merged.eaf";
+    const MergeResult r = merge_eaf(eaf.string(), head_pose_document(tiny_track((dir / "v.mp4").string())), merged.string());
+    CHECK(r.added_tiers.size() == 3);
+    CHECK(read(eaf) == original);
+    const auto report = check_eaf_report(merged.string());
+    INFO(joined(report.errors) << joined(report.warnings));
+    CHECK(report.errors.empty());
+    CHECK(report.warnings.empty());
+    std::string log;
+    CHECK(schema_valid(merged, "3.0", &log));
+    INFO(log);
+    const EafContents out = read_eaf(merged.string());
+    CHECK(out.tiers.size() == 11);
 }

@@ -58,8 +58,10 @@ struct EafDocument {
     /// getRelativePath): MEDIA_URL "file:///<absolute path>" and RELATIVE_MEDIA_URL "./<name>"
     /// or "../<folder>/<name>" from the .eaf's folder (none when the two paths share no first
     /// folder), both without percent-encoding: ELAN never decodes URLs, so spaces, '#', '%' and
-    /// accented letters stay as they are. A path that is not valid UTF-8 or has a control
-    /// character cannot be written: Error(invalid_argument).
+    /// accented letters stay as they are (a URL with two '#' or a '%' not followed by two hex
+    /// digits is then not an xsd:anyURI to strict schema validators such as xmllint; ELAN
+    /// writes it so all the same and reads it). A path that is not valid UTF-8 or has a
+    /// control character cannot be written: Error(invalid_argument).
     std::string media_path;
     std::string mime_type;    ///< empty = guessed from the extension
     std::string author;
