@@ -679,6 +679,19 @@ TEST_CASE("file URLs are exactly what ELAN writes, and ELAN's reading rule finds
         std::string log;
         CHECK(schema_valid(eaf, "3.0", &log) == strict_uri);
 
+        if (name == "my clip.mp4") {
+            // What older slface wrote: a percent-encoded LINK_URL beside a raw source-url; ELAN
+            // matches the two character for character and shows no track.
+            const std::string encoded = replaced(text, "LINK_URL=\"" + csv_url.substr(0, csv_url.rfind('/')),
+                                                 "LINK_URL=\"" + std::regex_replace(csv_url.substr(0, csv_url.rfind('/')), std::regex(" "), "%20"));
+            const fs::path old_eaf = eaf.parent_path() / "old.eaf";
+            write(old_eaf, encoded);
+            const auto old_report = check_eaf_report(old_eaf.string());
+            CHECK(old_report.errors.empty());
+            CHECK(has(old_report.warnings, "is not a LINK_URL of this document: ELAN will not show its tracks"));
+            fs::remove(old_eaf);
+        }
+
         // ELAN finds the files; so does read_eaf.
         CHECK(elan_finds(media_url, relative, eaf) == fs::absolute(media).lexically_normal().string());
         CHECK(elan_finds(csv_url, csv_rel, eaf) == fs::absolute(doc.linked_files[0].path).lexically_normal().string());

@@ -25,6 +25,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -144,6 +145,10 @@ void check_files(const pugi::xml_node& header, const std::string& eaf_path, Prob
         if (!is_file(here) || name.size() < 11 || name.compare(name.size() - 11, 11, "_tsconf.xml") != 0) continue;
         // Warning: ELAN's LinkedFileDescriptorUtil shows a time-series source only when its
         // source-url is one of the document's LINK_URLs, character for character.
+        // (A second XML load, of a small file: a _tsconf.xml larger than 16 MB is no tsconf.)
+        std::error_code ec;
+        const auto size = fs::file_size(here, ec);
+        if (ec || size > (std::uintmax_t{16} << 20)) continue;
         pugi::xml_document conf;
         if (!conf.load_file(here.c_str())) continue;
         for (const auto& source : conf.child("timeseries").children("tracksource")) {

@@ -268,28 +268,28 @@ std::string find_local(const std::string& url, const std::string& relative_url, 
     };
     std::error_code ec;
     auto exists = [&](const fs::path& p) { return !p.empty() && fs::exists(p, ec); };
+    // Each candidate as written, then (when decoding) with the part taken from the URL decoded;
+    // `base` is a folder of ours and is never decoded.
     std::vector<fs::path> candidates;
-    auto add = [&](const std::string& p) {
-        if (p.empty()) return;
-        candidates.push_back(resolve(p));
-        const std::string decoded = decode ? percent_decode(p) : p;
-        if (decoded != p) candidates.push_back(resolve(decoded));
+    auto add = [&](const fs::path& base, const std::string& part) {
+        if (part.empty()) return;
+        candidates.push_back(resolve(base.empty() ? part : (base / part).string()));
+        const std::string decoded = decode ? percent_decode(part) : part;
+        if (decoded != part) candidates.push_back(resolve(base.empty() ? decoded : (base / decoded).string()));
     };
 
     const std::string abs = url_path(url);
-    add(abs);
+    add({}, abs);
     const std::string name = abs.empty() ? std::string() : fs::path(abs).filename().string();
-    if (!name.empty()) add((eaf_dir / name).string());
+    add(eaf_dir, name);
     if (!relative_url.empty() && relative_url.find("://") == std::string::npos) {
         std::string r = relative_url;
         if (r.rfind("file:/", 0) == 0) r.erase(0, 6);
         else if (r.rfind("file:", 0) == 0) r.erase(0, 5);
-        add(r);
+        add({}, r);
     }
-    if (!name.empty()) {
-        add((eaf_dir / ".." / "Media" / name).string());
-        add((eaf_dir / ".." / "media" / name).string());
-    }
+    add(eaf_dir / ".." / "Media", name);
+    add(eaf_dir / ".." / "media", name);
     for (const auto& c : candidates)
         if (exists(c)) return c.string();
     if (abs.empty() || !decode) return {};
