@@ -510,6 +510,8 @@ TEST_CASE("slface check-eaf prints warnings and errors, exits 0 with warnings on
 
     r = slface_test::run_program("slface", "check-eaf --strict " + q, dir);
     CHECK(r.status == 1);
+    CHECK(r.out.find(": ok") == std::string::npos);
+    CHECK(r.out.find(": warning: ") != std::string::npos);
 
     r = slface_test::run_program("slface", "check-eaf " + q + " '" + (dir / "broken.eaf").string() + "'", dir);
     CHECK(r.status == 1);

@@ -11,7 +11,7 @@ int cmd_check_eaf(const std::vector<std::string>& argv) {
         std::cout << "usage: slface check-eaf [--strict] FILE.eaf...\n\n"
                      "Checks ELAN files as ELAN reads them (from ELAN's own source). Prints one line\n"
                      "per problem, \"FILE: error: ...\" or \"FILE: warning: ...\", and \"FILE: ok\"\n"
-                     "when there is no error.\n\n"
+                     "when there is no error (with --strict: no warning either).\n\n"
                      "  errors    what ELAN refuses to open or misreads: not well-formed XML, a\n"
                      "            reference that does not resolve (time slot, parent annotation,\n"
                      "            linguistic type, parent tier), duplicate IDs, parent tiers or\n"
@@ -20,9 +20,10 @@ int cmd_check_eaf(const std::vector<std::string>& argv) {
                      "            tier's type.\n"
                      "  warnings  what ELAN opens as meant and tolerates: time slots out of time\n"
                      "            order, a missing or low lastUsedAnnotationId (files written by\n"
-                     "            pympi-ling have both), values outside their vocabulary,\n"
+                     "            pympi-ling often have both), values outside their vocabulary,\n"
                      "            overlapping annotations, times past the end of the media,\n"
-                     "            unknown languages, percent-encoded file URLs ELAN will not find.\n\n"
+                     "            unknown languages, percent-encoded file URLs ELAN will not find,\n"
+                     "            a _tsconf.xml whose source-url is not the CSV's LINK_URL.\n\n"
                      "  --strict  count warnings as errors.\n\n"
                      "Exit status: 0 when no file has an error (warnings only are fine), 1 when one\n"
                      "has (with --strict: an error or a warning), 2 for a usage error.\n"
@@ -36,7 +37,7 @@ int cmd_check_eaf(const std::vector<std::string>& argv) {
         const EafCheckReport report = check_eaf_report(path);
         for (const auto& e : report.errors) std::cout << path << ": error: " << e << "\n";
         for (const auto& w : report.warnings) std::cout << path << ": warning: " << w << "\n";
-        if (report.errors.empty())
+        if (report.errors.empty() && !(strict && !report.warnings.empty()))
             std::cout << path << ": ok" << (report.warnings.empty() ? "" : " (" + std::to_string(report.warnings.size()) + " warnings)")
                       << "\n";
         if (!report.errors.empty() || (strict && !report.warnings.empty())) ++bad;
