@@ -152,7 +152,7 @@ TEST_CASE("a file nested 100,000 deep is refused quickly by every reader", "[eaf
         CHECK(o->seconds < 5.0);
     }
     REQUIRE(problems.size() == 1);
-    CHECK(contains(problems[0], "elements nested deeper than 256"));
+    CHECK(problems[0] == "line 3: elements nested deeper than 256");  // check-eaf prints the path
     CHECK(k.seconds < 5.0);
     CHECK_FALSE(fs::exists(dir / "out.eaf"));
 
@@ -183,7 +183,7 @@ TEST_CASE("a file larger than 512 MiB is refused before it is read", "[eaf_limit
     }
     const auto problems = check_eaf(big.string());
     REQUIRE(problems.size() == 1);
-    CHECK(contains(problems[0], "larger than the 512 MiB"));
+    CHECK(problems[0] == "536870913 bytes, larger than the 512 MiB an EAF file may have");
     // A directory is not a file to read.
     const Outcome d = run([&] { read_eaf(dir.string()); });
     CHECK(d.code == ErrorCode::io);
@@ -602,4 +602,22 @@ TEST_CASE("merge adds the document's header properties the file lacks, in name o
     for (auto p = twice.find("NAME=\"slface:version\""); p != std::string::npos; p = twice.find("NAME=\"slface:version\"", p + 1)) ++count;
     CHECK(count == 1);
     CHECK(check_eaf((dir / "out.eaf").string()).empty());
+}
+
+TEST_CASE("many tiers merged into a file with many vocabularies: no walk over the siblings per tier", "[eaf_limits]") {
+    const auto dir = slface_test::scratch_dir("eaf_limits_many");
+    EafText e = small_file();
+    for (int i = 0; i < 30000; ++i) e.extra += "    <CONTROLLED_VOCABULARY CV_ID=\"cv" + std::to_string(i) + "\"/>\n";
+    write(dir / "cvs.eaf", e.str());
+    EafDocument doc;
+    for (int i = 0; i < 3000; ++i) doc.tiers.push_back({"T" + std::to_string(i), "", {{10.0 * i, 10.0 * i + 5, "x"}}});
+    const Outcome m = run([&] { merge_eaf((dir / "cvs.eaf").string(), doc, (dir / "out.eaf").string()); });
+    INFO(m.message);
+    REQUIRE_FALSE(m.threw);
+    CHECK(m.seconds < 5.0);
+    const EafContents merged = read_eaf((dir / "out.eaf").string());
+    REQUIRE(merged.tiers.size() == 3001);
+    for (std::size_t i = 0; i < 3000; i += 999) CHECK(merged.tiers[i + 1].id == "T" + std::to_string(i));  // in our order
+    const std::string out = read(dir / "out.eaf");
+    CHECK(out.find("TIER_ID=\"T2999\"") < out.find("<LINGUISTIC_TYPE "));
 }

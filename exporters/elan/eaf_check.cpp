@@ -109,7 +109,7 @@ std::vector<std::string> check_eaf(const std::string& eaf_path) {
     try {
         loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default, pugi::encoding_auto);
     } catch (const Error& e) {
-        problems.lines.push_back(e.what());
+        problems.lines.push_back(eaf_detail::problem_line(e, eaf_path));
         return problems.lines;
     }
     problems.newline_offsets = loaded->newlines;

@@ -73,6 +73,9 @@ std::unique_ptr<EafXml> load_eaf_xml(const std::string& path, unsigned parse_fla
 std::unique_ptr<EafXml> read_eaf_bytes(const std::string& path);
 /// The second half: parses x.text into x.doc and checks the depth.
 void parse_eaf_xml(EafXml& x, unsigned parse_flags, pugi::xml_encoding encoding);
+/// check_eaf's form of an Error of the loader for `path`: "line <line>: <problem>", or
+/// "<problem>" when it has no line (the path, which check-eaf prints itself, left out).
+std::string problem_line(const Error& e, const std::string& path);
 }  // namespace eaf_detail
 }  // namespace v1
 }  // namespace slface

@@ -173,14 +173,23 @@ struct Layout {
     }
 
     // After the last element child of `parent` that the schema's sequence puts at or before
-    // `src` (so that a new TIER goes after the last TIER), or first.
-    pugi::xml_node insert_in_order(pugi::xml_node parent, const pugi::xml_node& src, int (*rank)(const char*)) const {
+    // `src` (so that a new TIER goes after the last TIER), or first. The place of the last node
+    // inserted at each rank is kept: the next of that rank goes right after it, without a walk
+    // over the siblings (many tiers added to a file with many vocabularies stay linear). That is
+    // the same place as long as nothing of a lower rank is inserted after it in between, which
+    // merge_eaf never does (it inserts by rising rank, and LANGUAGE only after all vocabularies).
+    pugi::xml_node insert_in_order(pugi::xml_node parent, const pugi::xml_node& src, int (*rank)(const char*)) {
         const int r = rank(src.name());
+        const auto key = std::make_pair(static_cast<const void*>(parent.internal_object()), r);
         pugi::xml_node after;
+        if (const auto it = last_inserted.find(key); it != last_inserted.end()) after = it->second;
         for (auto c = parent.last_child(); c && !after; c = c.previous_sibling())
             if (c.type() == pugi::node_element && rank(c.name()) <= r) after = c;
-        return after ? insert_after(parent, src, after) : insert_first(parent, src);
+        const pugi::xml_node n = after ? insert_after(parent, src, after) : insert_first(parent, src);
+        last_inserted[key] = n;
+        return n;
     }
+    std::map<std::pair<const void*, int>, pugi::xml_node> last_inserted;
 
     // Removes `n` and the white space that put it on its line.
     static void remove(pugi::xml_node n) {

@@ -80,6 +80,16 @@ Error EafXml::error(const pugi::xml_node& where, const std::string& what) const 
     return Error(ErrorCode::decode, path + (line ? ":" + std::to_string(line) : std::string()) + ": " + what);
 }
 
+std::string problem_line(const Error& e, const std::string& path) {
+    std::string m = e.what();
+    if (m.compare(0, path.size(), path) != 0 || m.size() < path.size() + 2 || m[path.size()] != ':') return m;
+    m.erase(0, path.size() + 1);
+    if (m[0] == ' ') return m.substr(1);  // "<path>: <problem>"
+    const auto colon = m.find(':');       // "<path>:<line>: <problem>"
+    if (colon == std::string::npos || colon == 0 || m.find_first_not_of("0123456789") != colon) return m;
+    return "line " + m;
+}
+
 std::unique_ptr<EafXml> read_eaf_bytes(const std::string& path) {
     auto out = std::make_unique<EafXml>();
     out->path = path;
