@@ -399,6 +399,27 @@ TEST_CASE("merge keeps the file's bytes and white space; output = input + what i
         CHECK(contains(out, "\n\t\t<TIME_SLOT TIME_SLOT_ID=\"ts3\" TIME_VALUE=\"0\"/>\n"));
         CHECK(check_eaf((dir / "tabs-out.eaf").string()).empty());
     }
+    SECTION("an empty TIME_ORDER and no tiers, with a byte-order mark: new nodes indented inside") {
+        EafText e;
+        e.properties = "";
+        std::string text = "\xEF\xBB\xBF" + e.str();
+        const std::string empty_order = "    <TIME_ORDER>\n    </TIME_ORDER>\n";
+        REQUIRE(contains(text, empty_order));
+        text.replace(text.find(empty_order), empty_order.size(), "    <TIME_ORDER/>\n");
+        const std::string empty_header = "<HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\">\n    </HEADER>";
+        REQUIRE(contains(text, empty_header));
+        text.replace(text.find(empty_header), empty_header.size(), "<HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\"/>");
+        write(dir / "empty.eaf", text);
+        merge_eaf((dir / "empty.eaf").string(), doc, (dir / "empty-out.eaf").string());
+        const std::string out = read(dir / "empty-out.eaf");
+        CHECK(out.compare(0, 3, "\xEF\xBB\xBF") == 0);
+        CHECK(contains(out, "    <HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\">\n"
+                            "        <PROPERTY NAME=\"slface:tier-digest:HeadYaw\">"));
+        CHECK(contains(out, "    <TIME_ORDER>\n        <TIME_SLOT TIME_SLOT_ID=\"ts1\" TIME_VALUE=\"0\"/>\n"));
+        CHECK(contains(out, "TIME_VALUE=\"900\"/>\n    </TIME_ORDER>\n    <TIER ANNOTATOR=\"libslface\""));
+        CHECK(contains(out, "<PROPERTY NAME=\"lastUsedAnnotationId\">3</PROPERTY>\n    </HEADER>\n"));
+        CHECK(check_eaf((dir / "empty-out.eaf").string()).empty());
+    }
     SECTION("a file on one line stays on one line") {
         const std::string s = small_file().str();
         std::string flat;  // no white space between tags
