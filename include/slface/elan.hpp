@@ -285,8 +285,9 @@ struct MergeResult {
 /// and media) to the .eaf at `existing_path` and writes the result to `out_path`, atomically.
 ///
 /// Ensures: every element, attribute, text and comment of the existing file is kept as it was, in
-/// its order, with the white space between elements as it was (only line ends become "\n", as
-/// XML reads them), except the text of PROPERTY lastUsedAnnotationId (raised past the new
+/// its order, with the white space between elements as it was (line ends become "\n", as XML
+/// reads them; outside the root element, one line per node; characters are escaped as pugixml
+/// does, which may change how a text is spelled, "&apos;" as "'", never what it says), except the text of PROPERTY lastUsedAnnotationId (raised past the new
 /// annotations), the "slface:" PROPERTYs described below, and, with replace_ours, the replaced
 /// tiers with what only they used (their time slots, digest properties, and linguistic types and
 /// vocabularies no other tier uses). The output is the input plus what is added: its size is
