@@ -152,7 +152,7 @@ TEST_CASE("a file nested 100,000 deep is refused quickly by every reader", "[eaf
         CHECK(o->seconds < 5.0);
     }
     REQUIRE(problems.size() == 1);
-    CHECK(contains(problems[0], "elements nested deeper than 256"));
+    CHECK(problems[0] == "line 3: elements nested deeper than 256");  // check-eaf prints the path
     CHECK(k.seconds < 5.0);
     CHECK_FALSE(fs::exists(dir / "out.eaf"));
 
@@ -183,7 +183,7 @@ TEST_CASE("a file larger than 512 MiB is refused before it is read", "[eaf_limit
     }
     const auto problems = check_eaf(big.string());
     REQUIRE(problems.size() == 1);
-    CHECK(contains(problems[0], "larger than the 512 MiB"));
+    CHECK(problems[0] == "536870913 bytes, larger than the 512 MiB an EAF file may have");
     // A directory is not a file to read.
     const Outcome d = run([&] { read_eaf(dir.string()); });
     CHECK(d.code == ErrorCode::io);
@@ -399,6 +399,27 @@ TEST_CASE("merge keeps the file's bytes and white space; output = input + what i
         CHECK(contains(out, "\n\t\t<TIME_SLOT TIME_SLOT_ID=\"ts3\" TIME_VALUE=\"0\"/>\n"));
         CHECK(check_eaf((dir / "tabs-out.eaf").string()).empty());
     }
+    SECTION("an empty TIME_ORDER and no tiers, with a byte-order mark: new nodes indented inside") {
+        EafText e;
+        e.properties = "";
+        std::string text = "\xEF\xBB\xBF" + e.str();
+        const std::string empty_order = "    <TIME_ORDER>\n    </TIME_ORDER>\n";
+        REQUIRE(contains(text, empty_order));
+        text.replace(text.find(empty_order), empty_order.size(), "    <TIME_ORDER/>\n");
+        const std::string empty_header = "<HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\">\n    </HEADER>";
+        REQUIRE(contains(text, empty_header));
+        text.replace(text.find(empty_header), empty_header.size(), "<HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\"/>");
+        write(dir / "empty.eaf", text);
+        merge_eaf((dir / "empty.eaf").string(), doc, (dir / "empty-out.eaf").string());
+        const std::string out = read(dir / "empty-out.eaf");
+        CHECK(out.compare(0, 3, "\xEF\xBB\xBF") == 0);
+        CHECK(contains(out, "    <HEADER MEDIA_FILE=\"\" TIME_UNITS=\"milliseconds\">\n"
+                            "        <PROPERTY NAME=\"slface:tier-digest:HeadYaw\">"));
+        CHECK(contains(out, "    <TIME_ORDER>\n        <TIME_SLOT TIME_SLOT_ID=\"ts1\" TIME_VALUE=\"0\"/>\n"));
+        CHECK(contains(out, "TIME_VALUE=\"900\"/>\n    </TIME_ORDER>\n    <TIER ANNOTATOR=\"libslface\""));
+        CHECK(contains(out, "<PROPERTY NAME=\"lastUsedAnnotationId\">3</PROPERTY>\n    </HEADER>\n"));
+        CHECK(check_eaf((dir / "empty-out.eaf").string()).empty());
+    }
     SECTION("a file on one line stays on one line") {
         const std::string s = small_file().str();
         std::string flat;  // no white space between tags
@@ -602,4 +623,22 @@ TEST_CASE("merge adds the document's header properties the file lacks, in name o
     for (auto p = twice.find("NAME=\"slface:version\""); p != std::string::npos; p = twice.find("NAME=\"slface:version\"", p + 1)) ++count;
     CHECK(count == 1);
     CHECK(check_eaf((dir / "out.eaf").string()).empty());
+}
+
+TEST_CASE("many tiers merged into a file with many vocabularies: no walk over the siblings per tier", "[eaf_limits]") {
+    const auto dir = slface_test::scratch_dir("eaf_limits_many");
+    EafText e = small_file();
+    for (int i = 0; i < 30000; ++i) e.extra += "    <CONTROLLED_VOCABULARY CV_ID=\"cv" + std::to_string(i) + "\"/>\n";
+    write(dir / "cvs.eaf", e.str());
+    EafDocument doc;
+    for (int i = 0; i < 3000; ++i) doc.tiers.push_back({"T" + std::to_string(i), "", {{10.0 * i, 10.0 * i + 5, "x"}}});
+    const Outcome m = run([&] { merge_eaf((dir / "cvs.eaf").string(), doc, (dir / "out.eaf").string()); });
+    INFO(m.message);
+    REQUIRE_FALSE(m.threw);
+    CHECK(m.seconds < 5.0);
+    const EafContents merged = read_eaf((dir / "out.eaf").string());
+    REQUIRE(merged.tiers.size() == 3001);
+    for (std::size_t i = 0; i < 3000; i += 999) CHECK(merged.tiers[i + 1].id == "T" + std::to_string(i));  // in our order
+    const std::string out = read(dir / "out.eaf");
+    CHECK(out.find("TIER_ID=\"T2999\"") < out.find("<LINGUISTIC_TYPE "));
 }

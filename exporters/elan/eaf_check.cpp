@@ -171,7 +171,7 @@ EafCheckReport check_eaf_report(const std::string& eaf_path) {
     try {
         loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default, pugi::encoding_auto);
     } catch (const Error& e) {
-        problems.report.errors.push_back(e.what());
+        problems.report.errors.push_back(eaf_detail::problem_line(e, eaf_path));
         return problems.report;
     }
     problems.newline_offsets = loaded->newlines;
