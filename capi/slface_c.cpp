@@ -58,6 +58,9 @@ static_assert(same(SLFACE_EXT_LEFT_BROW, slface::ext_left_brow) && same(SLFACE_E
                   same(SLFACE_EXT_LEFT_EYE, slface::ext_left_eye) && same(SLFACE_EXT_RIGHT_EYE, slface::ext_right_eye) &&
                   same(SLFACE_EXT_MOUTH, slface::ext_mouth),
               "enum slface_extended_point must follow slface::ExtendedPoint");
+static_assert(SLFACE_MAX_IMAGE_PIXELS == slface::max_image_pixels, "");
+// slface_analyze_image's format became an int; the old enum parameter must be passed the same.
+static_assert(sizeof(slface_pixel_format) == sizeof(int), "slface_pixel_format must have the size of an int");
 static_assert(sizeof(slface_point) == sizeof(slface::Point2) && sizeof(slface_box) == sizeof(slface::Box), "");
 
 // This thread's last error. When even the message cannot be stored (out of memory), a static
@@ -127,15 +130,17 @@ slface_face to_c(const slface::FaceObservation& face) {
     return out;
 }
 
-int channels_of(slface_pixel_format format) {
+// Bytes per pixel of a pixel format given as an int (any value may arrive: loading an
+// out-of-range value as the enum type would be undefined behaviour); 0 for an unknown one.
+int channels_of(int format) {
     switch (format) {
     case SLFACE_PIXEL_GRAY8: return 1;
     case SLFACE_PIXEL_RGB24:
     case SLFACE_PIXEL_BGR24: return 3;
     case SLFACE_PIXEL_RGBA32:
     case SLFACE_PIXEL_BGRA32: return 4;
+    default: return 0;
     }
-    return 0;
 }
 
 }  // namespace
@@ -234,7 +239,7 @@ void slface_analyzer_destroy(slface_analyzer* analyzer) {
 }
 
 int slface_analyze_image(slface_analyzer* analyzer, const uint8_t* data, int width, int height, size_t stride,
-                         slface_pixel_format format, const slface_face** faces, size_t* count) {
+                         int format, const slface_face** faces, size_t* count) {
     static const char* const fn = "slface_analyze_image";
     return guarded(fn, [&]() -> int {
         if (!analyzer) return null_argument(fn, "analyzer");
@@ -246,23 +251,30 @@ int slface_analyze_image(slface_analyzer* analyzer, const uint8_t* data, int wid
                                                        std::to_string(width) + " x " + std::to_string(height));
         const int channels = channels_of(format);
         if (channels == 0)
-            return fail(SLFACE_E_INVALID_ARGUMENT,
-                        std::string(fn) + ": unknown pixel format " + std::to_string(static_cast<int>(format)));
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": unknown pixel format " + std::to_string(format) +
+                                                       " (an slface_pixel_format is 0.." +
+                                                       std::to_string(int(SLFACE_PIXEL_BGRA32)) + ")");
+        // The library's pixel limit; below it width * height * channels fits easily in size_t.
+        slface::check_pixel_limit(fn, width, height, slface::ErrorCode::invalid_argument);
         const size_t row_bytes = static_cast<size_t>(width) * static_cast<size_t>(channels);
         if (stride < row_bytes)
             return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": stride " + std::to_string(stride) +
                                                        " is smaller than width * " + std::to_string(channels) +
                                                        " = " + std::to_string(row_bytes) + " bytes");
+        // The rows span (height - 1) * stride + row_bytes bytes; that must be addressable.
+        const size_t rows_after_first = static_cast<size_t>(height) - 1;
+        if (rows_after_first > 0 && stride > (std::numeric_limits<size_t>::max() - row_bytes) / rows_after_first)
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": stride " + std::to_string(stride) + " x height " +
+                                                       std::to_string(height) + " overflows the address space");
 
         // A header over the caller's pixels (no copy); the analyzer only reads it.
         const cv::Mat wrapped(height, width, CV_8UC(channels), const_cast<uint8_t*>(data), stride);
         cv::Mat image;
         switch (format) {
-        case SLFACE_PIXEL_GRAY8:
-        case SLFACE_PIXEL_BGR24: image = wrapped; break;
         case SLFACE_PIXEL_RGB24: cv::cvtColor(wrapped, image, cv::COLOR_RGB2BGR); break;
         case SLFACE_PIXEL_RGBA32: cv::cvtColor(wrapped, image, cv::COLOR_RGBA2BGR); break;
         case SLFACE_PIXEL_BGRA32: cv::cvtColor(wrapped, image, cv::COLOR_BGRA2BGR); break;
+        default: image = wrapped; break;  // GRAY8, BGR24 (checked above)
         }
 
         const std::vector<slface::FaceObservation> found = analyzer->analyzer.analyze_image(image);
@@ -346,6 +358,18 @@ int slface_track_video_info(const slface_track* track, int* width, int* height, 
         if (height) *height = track->track.video.height;
         if (fps) *fps = track->track.video.fps;
         if (duration_ms) *duration_ms = track->track.duration_ms;
+        return SLFACE_OK;
+    });
+}
+
+int slface_track_decode_info(const slface_track* track, int64_t* frames_decoded, int64_t* container_frames,
+                             int* ended_early) {
+    static const char* const fn = "slface_track_decode_info";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (frames_decoded) *frames_decoded = static_cast<int64_t>(track->track.frames.size());
+        if (container_frames) *container_frames = track->track.video.container_frames;
+        if (ended_early) *ended_early = track->track.video.ended_early ? 1 : 0;
         return SLFACE_OK;
     });
 }

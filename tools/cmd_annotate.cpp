@@ -203,6 +203,12 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     for (const auto& lf : doc.linked_files) std::printf("wrote %s\n", lf.path.c_str());
     for (const auto& p : {csv, timeline, overlay})
         if (p) std::printf("wrote %s\n", p->c_str());
+    // A truncated or damaged video is still a result (exit 0), but it says so (issue 9).
+    if (track.video.ended_early) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
+                     video.c_str(), track.frames.size(), (long long)track.video.container_frames);
+    }
     return 0;
 }
 

@@ -92,6 +92,9 @@ int cmd_bench(const std::vector<std::string>& argv) {
     stream.finish();
     slface_seconds += seconds_since(t0);
     if (frames == 0) throw Error(ErrorCode::decode, video + ": no frame could be decoded");
+    if (reader.info().ended_early)
+        std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
+                     video.c_str(), frames, (long long)reader.info().container_frames);
 
     const auto pct = [&](std::size_t n) { return 100.0 * double(n) / double(frames); };
     std::printf("video:    %s, %dx%d, %.2f fps, %zu frames\n", video.c_str(), info.width, info.height, info.fps, frames);

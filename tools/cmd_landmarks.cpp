@@ -12,6 +12,7 @@
 #include "slface/face_tracker.hpp"
 #include "slface/landmark_ensemble.hpp"
 #include "slface/landmark_eval.hpp"
+#include "slface/video_reader.hpp"
 
 namespace slface::cli {
 
@@ -37,8 +38,9 @@ const char* landmarks_help =
     "  --shape-predictor FILE dlib's 68-point model (default: /usr/share/dlib/...)\n"
     "\n"
     "With --method lem, a point LEM could not measure has empty x and y (it is not drawn). An\n"
-    "image with no face has no row. An unreadable image is reported on stderr, the other images\n"
-    "are still processed, and the exit code is 1.\n";
+    "image with no face has no row. An unreadable image, or one of more than 64 megapixels\n"
+    "(refused from its header, before decoding), is reported on stderr, the other images are\n"
+    "still processed, and the exit code is 1.\n";
 
 const char* eval_help =
     "usage: slface eval-landmarks [--media DIR] [--annotations FILE] [--csv] [--per-image]\n"
@@ -107,15 +109,11 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
     const auto& images = args.positionals();
     for (std::size_t n = 0; n < images.size(); ++n) {
         const std::string& path = images[n];
-        std::error_code ec;
-        if (!std::filesystem::is_regular_file(path, ec)) {
-            std::cerr << "slface landmarks: " << path << ": no such file\n";
-            ++failures;
-            continue;
-        }
-        cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-        if (image.empty()) {
-            std::cerr << "slface landmarks: " << path << ": not an image that can be decoded\n";
+        cv::Mat image;
+        try {
+            image = read_image(path);  // refuses images over the pixel limit before decoding
+        } catch (const Error& e) {
+            std::cerr << "slface landmarks: " << e.what() << "\n";
             ++failures;
             continue;
         }

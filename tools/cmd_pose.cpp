@@ -2,8 +2,6 @@
 #include <filesystem>
 #include <iostream>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "args.hpp"
 #include "slface/video.hpp"
 
@@ -22,8 +20,9 @@ const char* pose_help =
     "  --models DIR           folder of the shipped models (default: the installed ones)\n"
     "  --shape-predictor FILE dlib's 68-point model (default: /usr/share/dlib/...)\n"
     "\n"
-    "In CSV an image with no face has no row; an unreadable image is reported on stderr and the\n"
-    "exit code is 1 (the other images are still processed).\n";
+    "In CSV an image with no face has no row; an unreadable image, or one of more than 64\n"
+    "megapixels (refused from its header, before decoding), is reported on stderr and the exit\n"
+    "code is 1 (the other images are still processed).\n";
 }  // namespace
 
 int cmd_pose(const std::vector<std::string>& argv) {
@@ -44,16 +43,11 @@ int cmd_pose(const std::vector<std::string>& argv) {
     if (csv) std::cout << "image,face,x,y,w,h,yaw,pitch,roll\n";
     int failures = 0;
     for (const auto& path : args.positionals()) {
-        std::error_code ec;
         cv::Mat image;
-        if (!std::filesystem::is_regular_file(path, ec)) {
-            std::cerr << "slface pose: " << path << ": no such file\n";
-            ++failures;
-            continue;
-        }
-        image = cv::imread(path, cv::IMREAD_COLOR);
-        if (image.empty()) {
-            std::cerr << "slface pose: " << path << ": not an image that can be decoded\n";
+        try {
+            image = read_image(path);  // refuses images over the pixel limit before decoding
+        } catch (const Error& e) {
+            std::cerr << "slface pose: " << e.what() << "\n";
             ++failures;
             continue;
         }

@@ -174,6 +174,11 @@ EafDocument track_document(const Track& track, const TrackDocumentOptions& optio
         doc.vocabularies.push_back(cv);
         doc.tiers.push_back({"Blink", "BlinkEvent", track_blinks(track, options.blink)});
     }
+    // How much of the video the tiers cover: a truncated or damaged file says so in the header.
+    doc.properties["slface:frames-decoded"] = std::to_string(track.frames.size());
+    if (track.video.container_frames > 0)
+        doc.properties["slface:frames-in-container"] = std::to_string(track.video.container_frames);
+    doc.properties["slface:ended-early"] = track.video.ended_early ? "true" : "false";
     return doc;
 }
 

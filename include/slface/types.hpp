@@ -48,6 +48,14 @@ struct HeadPose {
     double roll = 0.0;
 };
 
+/// The most pixels (width x height) an image or a video frame may have: 64 megapixels, above
+/// 8K UHD's 33. Everything that brings an image into the library checks it (check_pixel_limit
+/// in <slface/video_reader.hpp>): read_image before decoding where the file's header tells the
+/// size, VideoReader when a video is opened, VideoAnalyzer::analyze_image, FrameStream::push and
+/// the C ABI's slface_analyze_image. Larger inputs are refused with a clear error rather than
+/// decoded for minutes into gigabytes.
+constexpr std::int64_t max_image_pixels = 64'000'000;
+
 /// Every failure of the library is reported as an slface::Error (or a subclass of
 /// std::exception from the standard library, e.g. std::bad_alloc). `code()` is one of the
 /// values of ErrorCode, which match the C ABI's slface_status values.

@@ -63,6 +63,9 @@ struct TrackFrame {
 
 /// A whole video's results, as the exporters take them.
 struct SLFACE_API Track {
+    /// The video's properties. video.frame_count is the frames decoded; video.container_frames
+    /// the container's count and video.ended_early whether decoding stopped well before it
+    /// (a truncated or damaged file).
     VideoInfo video;
     std::vector<TrackFrame> frames;
     double duration_ms = 0.0;  ///< end of the last frame
@@ -113,11 +116,15 @@ public:
     VideoAnalyzer(VideoAnalyzer&&) noexcept;
     VideoAnalyzer& operator=(VideoAnalyzer&&) noexcept;
 
-    /// Every face in a still image (8-bit grey or BGR), largest first.
+    /// Every face in a still image (8-bit grey or BGR), largest first. Throws
+    /// Error(invalid_argument) for an image larger than max_image_pixels.
     std::vector<FaceObservation> analyze_image(const cv::Mat& image);
 
     /// Decodes `path` and calls `on_frame` for every frame. Throws Error: io when the file is
-    /// missing, decode when it is not a video, cancelled when `progress` returns false.
+    /// missing, decode when it is not a video (or its frames are larger than
+    /// max_image_pixels), cancelled when `progress` returns false. The VideoInfo returned has
+    /// frame_count = the frames decoded, and ended_early set when the video stopped well
+    /// before its container's count (a truncated or damaged file: still a result).
     VideoInfo run(const std::string& path, const FrameCallback& on_frame,
                   const ProgressCallback& progress = {});
 
@@ -160,7 +167,8 @@ public:
     FrameStream& operator=(const FrameStream&) = delete;
 
     /// Analyses the next frame (8-bit BGR, BGRA or grey) shown at `time_ms`. `gray`, when
-    /// given, is the same frame in grey (saves a conversion).
+    /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
+    /// for a frame larger than max_image_pixels.
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
     /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
     /// of the same video (the smoothing does not reach across).

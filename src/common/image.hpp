@@ -1,6 +1,9 @@
 // Internal: image conversions shared by the components.
 #pragma once
 
+#include <cstdint>
+#include <string>
+
 #include <opencv2/core/mat.hpp>
 
 namespace slface::detail {
@@ -11,5 +14,8 @@ cv::Mat to_gray(const cv::Mat& image);
 
 /// `image` as 8-bit BGR; shares the data when it already is.
 cv::Mat to_bgr(const cv::Mat& image);
+
+/// `pixels` in megapixels for messages: "400", "64.1" (rounded up to a tenth).
+std::string megapixels_text(std::int64_t pixels);
 
 }  // namespace slface::detail

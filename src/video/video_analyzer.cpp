@@ -111,6 +111,7 @@ TrackFrame track_frame(const FrameResult& f) {
 }
 
 std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) {
+    check_pixel_limit("analyze_image", image.cols, image.rows, ErrorCode::invalid_argument);
     const cv::Mat gray = detail::to_gray(image);
     const cv::Mat bgr = detail::to_bgr(image);
     std::vector<FaceObservation> out;
@@ -149,6 +150,7 @@ struct FrameStream::Impl {
     }
 
     void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray) {
+        check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
         const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
         FrameResult result;
         result.index = pushed++;
@@ -203,6 +205,7 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
     if (progress && !progress(Progress{count, count, frame.time_ms}))
         throw Error(ErrorCode::cancelled, path + ": cancelled");
     info.frame_count = count;
+    info.ended_early = reader.info().ended_early;
     return info;
 }
 

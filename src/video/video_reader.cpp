@@ -1,6 +1,7 @@
 #include "slface/video_reader.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -33,14 +34,22 @@ cv::VideoCapture open_video(const std::string& path, VideoInfo& info) {
     info.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
     info.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
     info.fps = cap.get(cv::CAP_PROP_FPS);
-    info.frame_count = std::max<std::int64_t>(0, std::int64_t(cap.get(cv::CAP_PROP_FRAME_COUNT)));
+    const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
+    info.frame_count = std::isfinite(count) && count > 0 && count < 1e15 ? std::int64_t(count) : 0;
+    info.container_frames = info.frame_count;
     if (info.width <= 0 || info.height <= 0) throw Error(ErrorCode::decode, path + ": no video stream");
+    // By the container's frame size, before a single frame is decoded.
+    check_pixel_limit(path, info.width, info.height);
     return cap;
 }
 
 constexpr std::size_t queue_capacity = 6;
 
 }  // namespace
+
+std::int64_t ended_early_tolerance(std::int64_t container_frames) {
+    return std::max<std::int64_t>(3, (container_frames * 5 + 99) / 100);
+}
 
 struct VideoReader::Impl {
     VideoInfo info;
@@ -58,10 +67,24 @@ struct VideoReader::Impl {
     bool done = false, stopping = false;
     std::exception_ptr failure;
 
+    // At the end of the video: did it stop well before the container's count?
+    void at_end() {
+        info.ended_early = !stopped_at_max && info.container_frames > 0 &&
+                           info.container_frames - decoded > ended_early_tolerance(info.container_frames);
+    }
+
+    std::int64_t handed_out = 0;
+    bool stopped_at_max = false;
+
     bool decode_one(DecodedFrame& out) {
-        if (max_frames > 0 && decoded >= max_frames) return false;
+        if (max_frames > 0 && decoded >= max_frames) {
+            stopped_at_max = true;
+            return false;
+        }
         cv::Mat frame;
         if (!cap.read(frame) || frame.empty()) return false;
+        // A stream may change its frame size on the way; each frame is checked as decoded.
+        check_pixel_limit(info.path, frame.cols, frame.rows);
         out.index = decoded++;
         const double pos = cap.get(cv::CAP_PROP_POS_MSEC);
         const double step = info.fps > 0 ? 1000.0 / info.fps : 40.0;
@@ -125,18 +148,29 @@ VideoReader::~VideoReader() {
 const VideoInfo& VideoReader::info() const { return impl_->info; }
 
 bool VideoReader::read(DecodedFrame& out) {
-    if (!impl_->prefetch) return impl_->decode_one(out);
+    if (!impl_->prefetch) {
+        if (!impl_->decode_one(out)) {
+            impl_->at_end();
+            return false;
+        }
+        ++impl_->handed_out;
+        return true;
+    }
     std::unique_lock<std::mutex> lock(impl_->mutex);
     impl_->changed.wait(lock, [&] { return !impl_->queue.empty() || impl_->done; });
     if (impl_->queue.empty()) {
         if (impl_->failure) std::rethrow_exception(impl_->failure);
+        impl_->at_end();  // the worker has finished: `decoded` is final
         return false;
     }
     out = std::move(impl_->queue.front());
     impl_->queue.pop_front();
     impl_->changed.notify_all();
+    ++impl_->handed_out;
     return true;
 }
+
+std::int64_t VideoReader::frames_read() const { return impl_->handed_out; }
 
 VideoInfo probe_video(const std::string& path) {
     VideoInfo info;

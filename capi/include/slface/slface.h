@@ -162,7 +162,8 @@ typedef struct slface_face {
 } slface_face;
 
 /* How the bytes of an image are laid out: 8 bits per channel, rows top to bottom, each row
- * `stride` bytes apart. Values are pinned. */
+ * `stride` bytes apart. Values are pinned. Functions take it as an int (see
+ * slface_analyze_image). */
 typedef enum slface_pixel_format {
     SLFACE_PIXEL_GRAY8 = 0,  /* 1 byte per pixel: luma */
     SLFACE_PIXEL_RGB24 = 1,  /* 3 bytes per pixel: R, G, B */
@@ -224,22 +225,38 @@ SLFACE_C_API int slface_analyzer_create(slface_analyzer **out, const slface_anal
  * ignored. Tracks made by it stay valid. */
 SLFACE_C_API void slface_analyzer_destroy(slface_analyzer *analyzer);
 
+/* The most pixels (width * height) an image may have: 64 megapixels (slface::max_image_pixels;
+ * the same limit applies to video frames, checked when a video is opened). */
+#define SLFACE_MAX_IMAGE_PIXELS 64000000
+
 /* Every face in a still image, largest first.
  *   analyzer  [in]  must not be NULL.
  *   data      [in]  the pixels, read during the call only (not kept, not modified); must not be
- *                   NULL.
- *   width, height [in] in pixels, both > 0.
+ *                   NULL. The library reads (height - 1) * stride + width * bytes per pixel
+ *                   bytes from it.
+ *   width, height [in] in pixels, both > 0, width * height at most SLFACE_MAX_IMAGE_PIXELS.
  *   stride    [in]  bytes from one row's start to the next's, >= width * bytes per pixel.
- *   format    [in]  the layout of a pixel.
+ *   format    [in]  the layout of a pixel: an slface_pixel_format value. It is an int so that
+ *                   any value a caller passes is checked (an unknown one is
+ *                   SLFACE_E_INVALID_ARGUMENT) rather than loaded as an out-of-range enum.
+ *                   Compatibility: earlier versions of this header declared the parameter
+ *                   slface_pixel_format. In C an enum whose values fit an int has the size
+ *                   and is passed exactly as an int on the platforms libslface supports (the
+ *                   x86-64 System V, AAPCS64 and Windows x64 calling conventions), so binaries
+ *                   built against the old header call this one unchanged, and sources passing
+ *                   SLFACE_PIXEL_... constants or slface_pixel_format variables compile as
+ *                   before (C and C++ convert them to int implicitly).
  *   faces     [out] receives an array of *count faces, or NULL when none was found. Owned by
  *                   the analyzer: valid until the next slface_analyze_image call on the same
  *                   analyzer or its destruction. Must not be NULL. Untouched on failure.
  *   count     [out] receives the number of faces (0 when none was found: not an error). Must
  *                   not be NULL. Untouched on failure.
  * On failure the faces of the previous successful call stay valid.
- * Returns SLFACE_OK, SLFACE_E_INVALID_ARGUMENT, SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (a NULL pointer, a size <= 0 or over
+ * SLFACE_MAX_IMAGE_PIXELS, a stride too small or whose span overflows size_t, an unknown
+ * format), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_analyze_image(slface_analyzer *analyzer, const uint8_t *data, int width,
-                                      int height, size_t stride, slface_pixel_format format,
+                                      int height, size_t stride, int format,
                                       const slface_face **faces, size_t *count);
 
 /* ------------------------------------------------------------------------------------------ */
@@ -267,7 +284,8 @@ typedef int (*slface_progress_fn)(int64_t frames_done, int64_t frames_total, voi
  *                   slface_track_destroy); must not be NULL. Untouched on failure (no track is
  *                   made when the run is cancelled).
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT, SLFACE_E_IO (the file is missing or
- * unreadable), SLFACE_E_DECODE (not a video), SLFACE_E_CANCELLED, SLFACE_E_NOMEM,
+ * unreadable), SLFACE_E_DECODE (not a video, or frames larger than SLFACE_MAX_IMAGE_PIXELS:
+ * refused when the video is opened), SLFACE_E_CANCELLED, SLFACE_E_NOMEM,
  * SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_analyze_video(slface_analyzer *analyzer, const char *path,
                                       slface_progress_fn progress, void *user, slface_track **out);
@@ -337,6 +355,18 @@ SLFACE_C_API const char *slface_track_state_name(const slface_track *track, int 
  * All untouched on failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
 SLFACE_C_API int slface_track_video_info(const slface_track *track, int *width, int *height,
                                          double *fps, double *duration_ms);
+
+/* How much of its video a track covers: a truncated or damaged file ends before the container's
+ * frame count. Each out-pointer may be NULL when that value is not wanted.
+ *   track             [in]  must not be NULL.
+ *   frames_decoded    [out] the frames decoded (slface_track_frame_count).
+ *   container_frames  [out] the container's frame count (exact in MP4, estimated from the
+ *                           duration in WebM and others); 0 when unknown.
+ *   ended_early       [out] 1 when decoding stopped more than 5% (at least 3 frames) short of
+ *                           container_frames, else 0.
+ * All untouched on failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_decode_info(const slface_track *track, int64_t *frames_decoded,
+                                          int64_t *container_frames, int *ended_early);
 
 /* ------------------------------------------------------------------------------------------ */
 /* ELAN export                                                                                */
