@@ -44,13 +44,18 @@ TimelinePlot sample_plot(int n) {
     TimelineRow eye{"Eye", std::vector<int>(n, 2), {"closed", "squint", "open", "wide"}, {}};
     TimelineRow vmouth{"V mouth", std::vector<int>(n, 0), {"closed", "open", "wide"}, {}};
     TimelineRow hmouth{"H mouth", std::vector<int>(n, 0), {"relaxed", "narrow", "wide"}, {}};
-    for (int i = 20; i < 30; ++i) brow.states[i] = 2;   // raised
-    for (int i = 40; i < 44; ++i) eye.states[i] = 0;    // a blink
-    for (int i = 50; i < 60; ++i) vmouth.states[i] = 1; // open
-    for (int i = 60; i < 70; ++i) hmouth.states[i] = -1;  // unknown
+    // The runs below reach frame 69: a shorter plot would write past the rows' states.
+    REQUIRE(n >= 70);
+    const auto mark = [](TimelineRow& row, int from, int to, int state) {
+        for (int i = from; i < to; ++i) row.states.at(std::size_t(i)) = state;
+    };
+    mark(brow, 20, 30, 2);     // raised
+    mark(eye, 40, 44, 0);      // a blink
+    mark(vmouth, 50, 60, 1);   // open
+    mark(hmouth, 60, 70, -1);  // unknown
     plot.rows = {brow, eye, vmouth, hmouth};
     TimelineRow truth_brow = brow;
-    for (int i = 20; i < 30; ++i) truth_brow.states[i] = 0;  // the annotator said lowered
+    mark(truth_brow, 20, 30, 0);  // the annotator said lowered
     plot.reference_rows = {truth_brow, eye};
     plot.segment_rows = {{"Head", {{800.0, 1600.0, "nod"}, {2400.0, 3200.0, "turn left"}}, {}}};
     return plot;
@@ -168,13 +173,13 @@ TEST_CASE("timeline errors and degenerate inputs", "[plot][timeline]") {
         return Catch::Predicate<Error>([code](const Error& e) { return e.code() == code; });
     };
     CHECK_THROWS_MATCHES(render_timeline(TimelinePlot{}), Error, is_code(ErrorCode::invalid_argument));
-    TimelinePlot mismatch = sample_plot(50);
+    TimelinePlot mismatch = sample_plot(70);
     mismatch.rows[0].states.pop_back();
     CHECK_THROWS_MATCHES(render_timeline(mismatch), Error, is_code(ErrorCode::invalid_argument));
     TimelinePlot no_frames;
     no_frames.rows = {{"Eye", {}, {"closed", "open"}, {}}};
     CHECK_THROWS_MATCHES(render_timeline(no_frames), Error, is_code(ErrorCode::invalid_argument));
-    CHECK_THROWS_MATCHES(write_timeline_png(sample_plot(50), "/nonexistent-slface-dir/t.png"), Error,
+    CHECK_THROWS_MATCHES(write_timeline_png(sample_plot(70), "/nonexistent-slface-dir/t.png"), Error,
                          is_code(ErrorCode::io));
     // Only segments: the time span is theirs.
     TimelinePlot events;

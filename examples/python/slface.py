@@ -181,6 +181,8 @@ def _load():
         "slface_track_state_name": (c.c_char_p, [c.c_void_p, c.c_int, c.c_int]),
         "slface_track_video_info": (c.c_int, [c.c_void_p, c.POINTER(c.c_int), c.POINTER(c.c_int),
                                               c.POINTER(c.c_double), c.POINTER(c.c_double)]),
+        "slface_track_decode_info": (c.c_int, [c.c_void_p, c.POINTER(c.c_int64), c.POINTER(c.c_int64),
+                                               c.POINTER(c.c_int)]),
         "slface_eaf_options_init": (c.c_int, [c.POINTER(EafOptions), c.c_uint]),
         "slface_track_write_eaf": (c.c_int, [c.c_void_p, c.c_char_p, c.POINTER(EafOptions)]),
     }
@@ -352,6 +354,15 @@ class Track(_Handle):
         _check(lib.slface_track_video_info(self._live(), ctypes.byref(w), ctypes.byref(h),
                                            ctypes.byref(fps), ctypes.byref(dur)))
         return w.value, h.value, fps.value, dur.value
+
+    def decode_info(self):
+        """(frames_decoded, container_frames, ended_early): the frames decoded, the container's
+        frame count (0 when unknown) and whether decoding stopped well before it (a truncated
+        or damaged file)."""
+        decoded, in_container, early = ctypes.c_int64(), ctypes.c_int64(), ctypes.c_int()
+        _check(lib.slface_track_decode_info(self._live(), ctypes.byref(decoded), ctypes.byref(in_container),
+                                            ctypes.byref(early)))
+        return decoded.value, in_container.value, bool(early.value)
 
     def write_eaf(self, path, overwrite=False, yaw_threshold=None, pitch_threshold=None,
                   roll_threshold=None, min_duration_ms=None):

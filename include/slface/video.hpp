@@ -26,6 +26,12 @@
 namespace slface {
 inline namespace v1 {
 
+/// VideoAnalyzer::analyze_image looks for faces in at most this many pixels (16 megapixels,
+/// twice 4K UHD): a larger image is scaled down for the face detector. On a 63.9-megapixel
+/// photo (two cores, both busy) dlib's HOG detector took 20 s at full size and 3.3 s scaled to
+/// 16 megapixels, finding the same face.
+constexpr std::int64_t max_detection_pixels = 16'000'000;
+
 /// One face seen in one image.
 struct FaceObservation {
     Box box;
@@ -117,7 +123,11 @@ public:
     VideoAnalyzer& operator=(VideoAnalyzer&&) noexcept;
 
     /// Every face in a still image (8-bit grey or BGR), largest first. Throws
-    /// Error(invalid_argument) for an image larger than max_image_pixels.
+    /// Error(invalid_argument) for an image larger than max_image_pixels. An image of more
+    /// than max_detection_pixels is searched for faces on a copy scaled down to that size
+    /// (the boxes are mapped back; landmarks, pose and features come from the full image), so
+    /// that any accepted image takes seconds: faces narrower than about 80 px times the
+    /// scale-down (160 px in a 64-megapixel image) are then not found.
     std::vector<FaceObservation> analyze_image(const cv::Mat& image);
 
     /// Decodes `path` and calls `on_frame` for every frame. Throws Error: io when the file is

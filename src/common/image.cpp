@@ -42,8 +42,9 @@ cv::Mat to_bgr(const cv::Mat& image) {
 
 std::string megapixels_text(std::int64_t pixels) {
     if (pixels % 1000000 == 0) return std::to_string(pixels / 1000000);
-    // Rounded up to a tenth, so that a size just over the limit never reads as the limit.
-    const std::int64_t tenths = (pixels + 99999) / 100000;
+    std::int64_t tenths = (pixels + 50000) / 100000;  // to the nearest tenth...
+    // ...except that a size just over the limit never reads as the limit itself.
+    if (pixels > max_image_pixels && tenths * 100000 <= max_image_pixels) tenths = max_image_pixels / 100000 + 1;
     return std::to_string(tenths / 10) + "." + std::to_string(tenths % 10);
 }
 

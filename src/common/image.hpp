@@ -15,7 +15,8 @@ cv::Mat to_gray(const cv::Mat& image);
 /// `image` as 8-bit BGR; shares the data when it already is.
 cv::Mat to_bgr(const cv::Mat& image);
 
-/// `pixels` in megapixels for messages: "400", "64.1" (rounded up to a tenth).
+/// `pixels` in megapixels for messages: "400", "67.2" (to the nearest tenth; a size just over
+/// max_image_pixels reads "64.1", never "64.0").
 std::string megapixels_text(std::int64_t pixels);
 
 }  // namespace slface::detail

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <filesystem>
 
@@ -114,8 +115,23 @@ std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) 
     check_pixel_limit("analyze_image", image.cols, image.rows, ErrorCode::invalid_argument);
     const cv::Mat gray = detail::to_gray(image);
     const cv::Mat bgr = detail::to_bgr(image);
+    // The HOG detector's cost grows with the pixels: a large image is searched on a copy scaled
+    // down to max_detection_pixels, and the boxes are mapped back to full resolution, where the
+    // landmarks, the pose and the features are found.
+    std::vector<FaceDetection> faces;
+    if (std::int64_t(gray.total()) > max_detection_pixels) {
+        const double scale = std::sqrt(double(max_detection_pixels) / double(gray.total()));
+        cv::Mat small;
+        cv::resize(gray, small, cv::Size(), scale, scale, cv::INTER_AREA);
+        faces = impl_->detector.detect(small);
+        const double sx = double(gray.cols) / small.cols, sy = double(gray.rows) / small.rows;
+        for (auto& f : faces)
+            f.box = {float(f.box.x * sx), float(f.box.y * sy), float(f.box.width * sx), float(f.box.height * sy)};
+    } else {
+        faces = impl_->detector.detect(gray);
+    }
     std::vector<FaceObservation> out;
-    for (const auto& face : impl_->detector.detect(gray)) {
+    for (const auto& face : faces) {
         out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, impl_->landmarks.detect(gray, face.box)));
         out.back().score = face.score;
     }
