@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -98,9 +99,14 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
     const auto output = args.value("--output");
     if (output && output->empty()) throw UsageError("--output needs a file name");
 
-    const FaceDetector detector;
-    const LandmarkDetector shape(args.value_or("--shape-predictor", ""));
-    const LandmarkEnsemble ensemble(options);
+    // Loaded at the first image that decodes: refusing the others costs no model loading.
+    struct Models {
+        FaceDetector detector;
+        LandmarkDetector shape;
+        LandmarkEnsemble ensemble;
+    };
+    std::optional<Models> models;
+    const std::string shape_path = args.value_or("--shape-predictor", "");
     const bool csv = args.flag("--csv");
     const bool lem_only = options.method == LandmarkMethod::lem;
     if (csv) std::cout << "image,face,point,x,y\n";
@@ -117,12 +123,13 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
             ++failures;
             continue;
         }
-        const auto faces = detect_face_landmarks(image, detector, shape);
+        if (!models) models.emplace(Models{FaceDetector(), LandmarkDetector(shape_path), LandmarkEnsemble(options)});
+        const auto faces = detect_face_landmarks(image, models->detector, models->shape);
         cv::Mat overlay;
         if (output) overlay = image.clone();
         if (!csv && faces.empty()) std::cout << path << " no face found\n";
         for (std::size_t f = 0; f < faces.size(); ++f) {
-            const EnsembleLandmarks lm = ensemble.locate(image, faces[f]);
+            const EnsembleLandmarks lm = models->ensemble.locate(image, faces[f]);
             if (!csv) {
                 std::cout << path << " face " << f << " (" << landmark_method_name(options.method) << ":";
                 for (int g = 0; g < landmark_group_count; ++g) {

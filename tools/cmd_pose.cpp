@@ -1,6 +1,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "args.hpp"
 #include "slface/video.hpp"
@@ -37,7 +38,8 @@ int cmd_pose(const std::vector<std::string>& argv) {
     options.pose_method = args.value_or("--pose", options.pose_method);
     options.models_dir = args.value_or("--models", "");
     options.shape_predictor_path = args.value_or("--shape-predictor", "");
-    VideoAnalyzer analyzer(options);
+    // Loaded at the first image that decodes: refusing the others costs no model loading.
+    std::optional<VideoAnalyzer> analyzer;
 
     const bool csv = args.flag("--csv");
     if (csv) std::cout << "image,face,x,y,w,h,yaw,pitch,roll\n";
@@ -51,7 +53,8 @@ int cmd_pose(const std::vector<std::string>& argv) {
             ++failures;
             continue;
         }
-        const auto faces = analyzer.analyze_image(image);
+        if (!analyzer) analyzer.emplace(options);
+        const auto faces = analyzer->analyze_image(image);
         for (std::size_t i = 0; i < faces.size(); ++i) {
             const auto& f = faces[i];
             char line[512];
