@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -12,6 +13,7 @@
 #include "slface/face_tracker.hpp"
 #include "slface/landmark_ensemble.hpp"
 #include "slface/landmark_eval.hpp"
+#include "slface/video_reader.hpp"
 
 namespace slface::cli {
 
@@ -37,8 +39,9 @@ const char* landmarks_help =
     "  --shape-predictor FILE dlib's 68-point model (default: /usr/share/dlib/...)\n"
     "\n"
     "With --method lem, a point LEM could not measure has empty x and y (it is not drawn). An\n"
-    "image with no face has no row. An unreadable image is reported on stderr, the other images\n"
-    "are still processed, and the exit code is 1.\n";
+    "image with no face has no row. An unreadable image, or one of more than 64 megapixels\n"
+    "(refused from its header, before decoding), is reported on stderr, the other images are\n"
+    "still processed, and the exit code is 1.\n";
 
 const char* eval_help =
     "usage: slface eval-landmarks [--media DIR] [--annotations FILE] [--csv] [--per-image]\n"
@@ -96,9 +99,14 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
     const auto output = args.value("--output");
     if (output && output->empty()) throw UsageError("--output needs a file name");
 
-    const FaceDetector detector;
-    const LandmarkDetector shape(args.value_or("--shape-predictor", ""));
-    const LandmarkEnsemble ensemble(options);
+    // Loaded at the first image that decodes: refusing the others costs no model loading.
+    struct Models {
+        FaceDetector detector;
+        LandmarkDetector shape;
+        LandmarkEnsemble ensemble;
+    };
+    std::optional<Models> models;
+    const std::string shape_path = args.value_or("--shape-predictor", "");
     const bool csv = args.flag("--csv");
     const bool lem_only = options.method == LandmarkMethod::lem;
     if (csv) std::cout << "image,face,point,x,y\n";
@@ -107,24 +115,21 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
     const auto& images = args.positionals();
     for (std::size_t n = 0; n < images.size(); ++n) {
         const std::string& path = images[n];
-        std::error_code ec;
-        if (!std::filesystem::is_regular_file(path, ec)) {
-            std::cerr << "slface landmarks: " << path << ": no such file\n";
+        cv::Mat image;
+        try {
+            image = read_image(path);  // refuses images over the pixel limit before decoding
+        } catch (const Error& e) {
+            std::cerr << "slface landmarks: " << e.what() << "\n";
             ++failures;
             continue;
         }
-        cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-        if (image.empty()) {
-            std::cerr << "slface landmarks: " << path << ": not an image that can be decoded\n";
-            ++failures;
-            continue;
-        }
-        const auto faces = detect_face_landmarks(image, detector, shape);
+        if (!models) models.emplace(Models{FaceDetector(), LandmarkDetector(shape_path), LandmarkEnsemble(options)});
+        const auto faces = detect_face_landmarks(image, models->detector, models->shape);
         cv::Mat overlay;
         if (output) overlay = image.clone();
         if (!csv && faces.empty()) std::cout << path << " no face found\n";
         for (std::size_t f = 0; f < faces.size(); ++f) {
-            const EnsembleLandmarks lm = ensemble.locate(image, faces[f]);
+            const EnsembleLandmarks lm = models->ensemble.locate(image, faces[f]);
             if (!csv) {
                 std::cout << path << " face " << f << " (" << landmark_method_name(options.method) << ":";
                 for (int g = 0; g < landmark_group_count; ++g) {

@@ -1,8 +1,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-
-#include <opencv2/imgcodecs.hpp>
+#include <optional>
 
 #include "args.hpp"
 #include "slface/video.hpp"
@@ -22,8 +21,9 @@ const char* pose_help =
     "  --models DIR           folder of the shipped models (default: the installed ones)\n"
     "  --shape-predictor FILE dlib's 68-point model (default: /usr/share/dlib/...)\n"
     "\n"
-    "In CSV an image with no face has no row; an unreadable image is reported on stderr and the\n"
-    "exit code is 1 (the other images are still processed).\n";
+    "In CSV an image with no face has no row; an unreadable image, or one of more than 64\n"
+    "megapixels (refused from its header, before decoding), is reported on stderr and the exit\n"
+    "code is 1 (the other images are still processed).\n";
 }  // namespace
 
 int cmd_pose(const std::vector<std::string>& argv) {
@@ -38,26 +38,23 @@ int cmd_pose(const std::vector<std::string>& argv) {
     options.pose_method = args.value_or("--pose", options.pose_method);
     options.models_dir = args.value_or("--models", "");
     options.shape_predictor_path = args.value_or("--shape-predictor", "");
-    VideoAnalyzer analyzer(options);
+    // Loaded at the first image that decodes: refusing the others costs no model loading.
+    std::optional<VideoAnalyzer> analyzer;
 
     const bool csv = args.flag("--csv");
     if (csv) std::cout << "image,face,x,y,w,h,yaw,pitch,roll\n";
     int failures = 0;
     for (const auto& path : args.positionals()) {
-        std::error_code ec;
         cv::Mat image;
-        if (!std::filesystem::is_regular_file(path, ec)) {
-            std::cerr << "slface pose: " << path << ": no such file\n";
+        try {
+            image = read_image(path);  // refuses images over the pixel limit before decoding
+        } catch (const Error& e) {
+            std::cerr << "slface pose: " << e.what() << "\n";
             ++failures;
             continue;
         }
-        image = cv::imread(path, cv::IMREAD_COLOR);
-        if (image.empty()) {
-            std::cerr << "slface pose: " << path << ": not an image that can be decoded\n";
-            ++failures;
-            continue;
-        }
-        const auto faces = analyzer.analyze_image(image);
+        if (!analyzer) analyzer.emplace(options);
+        const auto faces = analyzer->analyze_image(image);
         for (std::size_t i = 0; i < faces.size(); ++i) {
             const auto& f = faces[i];
             char line[512];

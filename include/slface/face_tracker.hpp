@@ -2,6 +2,7 @@
 // follows the face from the previous frame's landmarks and re-detects only when needed.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -35,6 +36,13 @@ struct TrackerOptions {
     double min_score = 0.0;
 };
 
+/// FaceDetector::detect looks for faces in at most this many pixels (16 megapixels, twice 4K
+/// UHD): a larger image is searched on a copy scaled down to this size and the boxes are mapped
+/// back. On a 63.9-megapixel photo (two cores, both busy) dlib's HOG detector took 20 s at full
+/// size and 3.3 s scaled to 16 megapixels, finding the same face. Faces narrower than about
+/// 80 px times the scale-down (160 px in a 64-megapixel image) are then not found.
+constexpr std::int64_t max_detection_pixels = 16'000'000;
+
 /// dlib's frontal HOG face detector (five views: frontal, left, right, and rotated).
 /// Not thread-safe: use one per thread.
 class SLFACE_API FaceDetector {
@@ -44,7 +52,9 @@ public:
     FaceDetector(FaceDetector&&) noexcept;
     FaceDetector& operator=(FaceDetector&&) noexcept;
 
-    /// All faces in `image` (8-bit grey or BGR), largest first. Empty when there is none.
+    /// All faces in `image` (8-bit grey or BGR), largest first, in the image's coordinates.
+    /// Empty when there is none. An image of more than max_detection_pixels is searched on a
+    /// scaled-down copy, so that the cost is bounded whatever the image's size.
     std::vector<FaceDetection> detect(const cv::Mat& image) const;
 
     /// Faces within `region` of `image` (clipped to the image), in full-image coordinates.

@@ -1,4 +1,5 @@
 #include "slface/pose_training.hpp"
+#include "slface/video_reader.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -24,8 +25,7 @@ namespace fs = std::filesystem;
 namespace {
 
 bool measure(const std::string& path, const FaceDetector& detector, const LandmarkDetector& landmarks, PoseSample& s) {
-    const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-    if (image.empty()) throw Error(ErrorCode::decode, path + ": not an image that can be decoded");
+    const cv::Mat image = read_image(path);  // the pixel limit, checked from the header first
     const auto faces = detector.detect(image);
     if (faces.empty()) return false;
     const Box box = faces.front().box;  // the largest

@@ -52,6 +52,9 @@ FaceDetector& FaceDetector::operator=(FaceDetector&&) noexcept = default;
 
 std::vector<FaceDetection> FaceDetector::detect(const cv::Mat& image) const {
     const cv::Mat gray = detail::to_gray(image);
+    // HOG's cost grows with the pixels: a large image is searched on a scaled-down copy.
+    if (std::int64_t(gray.total()) > max_detection_pixels)
+        return impl_->run_scaled(gray, std::sqrt(double(max_detection_pixels) / double(gray.total())), {0, 0});
     auto faces = impl_->run(gray, 1.0, {0, 0});
     if (faces.empty() && impl_->options.upsample_when_small &&
         std::min(gray.cols, gray.rows) <= impl_->options.small_frame_side)

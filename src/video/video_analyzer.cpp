@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <filesystem>
 
@@ -111,10 +112,14 @@ TrackFrame track_frame(const FrameResult& f) {
 }
 
 std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) {
+    check_pixel_limit("analyze_image", image.cols, image.rows, ErrorCode::invalid_argument);
     const cv::Mat gray = detail::to_gray(image);
     const cv::Mat bgr = detail::to_bgr(image);
+    // A large image is searched for faces on a scaled-down copy (FaceDetector::detect); the
+    // landmarks, the pose and the features come from the full image.
+    const std::vector<FaceDetection> faces = impl_->detector.detect(gray);
     std::vector<FaceObservation> out;
-    for (const auto& face : impl_->detector.detect(gray)) {
+    for (const auto& face : faces) {
         out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, impl_->landmarks.detect(gray, face.box)));
         out.back().score = face.score;
     }
@@ -149,6 +154,7 @@ struct FrameStream::Impl {
     }
 
     void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray) {
+        check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
         const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
         FrameResult result;
         result.index = pushed++;
@@ -203,6 +209,7 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
     if (progress && !progress(Progress{count, count, frame.time_ms}))
         throw Error(ErrorCode::cancelled, path + ": cancelled");
     info.frame_count = count;
+    info.ended_early = reader.info().ended_early;
     return info;
 }
 
