@@ -3,6 +3,7 @@ add_executable(slface_cli
   args.cpp
   cmd_pose.cpp
   cmd_annotate.cpp
+  outputs.cpp
   cmd_bench.cpp
   cmd_check_eaf.cpp
   cmd_pose_training.cpp

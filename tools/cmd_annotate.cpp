@@ -3,7 +3,13 @@
 #include <filesystem>
 #include <iostream>
 
+#include <unistd.h>
+
 #include "args.hpp"
+#include "outputs.hpp"
+#include "slface/head_pose.hpp"
+#include "slface/landmarks.hpp"
+#include "slface/states.hpp"
 #include "slface/csv.hpp"
 #include "slface/elan.hpp"
 #include "slface/elan_tiers.hpp"
@@ -56,12 +62,23 @@ const char* annotate_help =
     "  --shape-predictor FILE   dlib's 68-point model\n"
     "  --progress / --quiet     force / suppress the progress line (default: on a terminal)\n";
 
-void refuse_existing(const std::string& path, bool force) {
-    std::error_code ec;
-    if (!force && std::filesystem::exists(path, ec))
-        throw Error(ErrorCode::exists, path + ": file exists (use --force to overwrite)");
-    const auto parent = std::filesystem::absolute(path).parent_path();
-    if (!std::filesystem::is_directory(parent, ec)) throw Error(ErrorCode::io, path + ": folder " + parent.string() + " does not exist");
+// The tier IDs the run will write: the document of an empty track with the run's options and,
+// as analyze() does, the states of the loaded models (so the two can never disagree).
+std::vector<std::string> planned_tier_ids(const TrackDocumentOptions& document, const StateModelSet* models) {
+    Track empty;
+    if (models) estimate_states(empty, *models);
+    std::vector<std::string> ids;
+    for (const auto& t : track_document(empty, document).tiers) ids.push_back(t.id);
+    return ids;
+}
+
+// The file write_overlay_video writes before renaming it to `out_path` (exporters/video/overlay.cpp
+// names it so), removed with the temporaries when the run is killed while the overlay is written.
+std::string overlay_scratch_path(const std::string& out_path) {
+    const auto target = std::filesystem::absolute(out_path);
+    return (target.parent_path() / ("." + target.stem().string() + ".slface-tmp-" + std::to_string(::getpid()) +
+                                    target.extension().string()))
+        .string();
 }
 
 std::string clock_text(double seconds) {
@@ -122,25 +139,70 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     tiers.pitch = {args.number("--pitch-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
     tiers.roll = {args.number("--roll-threshold", 8.0, 0.0, 90.0), hyst, min_ms};
 
-    // Refuse before the long analysis, not after it; the writers check again atomically.
-    const bool in_place = merge && std::filesystem::absolute(*merge).lexically_normal() ==
-                                       std::filesystem::absolute(*output).lexically_normal();
-    if (merge) {
+    // The state models, resolved here as AnalyzerOptions documents it and handed to the analyzer
+    // by path, so that the tiers checked against --merge below are the tiers the run writes.
+    if (options.state_models.empty()) {
+        const std::string shipped = (options.models_dir.empty() ? default_models_dir() : options.models_dir) + "/states.txt";
         std::error_code ec;
-        if (!std::filesystem::exists(*merge, ec)) throw Error(ErrorCode::io, *merge + ": no such file");
-        read_eaf(*merge);  // a clear error for a file that is not EAF, before the long analysis
+        options.state_models = std::filesystem::exists(shipped, ec) ? shipped : "none";
     }
-    if (!in_place) refuse_existing(*output, force);
-    for (const auto& p : {csv, timeline, overlay})
-        if (p) refuse_existing(*p, force);
+    std::optional<StateModelSet> state_models;
+    if (options.state_models != "none") state_models = StateModelSet::load(options.state_models);
+
+    // Every file the run reads and writes, before any work: no output may be an input or another
+    // output, and --force replaces only files at output paths.
+    OutputSet files(force);
+    files.add_input(video, "the video");
+    if (merge) files.add_input(*merge, "the --merge file");
+    if (truth) files.add_input(*truth, "the --truth file");
+    if (options.state_models != "none") files.add_input(options.state_models, "the state models");
+    files.add_input_folder(options.models_dir.empty() ? default_models_dir() : options.models_dir, "a model file");
+    files.add_input(options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path()
+                                                         : options.shape_predictor_path,
+                    "the shape predictor");
+    const bool in_place = merge && std::filesystem::weakly_canonical(std::filesystem::absolute(*merge)) ==
+                                       std::filesystem::weakly_canonical(std::filesystem::absolute(*output));
+    const std::size_t eaf_out = in_place ? files.add_in_place_output(*output, "the -o file", *merge)
+                                         : files.add_output(*output, "the -o file");
+    // The time-series pair beside the .eaf, named as write_time_series_files names them.
+    const std::string tsconf_out_path = tsconf_path_for(*output);
+    const std::string series_out_path =
+        tsconf_out_path.substr(0, tsconf_out_path.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv";
+    std::optional<std::size_t> series_out, tsconf_out, csv_out, timeline_out, overlay_out;
     if (timeseries) {
-        const std::string stem = (std::filesystem::path(*output).parent_path() / std::filesystem::path(*output).stem()).string();
-        refuse_existing(stem + "_timeseries.csv", force || in_place);
-        refuse_existing(tsconf_path_for(*output), force || in_place);
+        series_out = files.add_output(series_out_path, "the time-series CSV");
+        tsconf_out = files.add_output(tsconf_out_path, "the time-series configuration");
     }
+    if (csv) csv_out = files.add_output(*csv, "the --csv file");
+    if (timeline) timeline_out = files.add_output(*timeline, "the --timeline file");
+    if (overlay) overlay_out = files.add_output(*overlay, "the --overlay file");
+
+    // Refuse before the long analysis, not after it: unreadable inputs, a --merge file the merge
+    // would refuse, an existing output without --force, a missing or unwritable folder
+    // (prepare() creates the temporary files now).
     std::optional<EafContents> truth_eaf;
     if (truth) truth_eaf = read_eaf(*truth);
     probe_video(video);  // a clear error for a missing or undecodable file before loading models
+    MergeOptions merge_options;
+    merge_options.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
+    merge_options.overwrite = true;  // the merge writes to its temporary file; commit() decides
+    if (merge) {
+        const std::vector<std::string> planned = planned_tier_ids(document, state_models ? &*state_models : nullptr);
+        // ---- TEMPORARY until slface::check_merge (include/slface/elan.hpp, helper H1's branch) is
+        // on main; replace this block by:
+        //     check_merge(*merge, planned, merge_options);
+        const EafContents existing = read_eaf(*merge);
+        for (const auto& id : planned)
+            if (const EafReadTier* t = existing.tier(id)) {
+                const std::string where = *merge + ": tier \"" + id + "\" already exists";
+                if (merge_options.on_clash == TierClash::refuse)
+                    throw Error(ErrorCode::exists, where + " (merge with replace_ours to replace a tier libslface wrote)");
+                if (t->annotator != eaf_slface_annotator)
+                    throw Error(ErrorCode::exists, where + " and was not written by libslface");
+            }
+        // ---- end of the temporary block
+    }
+    files.prepare();
 
     const bool show_progress = args.flag("--progress") || (!args.flag("--quiet") && stderr_is_terminal());
     const bool redraw = stderr_is_terminal();  // on a terminal one line redrawn; elsewhere a line now and then
@@ -171,20 +233,30 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     const Track track = analyzer.analyze(video, progress);
     if (show_progress && redraw) std::fprintf(stderr, "\n");
 
+    // Every output to its temporary file; they appear together at commit().
     EafDocument doc = track_document(track, document);
-    if (timeseries) doc.linked_files = write_time_series_files(track_time_series(track), *output, force || in_place);
-    MergeResult merged;
-    if (merge) {
-        MergeOptions mo;
-        mo.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
-        mo.overwrite = force;
-        merged = merge_eaf(*merge, doc, *output, mo);
-    } else {
-        write_eaf(doc, *output, force);
+    if (timeseries) {
+        const TimeSeries series = track_time_series(track);
+        files.write(*series_out, [&](const std::string& tmp) { write_time_series_csv(series, tmp, true); });
+        // source-url names the CSV where it will be, not its temporary file.
+        files.write(*tsconf_out, [&](const std::string& tmp) { write_tsconf(series, series_out_path, tmp, true); });
+        doc.linked_files = {LinkedFile{series_out_path, "text/plain", 0}, LinkedFile{tsconf_out_path, "text/xml", 0}};
     }
-    if (csv) write_frames_csv(track, *csv, force);
-    if (timeline) write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), *timeline, {}, force);
-    if (overlay) write_overlay_video(video, track, *overlay, {}, force);
+    // The temporary .eaf is in the output's folder: the relative URLs come out as for the output.
+    MergeResult merged;
+    if (merge)
+        files.write(eaf_out, [&](const std::string& tmp) { merged = merge_eaf(*merge, doc, tmp, merge_options); });
+    else
+        files.write(eaf_out, [&](const std::string& tmp) { write_eaf(doc, tmp, true); });
+    if (csv_out) files.write(*csv_out, [&](const std::string& tmp) { write_frames_csv(track, tmp, true); });
+    if (timeline_out)
+        files.write(*timeline_out, [&](const std::string& tmp) {
+            write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), tmp, {}, true);
+        });
+    if (overlay_out)
+        files.write_interruptible(*overlay_out, overlay_scratch_path(files.temporary_path(*overlay_out)),
+                                  [&](const std::string& tmp) { write_overlay_video(video, track, tmp, {}, true); });
+    files.commit();
 
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
@@ -196,7 +268,7 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     if (merge) {
         std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", output->c_str(), merge->c_str(),
                     merged.added_tiers.size() + merged.replaced_tiers.size(), annotations,
-                    merged.backup_path.empty() ? "" : (", original kept as " + merged.backup_path).c_str());
+                    files.backup_path(eaf_out).empty() ? "" : (", original kept as " + files.backup_path(eaf_out)).c_str());
     } else {
         std::printf("wrote %s (%zu tiers, %zu annotations)\n", output->c_str(), doc.tiers.size(), annotations);
     }
