@@ -86,3 +86,5 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 add_dependencies(test_landmark_ensemble slface_cli)
 add_dependencies(test_annotate_export slface_cli)
+slface_catch_test(cli_outputs)
+add_dependencies(test_cli_outputs slface_cli)

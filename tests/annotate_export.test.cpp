@@ -24,13 +24,9 @@ Run run_slface(const std::string& args, const fs::path& dir) { return slface_tes
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 fs::path annotations() { return fs::path(SLFACE_TEST_SOURCE_DIR).parent_path() / "data" / "annotations"; }
 
+// Against the EAF 3.0 schema, ../shared's or the project's own copy (always there).
 void check_schema(const fs::path& eaf) {
-    if (slface_test::shared_dir().empty()) {
-        WARN("../shared is not here: schema validation left out, own checks done");
-        return;
-    }
-    const std::string cmd =
-        "xmllint --noout --schema '" + slface_test::shared_dir() + "/schemas/EAFv3.0.xsd' " + q(eaf) + " 2>/dev/null";
+    const std::string cmd = "xmllint --noout --schema " + q(fs::path(slface_test::schema_path())) + " " + q(eaf) + " 2>/dev/null";
     CHECK(std::system(cmd.c_str()) == 0);
 }
 
@@ -51,15 +47,10 @@ const char* our_tiers[] = {"HeadYaw", "HeadPitch", "HeadRoll", "HeadMovement", "
 TEST_CASE("annotate --merge adds every tier to a linguist's file and keeps all of it") {
     const auto dir = slface_test::scratch_dir("annotate_merge");
     const std::string video = slface_test::media("franck.mp4");
-    // The linguist's file: ELAN's own sample when ../shared is here, else one of ours.
-    fs::path original = dir / "linguist.eaf";
-    if (!slface_test::shared_dir().empty()) {
-        fs::copy_file(slface_test::shared_dir() + "/elan/elan-sample-3.0.eaf", original);
-    } else {
-        WARN("../shared is not here: merging into a file written by slface instead of ELAN's sample");
-        REQUIRE(run_slface("annotate " + q(video) + " -o " + q(original) + " --max-frames 30 --no-timeseries --quiet", dir)
-                    .status == 0);
-    }
+    // The linguist's file: the project's own ELAN fixture, the same with or without ../shared
+    // (a copy: the in-place merge below writes beside it).
+    const fs::path original = dir / "linguist.eaf";
+    fs::copy_file(fs::path(slface_test::linguist_eaf()), original);
     const std::string before = slface_test::slurp(original);
     const auto before_tiers = tier_summary(slface::read_eaf(original.string()));
 
@@ -108,9 +99,17 @@ TEST_CASE("annotate --merge adds every tier to a linguist's file and keeps all o
     CHECK(r.err.find("HeadYaw") != std::string::npos);
     CHECK(slface_test::slurp(merged) == merged_text);
 
-    // In place with --replace-ours: our tiers are replaced, the original kept as a backup.
+    // In place with --replace-ours: our tiers are replaced, the original kept as a backup; the
+    // time-series files of the first merge are earlier outputs, replaced only with --force.
     r = run_slface("annotate " + q(video) + " -o " + q(merged) + " --merge " + q(merged) +
                        " --replace-ours --max-frames 48 --quiet",
+                   dir);
+    CHECK(r.status != 0);
+    CHECK(r.err.find("merged_timeseries.csv: file exists") != std::string::npos);
+    CHECK(slface_test::slurp(merged) == merged_text);
+    CHECK_FALSE(fs::exists(dir / "merged.eaf.bak"));
+    r = run_slface("annotate " + q(video) + " -o " + q(merged) + " --merge " + q(merged) +
+                       " --replace-ours --force --max-frames 48 --quiet",
                    dir);
     INFO(r.err);
     REQUIRE(r.status == 0);

@@ -102,13 +102,9 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     CHECK(fs::exists(dir / "franck_timeseries.csv"));
     CHECK(fs::exists(dir / "franck_tsconf.xml"));
     CHECK(text.find("RELATIVE_MEDIA_URL") != std::string::npos);
-    if (!slface_test::shared_dir().empty()) {
-        const std::string cmd = "xmllint --noout --schema '" + slface_test::shared_dir() + "/schemas/EAFv3.0.xsd' " +
-                                q(eaf) + " 2>/dev/null";
-        CHECK(std::system(cmd.c_str()) == 0);
-    } else {
-        WARN("../shared is not here: schema validation left out, own checks done");
-    }
+    // Against the EAF 3.0 schema, ../shared's or the project's own copy (always there).
+    const std::string schema = "xmllint --noout --schema " + q(fs::path(slface_test::schema_path())) + " " + q(eaf) + " 2>/dev/null";
+    CHECK(std::system(schema.c_str()) == 0);
     const std::string rows = slurp(csv);
     CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n", 0) == 0);
     CHECK(count_lines(rows) == 121);

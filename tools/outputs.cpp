@@ -300,12 +300,12 @@ void OutputSet::prepare() {
         const std::string& p = o.entry.path;
         struct stat lst {};
         const bool there = ::lstat(o.target.c_str(), &lst) == 0;
-        if (there && !o.in_place && !force_)
-            throw Error(ErrorCode::exists, p + ": file exists (use --force to replace an earlier output)");
         struct stat st {};
         if (there && ::stat(o.target.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
             throw Error(ErrorCode::io, p + ": " + (S_ISDIR(st.st_mode) ? "a folder" : "not a regular file") +
                                            " is there; the output must be a file");
+        if (there && !o.in_place && !force_)
+            throw Error(ErrorCode::exists, p + ": file exists (use --force to replace an earlier output)");
         const std::string dir = folder_of(o.target);
         struct stat ds {};
         if (::stat(dir.c_str(), &ds) != 0) {
