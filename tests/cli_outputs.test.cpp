@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <thread>
 
@@ -101,15 +102,14 @@ pid_t spawn_slface(const std::vector<std::string>& args, const fs::path& dir) {
     return pid;
 }
 
-// Waits (up to a minute) until `file` contains `text`; false when the process ended first or
-// the minute passed.
-bool wait_for_text(const fs::path& file, const std::string& text, pid_t pid) {
+// Waits (up to a minute) until `ready()`; false when the process ended first or the minute passed.
+bool wait_until(const std::function<bool()>& ready, pid_t pid) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     while (std::chrono::steady_clock::now() < until) {
-        if (slurp(file).find(text) != std::string::npos) return true;
+        if (ready()) return true;
         int status = 0;
         if (::waitpid(pid, &status, WNOHANG) == pid) return false;
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return false;
 }
@@ -374,22 +374,28 @@ TEST_CASE("a run killed during the analysis or while writing leaves no output an
     fs::create_directory(out);
     const std::vector<std::string> outputs = {"-o",         (out / "a.eaf").string(), "--csv",     (out / "a.csv").string(),
                                               "--timeline", (out / "a.png").string(), "--overlay", (out / "a.mp4").string()};
+    // The first progress line: in the middle of the analysis.
+    const auto analysing = [&] { return slurp(dir / "spawn.err").find("frame 10/2000") != std::string::npos; };
+    // A video file with something in it: the overlay (the whole video again) is being written,
+    // after every other output.
+    const auto writing = [&] {
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(out, ec))
+            if (e.path().extension() == ".mp4" && e.file_size(ec) > 0) return true;
+        return false;
+    };
     struct Case {
-        std::string wait_for;
+        std::function<bool()> ready;
         int sig;
         std::string frames;
     };
-    // In the middle of the analysis (at its first progress line); after its last one, while the
-    // overlay (the whole video again) is written.
-    for (const Case& c : {Case{"frame 10/2000", SIGTERM, "2000"}, Case{"frame 30/30", SIGINT, "30"},
-                          Case{"frame 10/2000", SIGHUP, "2000"}}) {
-        INFO(c.wait_for << " signal " << c.sig);
+    for (const Case& c : {Case{analysing, SIGTERM, "2000"}, Case{writing, SIGINT, "30"}, Case{analysing, SIGHUP, "2000"}}) {
+        INFO("max frames " << c.frames << ", signal " << c.sig);
         std::vector<std::string> args = {"annotate", video.string(), "--progress", "--max-frames", c.frames};
         args.insert(args.end(), outputs.begin(), outputs.end());
         const pid_t pid = spawn_slface(args, dir);
         REQUIRE(pid > 0);
-        const bool seen = wait_for_text(dir / "spawn.err", c.wait_for, pid);
-        CHECK(seen);
+        CHECK(wait_until(c.ready, pid));
         ::kill(pid, c.sig);
         int status = 0;
         REQUIRE(::waitpid(pid, &status, 0) == pid);
