@@ -301,7 +301,7 @@ TEST_CASE("an in-place merge keeps a backup, refuses its earlier linked files wi
     CHECK(slface::check_eaf(L.string()).empty());
 }
 
-TEST_CASE("a --merge file the merge would refuse, and a folder that cannot take the outputs, are refused before the analysis") {
+TEST_CASE("a --merge file the merge would refuse (clash, not EAF, not UTF-8, no HEADER), and a folder that cannot take the outputs, are refused before the analysis") {
     const auto dir = slface_test::scratch_dir("cli_outputs_early");
     const fs::path video = copy_video(dir);
     const std::string v = q(video);
@@ -315,6 +315,16 @@ TEST_CASE("a --merge file the merge would refuse, and a folder that cannot take 
     clash.tiers.push_back(own);
     slface::write_eaf(clash, (dir / "clash.eaf").string());
     std::ofstream(dir / "notes.eaf") << "some notes, not EAF\n";
+    // EAF in Latin-1 (merge takes UTF-8 only), and one without HEADER and TIME_ORDER.
+    std::ofstream(dir / "latin1.eaf", std::ios::binary)
+        << "<?xml version=\"1.0\" encoding=\"ISO-8859-1\"?>\n<ANNOTATION_DOCUMENT AUTHOR=\"Jos\xe9\" "
+           "DATE=\"2020-01-01T00:00:00+00:00\" FORMAT=\"3.0\" VERSION=\"3.0\"><HEADER MEDIA_FILE=\"\" "
+           "TIME_UNITS=\"milliseconds\"/><TIME_ORDER/><LINGUISTIC_TYPE GRAPHIC_REFERENCES=\"false\" "
+           "LINGUISTIC_TYPE_ID=\"default-lt\" TIME_ALIGNABLE=\"true\"/></ANNOTATION_DOCUMENT>\n";
+    std::ofstream(dir / "noheader.eaf")
+        << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ANNOTATION_DOCUMENT AUTHOR=\"\" "
+           "DATE=\"2020-01-01T00:00:00+00:00\" FORMAT=\"3.0\" VERSION=\"3.0\"><LINGUISTIC_TYPE "
+           "GRAPHIC_REFERENCES=\"false\" LINGUISTIC_TYPE_ID=\"default-lt\" TIME_ALIGNABLE=\"true\"/></ANNOTATION_DOCUMENT>\n";
     std::ofstream(dir / "afile") << "a file, not a folder\n";
     const auto before = names_in(dir);
 
@@ -327,6 +337,8 @@ TEST_CASE("a --merge file the merge would refuse, and a folder that cannot take 
          "clash.eaf: tier \"HeadYaw\" already exists"},
         {"-o " + q(dir / "out.eaf") + " --merge " + q(dir / "notes.eaf"), "notes.eaf"},
         {"-o " + q(dir / "out.eaf") + " --merge " + q(dir / "missing.eaf"), "missing.eaf"},
+        {"-o " + q(dir / "out.eaf") + " --merge " + q(dir / "latin1.eaf"), "latin1.eaf"},
+        {"-o " + q(dir / "out.eaf") + " --merge " + q(dir / "noheader.eaf"), "noheader.eaf"},
         {"-o " + q(dir / "no" / "such" / "out.eaf"), "folder " + (dir / "no" / "such").string() + " does not exist"},
         {"-o " + q(dir / "out.eaf") + " --csv " + q(dir / "no" / "f.csv"), "does not exist"},
         {"-o " + q(dir / "afile" / "out.eaf"), "afile is not a folder"},

@@ -201,19 +201,7 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     merge_options.overwrite = true;  // the merge writes to its temporary file; commit() decides
     if (merge) {
         const std::vector<std::string> planned = planned_tier_ids(document, state_models ? &*state_models : nullptr);
-        // ---- TEMPORARY until slface::check_merge (include/slface/elan.hpp, helper H1's branch) is
-        // on main; replace this block by:
-        //     check_merge(*merge, planned, merge_options);
-        const EafContents existing = read_eaf(*merge);
-        for (const auto& id : planned)
-            if (const EafReadTier* t = existing.tier(id)) {
-                const std::string where = *merge + ": tier \"" + id + "\" already exists";
-                if (merge_options.on_clash == TierClash::refuse)
-                    throw Error(ErrorCode::exists, where + " (merge with replace_ours to replace a tier libslface wrote)");
-                if (t->annotator != eaf_slface_annotator)
-                    throw Error(ErrorCode::exists, where + " and was not written by libslface");
-            }
-        // ---- end of the temporary block
+        check_merge(*merge, planned, merge_options);  // what merge_eaf would refuse, refused now
     }
     files.prepare();
 
