@@ -209,14 +209,6 @@ OutputSet::Entry OutputSet::make_entry(const std::string& path, const std::strin
     return e;
 }
 
-namespace {
-bool same(const std::string& a_canonical, bool a_exists, unsigned long long a_dev, unsigned long long a_ino,
-          const std::string& b_canonical, bool b_exists, unsigned long long b_dev, unsigned long long b_ino) {
-    if (a_exists && b_exists && a_dev == b_dev && a_ino == b_ino) return true;
-    return a_canonical == b_canonical;
-}
-}  // namespace
-
 // An output against every input (but `skip_input`, the one an in-place output replaces) and every
 // other output; an input against every output.
 void OutputSet::check_against_all(const Entry& e, bool is_output, std::size_t skip_input) const {
@@ -224,8 +216,10 @@ void OutputSet::check_against_all(const Entry& e, bool is_output, std::size_t sk
         throw Error(ErrorCode::invalid_argument,
                     e.path + " (" + e.role + ") is the same file as " + other.path + " (" + other.role + "): " + why);
     };
+    // One file: the same device and inode (through symbolic and hard links), or the same
+    // canonical path (for a file that does not exist yet).
     auto is_same = [&](const Entry& other) {
-        return same(e.canonical, e.exists, e.dev, e.ino, other.canonical, other.exists, other.dev, other.ino);
+        return (e.exists && other.exists && e.dev == other.dev && e.ino == other.ino) || e.canonical == other.canonical;
     };
     if (is_output) {
         for (std::size_t i = 0; i < inputs_.size(); ++i)
