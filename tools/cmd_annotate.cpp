@@ -210,13 +210,16 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     VideoAnalyzer analyzer(options);
     const auto started = std::chrono::steady_clock::now();
     double last_drawn = -1e9;
+    std::int64_t drawn_frames = -1;
     ProgressCallback progress;
     if (show_progress) {
         progress = [&](const Progress& p) {
             const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
             const bool last = p.frames_total > 0 && p.frames_done >= p.frames_total;
+            if (p.frames_done == drawn_frames) return true;  // the end is reported twice
             if (!last && elapsed - last_drawn < (redraw ? 0.25 : 10.0)) return true;
             last_drawn = elapsed;
+            drawn_frames = p.frames_done;
             const double fps = elapsed > 0 ? p.frames_done / elapsed : 0.0;
             const char* end = redraw ? "   \r" : "\n";
             if (p.frames_total > 0) {
