@@ -3,7 +3,13 @@
 #include <filesystem>
 #include <iostream>
 
+#include <unistd.h>
+
 #include "args.hpp"
+#include "outputs.hpp"
+#include "slface/head_pose.hpp"
+#include "slface/landmarks.hpp"
+#include "slface/states.hpp"
 #include "slface/csv.hpp"
 #include "slface/elan.hpp"
 #include "slface/elan_tiers.hpp"
@@ -25,10 +31,22 @@ const char* annotate_help =
     "image. The continuous angles and features go to OUT_timeseries.csv, linked from the .eaf,\n"
     "with OUT_tsconf.xml for ELAN's time-series viewer.\n"
     "\n"
+    "Nothing of yours is overwritten: no output (OUT.eaf, its two time-series files, --csv,\n"
+    "--timeline, --overlay) may be an input (VIDEO, the --merge file unless merged in place,\n"
+    "--truth, the state models, the files in --models, the shape predictor) or another output,\n"
+    "under any name (a symbolic or hard link): that is refused, --force or not. An existing\n"
+    "file at an output path is refused unless --force. The outputs are written to temporary\n"
+    "files beside them and renamed into place together at the end: a run that fails or is\n"
+    "interrupted (Ctrl-C, SIGTERM, SIGHUP) leaves none of them (only SIGKILL, which no program\n"
+    "can catch, leaves hidden .slface-tmp-* files). These refusals, a missing or read-only\n"
+    "output folder, and a --merge file the merge would refuse (not EAF, a tier name it has)\n"
+    "come before the analysis.\n"
+    "\n"
     "  -o, --output OUT.eaf     the ELAN file to write (required)\n"
     "  --merge EXISTING.eaf     add the tiers to a copy of EXISTING.eaf written as OUT.eaf (give\n"
     "                           the same path to merge in place: the original is kept as\n"
-    "                           EXISTING.eaf.bak); nothing of EXISTING is changed or dropped; a\n"
+    "                           EXISTING.eaf.bak, or .bak.1, ... when that exists; a backup is\n"
+    "                           never replaced); nothing of EXISTING is changed or dropped; a\n"
     "                           tier name it already has is refused, unless --replace-ours and\n"
     "                           that tier was written by libslface\n"
     "  --replace-ours           with --merge: replace tiers an earlier slface run added\n"
@@ -40,7 +58,8 @@ const char* annotate_help =
     "  --no-timeseries          do not write the linked time-series CSV and its _tsconf.xml\n"
     "  --states FILE            facial-state models (default MODELS/states.txt; 'none': no states)\n"
     "  --landmarks METHOD       the 22 points: ensemble (default), lem or dlib\n"
-    "  --force                  overwrite existing output files (default: refuse)\n"
+    "  --force                  replace existing files at the output paths (an earlier run's\n"
+    "                           outputs; default: refuse); never an input\n"
     "  --pose METHOD            yaw/pitch method: svr (the paper's regression) or pnp\n"
     "  --yaw-threshold DEG      |yaw| beyond this is left/right (default 10)\n"
     "  --pitch-threshold DEG    |pitch| beyond this is up/down (default 10)\n"
@@ -56,12 +75,23 @@ const char* annotate_help =
     "  --shape-predictor FILE   dlib's 68-point model\n"
     "  --progress / --quiet     force / suppress the progress line (default: on a terminal)\n";
 
-void refuse_existing(const std::string& path, bool force) {
-    std::error_code ec;
-    if (!force && std::filesystem::exists(path, ec))
-        throw Error(ErrorCode::exists, path + ": file exists (use --force to overwrite)");
-    const auto parent = std::filesystem::absolute(path).parent_path();
-    if (!std::filesystem::is_directory(parent, ec)) throw Error(ErrorCode::io, path + ": folder " + parent.string() + " does not exist");
+// The tier IDs the run will write: the document of an empty track with the run's options and,
+// as analyze() does, the states of the loaded models (so the two can never disagree).
+std::vector<std::string> planned_tier_ids(const TrackDocumentOptions& document, const StateModelSet* models) {
+    Track empty;
+    if (models) estimate_states(empty, *models);
+    std::vector<std::string> ids;
+    for (const auto& t : track_document(empty, document).tiers) ids.push_back(t.id);
+    return ids;
+}
+
+// The file write_overlay_video writes before renaming it to `out_path` (exporters/video/overlay.cpp
+// names it so), removed with the temporaries when the run is killed while the overlay is written.
+std::string overlay_scratch_path(const std::string& out_path) {
+    const auto target = std::filesystem::absolute(out_path);
+    return (target.parent_path() / ("." + target.stem().string() + ".slface-tmp-" + std::to_string(::getpid()) +
+                                    target.extension().string()))
+        .string();
 }
 
 std::string clock_text(double seconds) {
@@ -122,38 +152,74 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     tiers.pitch = {args.number("--pitch-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
     tiers.roll = {args.number("--roll-threshold", 8.0, 0.0, 90.0), hyst, min_ms};
 
-    // Refuse before the long analysis, not after it; the writers check again atomically.
-    const bool in_place = merge && std::filesystem::absolute(*merge).lexically_normal() ==
-                                       std::filesystem::absolute(*output).lexically_normal();
-    if (merge) {
+    // The state models, resolved here as AnalyzerOptions documents it and handed to the analyzer
+    // by path, so that the tiers checked against --merge below are the tiers the run writes.
+    if (options.state_models.empty()) {
+        const std::string shipped = (options.models_dir.empty() ? default_models_dir() : options.models_dir) + "/states.txt";
         std::error_code ec;
-        if (!std::filesystem::exists(*merge, ec)) throw Error(ErrorCode::io, *merge + ": no such file");
-        read_eaf(*merge);  // a clear error for a file that is not EAF, before the long analysis
+        options.state_models = std::filesystem::exists(shipped, ec) ? shipped : "none";
     }
-    if (!in_place) refuse_existing(*output, force);
-    for (const auto& p : {csv, timeline, overlay})
-        if (p) refuse_existing(*p, force);
+    std::optional<StateModelSet> state_models;
+    if (options.state_models != "none") state_models = StateModelSet::load(options.state_models);
+
+    // Every file the run reads and writes, before any work: no output may be an input or another
+    // output, and --force replaces only files at output paths.
+    OutputSet files(force);
+    files.add_input(video, "the video");
+    if (merge) files.add_input(*merge, "the --merge file");
+    if (truth) files.add_input(*truth, "the --truth file");
+    if (options.state_models != "none") files.add_input(options.state_models, "the state models");
+    files.add_input_folder(options.models_dir.empty() ? default_models_dir() : options.models_dir, "a model file");
+    files.add_input(options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path()
+                                                         : options.shape_predictor_path,
+                    "the shape predictor");
+    const bool in_place = merge && std::filesystem::weakly_canonical(std::filesystem::absolute(*merge)) ==
+                                       std::filesystem::weakly_canonical(std::filesystem::absolute(*output));
+    const std::size_t eaf_out = in_place ? files.add_in_place_output(*output, "the -o file", *merge)
+                                         : files.add_output(*output, "the -o file");
+    // The time-series pair beside the .eaf, named as write_time_series_files names them.
+    const std::string tsconf_out_path = tsconf_path_for(*output);
+    const std::string series_out_path =
+        tsconf_out_path.substr(0, tsconf_out_path.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv";
+    std::optional<std::size_t> series_out, tsconf_out, csv_out, timeline_out, overlay_out;
     if (timeseries) {
-        const std::string stem = (std::filesystem::path(*output).parent_path() / std::filesystem::path(*output).stem()).string();
-        refuse_existing(stem + "_timeseries.csv", force || in_place);
-        refuse_existing(tsconf_path_for(*output), force || in_place);
+        series_out = files.add_output(series_out_path, "the time-series CSV");
+        tsconf_out = files.add_output(tsconf_out_path, "the time-series configuration");
     }
+    if (csv) csv_out = files.add_output(*csv, "the --csv file");
+    if (timeline) timeline_out = files.add_output(*timeline, "the --timeline file");
+    if (overlay) overlay_out = files.add_output(*overlay, "the --overlay file");
+
+    // Refuse before the long analysis, not after it: unreadable inputs, a --merge file the merge
+    // would refuse, an existing output without --force, a missing or unwritable folder
+    // (prepare() creates the temporary files now).
     std::optional<EafContents> truth_eaf;
     if (truth) truth_eaf = read_eaf(*truth);
     probe_video(video);  // a clear error for a missing or undecodable file before loading models
+    MergeOptions merge_options;
+    merge_options.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
+    merge_options.overwrite = true;  // the merge writes to its temporary file; commit() decides
+    if (merge) {
+        const std::vector<std::string> planned = planned_tier_ids(document, state_models ? &*state_models : nullptr);
+        check_merge(*merge, planned, merge_options);  // what merge_eaf would refuse, refused now
+    }
+    files.prepare();
 
     const bool show_progress = args.flag("--progress") || (!args.flag("--quiet") && stderr_is_terminal());
     const bool redraw = stderr_is_terminal();  // on a terminal one line redrawn; elsewhere a line now and then
     VideoAnalyzer analyzer(options);
     const auto started = std::chrono::steady_clock::now();
     double last_drawn = -1e9;
+    std::int64_t drawn_frames = -1;
     ProgressCallback progress;
     if (show_progress) {
         progress = [&](const Progress& p) {
             const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
             const bool last = p.frames_total > 0 && p.frames_done >= p.frames_total;
+            if (p.frames_done == drawn_frames) return true;  // the end is reported twice
             if (!last && elapsed - last_drawn < (redraw ? 0.25 : 10.0)) return true;
             last_drawn = elapsed;
+            drawn_frames = p.frames_done;
             const double fps = elapsed > 0 ? p.frames_done / elapsed : 0.0;
             const char* end = redraw ? "   \r" : "\n";
             if (p.frames_total > 0) {
@@ -171,20 +237,30 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     const Track track = analyzer.analyze(video, progress);
     if (show_progress && redraw) std::fprintf(stderr, "\n");
 
+    // Every output to its temporary file; they appear together at commit().
     EafDocument doc = track_document(track, document);
-    if (timeseries) doc.linked_files = write_time_series_files(track_time_series(track), *output, force || in_place);
-    MergeResult merged;
-    if (merge) {
-        MergeOptions mo;
-        mo.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
-        mo.overwrite = force;
-        merged = merge_eaf(*merge, doc, *output, mo);
-    } else {
-        write_eaf(doc, *output, force);
+    if (timeseries) {
+        const TimeSeries series = track_time_series(track);
+        files.write(*series_out, [&](const std::string& tmp) { write_time_series_csv(series, tmp, true); });
+        // source-url names the CSV where it will be, not its temporary file.
+        files.write(*tsconf_out, [&](const std::string& tmp) { write_tsconf(series, series_out_path, tmp, true); });
+        doc.linked_files = {LinkedFile{series_out_path, "text/plain", 0}, LinkedFile{tsconf_out_path, "text/xml", 0}};
     }
-    if (csv) write_frames_csv(track, *csv, force);
-    if (timeline) write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), *timeline, {}, force);
-    if (overlay) write_overlay_video(video, track, *overlay, {}, force);
+    // The temporary .eaf is in the output's folder: the relative URLs come out as for the output.
+    MergeResult merged;
+    if (merge)
+        files.write(eaf_out, [&](const std::string& tmp) { merged = merge_eaf(*merge, doc, tmp, merge_options); });
+    else
+        files.write(eaf_out, [&](const std::string& tmp) { write_eaf(doc, tmp, true); });
+    if (csv_out) files.write(*csv_out, [&](const std::string& tmp) { write_frames_csv(track, tmp, true); });
+    if (timeline_out)
+        files.write(*timeline_out, [&](const std::string& tmp) {
+            write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), tmp, {}, true);
+        });
+    if (overlay_out)
+        files.write_interruptible(*overlay_out, overlay_scratch_path(files.temporary_path(*overlay_out)),
+                                  [&](const std::string& tmp) { write_overlay_video(video, track, tmp, {}, true); });
+    files.commit();
 
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
@@ -196,7 +272,7 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     if (merge) {
         std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", output->c_str(), merge->c_str(),
                     merged.added_tiers.size() + merged.replaced_tiers.size(), annotations,
-                    merged.backup_path.empty() ? "" : (", original kept as " + merged.backup_path).c_str());
+                    files.backup_path(eaf_out).empty() ? "" : (", original kept as " + files.backup_path(eaf_out)).c_str());
     } else {
         std::printf("wrote %s (%zu tiers, %zu annotations)\n", output->c_str(), doc.tiers.size(), annotations);
     }
