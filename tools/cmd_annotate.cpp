@@ -265,8 +265,11 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
     const double found = track.frames.empty() ? 0.0 : 100.0 * double(track.faces_found()) / double(track.frames.size());
-    std::printf("%s: %zu frames, face found in %zu (%.1f%%)\n", video.c_str(), track.frames.size(),
-                track.faces_found(), found);
+    // Frames decoded, against the container's count when it gives one.
+    const std::string of_container =
+        track.video.container_frames > 0 ? " of " + std::to_string(track.video.container_frames) + " in the container" : "";
+    std::printf("%s: %zu frames decoded%s, face found in %zu (%.1f%%)\n", video.c_str(), track.frames.size(),
+                of_container.c_str(), track.faces_found(), found);
     if (!analyzer.state_models())
         std::printf("no facial-state models (see --states): the state tiers are left out\n");
     if (merge) {
