@@ -20,7 +20,7 @@ const char* usage =
     "  annotate VIDEO -o OUT.eaf   analyse a video and write ELAN tiers (and a per-frame CSV)\n"
     "  pose IMAGE...               head pose of every face in still images\n"
     "  bench VIDEO                 speed of the tracker against detecting on every frame\n"
-    "  check-eaf FILE.eaf...       the structural checks of an .eaf file\n"
+    "  check-eaf FILE.eaf...       check an .eaf file as ELAN reads it (errors, warnings)\n"
     "  train-pose ... -o MODEL     train the SVR head pose on ground truth\n"
     "  eval-pose ...               the paper's Tables 1 and 2 on ground truth\n"
     "  eval-track VIDEO --truth T  the paper's Table 3 against a per-frame ground truth\n"
