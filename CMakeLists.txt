@@ -19,18 +19,29 @@ set(SLFACE_MEDIA_DIR "${PROJECT_SOURCE_DIR}/.cache/media" CACHE PATH
 set(SLFACE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
     "The project's shared folder (EAF schemas, ELAN sample), used by tests when present")
 
+option(SLFACE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/test.sh --sanitize)" OFF)
+
+include(GNUInstallDirs)
+# The build tree's library folder mirrors the install layout (lib, or lib/<multiarch> for a
+# /usr prefix on Debian), so that the models are found relative to the library in both.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(SLFACE_BUILD_LIBDIR "lib")
+else()
+  set(SLFACE_BUILD_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
+endif()
 if(SLFACE_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
   endif()
   set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
-  set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/lib")
-  set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/lib")
+  set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${SLFACE_BUILD_LIBDIR}")
+  set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${SLFACE_BUILD_LIBDIR}")
 endif()
 
-include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(SlfaceWarnings)
+include(SlfaceSanitize)
+include(SlfaceModels)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
 find_package(dlib REQUIRED)
@@ -105,8 +116,7 @@ set_target_properties(slface PROPERTIES
   EXPORT_NAME slface)
 target_compile_definitions(slface
   PRIVATE SLFACE_BUILDING
-          SLFACE_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
-          SLFACE_INSTALL_MODELS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/slface/models")
+          SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
 target_include_directories(slface
   PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
           $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated/include>
@@ -114,8 +124,9 @@ target_include_directories(slface
   PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/exporters ${SLFACE_LIBSVM_INCLUDE})
 target_link_libraries(slface
   PUBLIC  opencv_core
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib pugixml::pugixml Eigen3::Eigen Threads::Threads ${SLFACE_LIBSVM})
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib pugixml::pugixml Eigen3::Eigen Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
 slface_warnings(slface)
+add_dependencies(slface slface_models)
 
 # ---------------------------------------------------------------- the C ABI
 add_library(slface_c SHARED capi/slface_c.cpp)

@@ -16,7 +16,6 @@ function(slface_catch_test name)
   target_link_libraries(test_${name} PRIVATE slface::slface slface_test_main opencv_imgproc opencv_imgcodecs opencv_videoio)
   slface_warnings(test_${name})
   add_test(NAME ${name} COMMAND test_${name})
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "SLFACE_MODELS_DIR=${PROJECT_SOURCE_DIR}/models")
 endfunction()
 
 slface_catch_test(smoothing)
@@ -67,15 +66,21 @@ target_compile_definitions(test_capi_c PRIVATE
   SLFACE_TEST_MEDIA_DIR="${SLFACE_MEDIA_DIR}"
   SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_test(NAME capi_c COMMAND test_capi_c)
-set_tests_properties(capi_c PROPERTIES ENVIRONMENT "SLFACE_MODELS_DIR=${PROJECT_SOURCE_DIR}/models")
 
 # The C ABI from Python through ctypes (the example module and its test).
 find_program(SLFACE_PYTHON NAMES python3 REQUIRED)
 add_test(NAME capi_python
   COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/capi_python_test.py)
 set_tests_properties(capi_c capi_python PROPERTIES FIXTURES_REQUIRED capi_media)
+# Under SLFACE_SANITIZE the (uninstrumented) interpreter needs the ASan runtime first in its
+# library list; leak checking is off for it alone, since LeakSanitizer cannot tell CPython's
+# deliberate leaks at exit from ours (capi_c checks the same C ABI for leaks).
+set(capi_python_sanitize "")
+if(SLFACE_SANITIZE)
+  set(capi_python_sanitize ";LD_PRELOAD=${SLFACE_ASAN_RUNTIME};LSAN_OPTIONS=detect_leaks=0")
+endif()
 set_tests_properties(capi_python PROPERTIES ENVIRONMENT
-  "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MODELS_DIR=${PROJECT_SOURCE_DIR}/models;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};PYTHONPATH=${PROJECT_SOURCE_DIR}/examples/python;SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch")
+  "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};PYTHONPATH=${PROJECT_SOURCE_DIR}/examples/python;SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch${capi_python_sanitize}")
 
 # A small consumer built against the installed package (find_package and pkg-config).
 add_test(NAME install_consumer
@@ -86,3 +91,13 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 add_dependencies(test_landmark_ensemble slface_cli)
 add_dependencies(test_annotate_export slface_cli)
+
+# The installed tree, moved elsewhere, runs `slface pose` and `slface annotate` with its own
+# models (no SLFACE_MODELS_DIR, no source tree), and SLFACE_MODELS_DIR overrides them.
+add_test(NAME install_relocated
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_relocated
+    -DMEDIA_DIR=${SLFACE_MEDIA_DIR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_relocation_test.cmake)
+set_tests_properties(install_relocated PROPERTIES TIMEOUT 600)
