@@ -2,7 +2,10 @@
 # Installs what libslface needs on Debian 12 (only what is missing), fetches the sample media
 # and builds. Idempotent: a second run finds everything in place and only rebuilds what changed.
 #   scripts/setup.sh            (used by scripts/demo.sh and scripts/test.sh)
-# Environment: BUILD_DIR (default build), SLFACE_JOBS (default: the number of cores).
+# Environment: BUILD_DIR (default build), SLFACE_JOBS (default: the number of cores),
+# SLFACE_CMAKE_ARGS (more -D options for the configure step, split on spaces; scripts/test.sh
+# --sanitize passes -DSLFACE_SANITIZE=ON), SLFACE_TARGETS (build only these targets, split on
+# spaces; default all).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -15,6 +18,7 @@ packages=(
   libpugixml-dev          # ELAN .eaf files
   catch2                  # tests
   libxml2-utils           # xmllint: schema validation of the .eaf files
+  binutils                # objcopy: the install test strips debug sections before its path check
   python3                 # the ctypes example and its test
   python3-skimage python-matplotlib-data  # the astronaut and Grace Hopper test photos
   libassimp-dev assimp-testmodels inventor-data inventor-clients  # 3D heads for pose ground truth
@@ -37,5 +41,11 @@ fi
 
 build="${BUILD_DIR:-build}"
 jobs="${SLFACE_JOBS:-$(nproc)}"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" -j"$jobs"
+read -r -a cmake_args <<<"${SLFACE_CMAKE_ARGS:-}"
+read -r -a targets <<<"${SLFACE_TARGETS:-}"
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release "${cmake_args[@]}" >/dev/null
+if ((${#targets[@]})); then
+  cmake --build "$build" -j"$jobs" --target "${targets[@]}"
+else
+  cmake --build "$build" -j"$jobs"
+fi

@@ -4,6 +4,16 @@
 file(REMOVE_RECURSE "${WORK_DIR}")
 set(prefix "${WORK_DIR}/prefix")
 
+# A sanitizer build's libraries need the ASan runtime first in the consumer's library list: the
+# consumers are then built with the same sanitizers.
+load_cache("${BUILD_DIR}" READ_WITH_PREFIX cache_ SLFACE_SANITIZE)
+set(sanitize "")
+set(sanitize_cmake "")
+if(cache_SLFACE_SANITIZE)
+  set(sanitize -fsanitize=address,undefined)
+  set(sanitize_cmake "-DCMAKE_C_FLAGS=${sanitize}" "-DCMAKE_CXX_FLAGS=${sanitize}")
+endif()
+
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
@@ -24,7 +34,7 @@ foreach(f include/slface/slface.hpp include/slface/slface.h include/slface/versi
 endforeach()
 
 run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/consumer/project" -B "${WORK_DIR}/build"
-    -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release)
+    -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release ${sanitize_cmake})
 run(${CMAKE_COMMAND} --build "${WORK_DIR}/build")
 run("${WORK_DIR}/build/consumer_cpp")
 message(STATUS "C++ consumer: ${last_output}")
@@ -39,7 +49,7 @@ set(ENV{PKG_CONFIG_PATH} "${pcdirs}")
 run(${PKG_CONFIG} --cflags --libs slface)
 string(STRIP "${last_output}" flags)
 separate_arguments(flags UNIX_COMMAND "${flags}")
-run(${CC} -std=c99 -Wall -Wextra -pedantic -Werror "${SOURCE_DIR}/tests/consumer/project/consumer.c"
+run(${CC} -std=c99 -Wall -Wextra -pedantic -Werror ${sanitize} "${SOURCE_DIR}/tests/consumer/project/consumer.c"
     ${flags} -o "${WORK_DIR}/consumer_pkgconfig")
 file(GLOB libdirs "${prefix}/lib" "${prefix}/lib/*-linux-gnu")
 string(REPLACE ";" ":" libpath "${libdirs}")
