@@ -8,8 +8,10 @@
 #                 (memory error, undefined behaviour, leak) fails its test; the run also fails
 #                 when any sanitizer report was written, so that a finding in a child process
 #                 (the `slface` a CLI test runs and expects to fail) is not lost. Reports:
-#                 build-asan/sanitizer-logs/. Leaks of third-party code are suppressed by
-#                 cmake/lsan.supp (each entry says why). capi_python runs the interpreter with
+#                 build-asan/sanitizer-logs/ (ASan, LSan), and any output file under
+#                 build-asan/tests/ holding a UBSan report (gcc's UBSan ignores log_path).
+#                 Leaks of third-party code are suppressed by cmake/lsan.supp (each entry
+#                 says why). capi_python runs the interpreter with
 #                 the ASan runtime preloaded and leak checking off (tests/CMakeLists.txt).
 #   --no-shared   SLFACE_SHARED_DIR points at a folder that does not exist, as on a user's clone
 #                 with no ../shared beside it (the tests read it at run time: no rebuild).
@@ -73,6 +75,9 @@ ctest --output-on-failure -j"${SLFACE_JOBS:-$(nproc)}" "${ctest_args[@]}" || sta
 if [ -n "$logs" ]; then
   shopt -s nullglob
   reports=("$logs"/*)
+  # gcc's UBSan inside ASan ignores log_path and prints to stderr: a child process's report
+  # ends up in the output files its test keeps (tests/scratch/...), so look there too.
+  while IFS= read -r f; do reports+=("$f"); done < <(grep -rlIs -e 'runtime error: ' -e 'Sanitizer:' "$build/tests" || true)
   if ((${#reports[@]})); then
     echo "test.sh: ${#reports[@]} sanitizer report(s) in $logs:" >&2
     for r in "${reports[@]}"; do
