@@ -394,6 +394,10 @@ std::unique_ptr<Existing> open_existing(const std::string& path) {
     }
     if (ex->max_annotation >= kMaxAnnotationNumber) throw no_id_left(path, "annotation", kMaxAnnotationNumber, "a");
     if (ex->max_slot >= kMaxSlotNumber) throw no_id_left(path, "time slot", kMaxSlotNumber, "ts");
+    // The merge keeps all of the file: one the reader cannot resolve (a dangling time slot, a
+    // tier without a type, ...) would give an output nobody can read, so it is refused as
+    // read_eaf refuses it (found by fuzz_eaf_merge; fuzz/regressions/fuzz_eaf_merge/).
+    (void)read_eaf(path);
     return ex;
 }
 
@@ -661,19 +665,47 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
         // Only the types our tiers use (the writer always lays out the free-text type).
         if (our_types_used.count(id)) layout.insert_in_order(root, lt, root_rank);
     }
+    // Our vocabularies' languages: an existing LANGUAGE with the same ID is used; otherwise ours
+    // is added, under another ID ("eng-2", ...) when something else of the file has that ID (a
+    // tier named "eng"), and our LANG_REFs follow it (found by fuzz_eaf_merge).
     bool adds_vocabulary = false;
-    for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
-        if (cv_reused.count(cv.attribute("CV_ID").value())) continue;
-        layout.insert_in_order(root, cv, root_rank);
-        adds_vocabulary = true;
-    }
+    for (auto cv : oroot.children("CONTROLLED_VOCABULARY"))
+        adds_vocabulary = adds_vocabulary || !cv_reused.count(cv.attribute("CV_ID").value());
     if (adds_vocabulary) {
         std::set<std::string> languages;
         for (auto l : root.children("LANGUAGE")) languages.insert(l.attribute("LANG_ID").value());
+        std::map<std::string, std::string> lang_rename;
         for (auto lang : oroot.children("LANGUAGE")) {
             const std::string id = lang.attribute("LANG_ID").value();
-            if (!languages.count(id) && !taken.count(id)) layout.insert_in_order(root, lang, root_rank);
+            if (languages.count(id)) continue;
+            std::string name = id;
+            for (long long k = 2; taken.count(name); ++k) name = id + "-" + std::to_string(k);
+            taken.insert(name);
+            if (name != id) {
+                lang_rename[id] = name;
+                lang.attribute("LANG_ID") = name.c_str();
+            }
+            layout.insert_in_order(root, lang, root_rank);
         }
+        if (!lang_rename.empty()) {
+            for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
+                std::vector<pugi::xml_node> stack{cv};
+                while (!stack.empty()) {
+                    const auto n = stack.back();
+                    stack.pop_back();
+                    if (auto ref = n.attribute("LANG_REF")) {
+                        const auto it = lang_rename.find(ref.value());
+                        if (it != lang_rename.end()) ref = it->second.c_str();
+                    }
+                    for (auto c = n.first_child(); c; c = c.next_sibling())
+                        if (c.type() == pugi::node_element) stack.push_back(c);
+                }
+            }
+        }
+    }
+    for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
+        if (cv_reused.count(cv.attribute("CV_ID").value())) continue;
+        layout.insert_in_order(root, cv, root_rank);
     }
 
     // Header: media and links only when new; our properties; lastUsedAnnotationId.
