@@ -86,3 +86,6 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 add_dependencies(test_landmark_ensemble slface_cli)
 add_dependencies(test_annotate_export slface_cli)
+slface_catch_test(fuzz_regressions ../fuzz/fuzz_eaf_read.cpp ../fuzz/fuzz_eaf_merge.cpp ../fuzz/fuzz_eaf_check.cpp ../fuzz/fuzz_video_read.cpp ../fuzz/fuzz_capi_image.c)
+target_link_libraries(test_fuzz_regressions PRIVATE slface::slface_c)
+target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
