@@ -2,7 +2,9 @@
 // (two tiers with a vocabulary, as the annotate command adds them) into a second file.
 // Findings: a crash, a sanitizer report, a timeout, unbounded memory, an exception other than
 // slface::Error, and two oracles on a merge that succeeded:
-//  - its output must be readable by read_eaf (merge_eaf read the input with the same rules);
+//  - the input must be one read_eaf accepts (merge_eaf "throws as read_eaf for an unreadable
+//    existing file"): oracle "merge-accepts-unreadable";
+//  - its output must be readable by read_eaf;
 //  - when check_eaf accepts the input, it must accept the output (a merge must not make a good
 //    file bad). The input's own problems are not the merge's fault, so they are not findings.
 #include <cstddef>
@@ -52,9 +54,16 @@ void slface_fuzz::fuzz_eaf_merge_one(const unsigned char* data, std::size_t size
     if (!merged) return;
 
     try {
+        (void)slface::read_eaf(in);
+    } catch (const std::exception& e) {
+        if (slface_fuzz::ignored("merge-accepts-unreadable")) return;  // nothing else to judge then
+        slface_fuzz::fuzz_fail(std::string("merge_eaf accepted an existing file that read_eaf refuses: ") + e.what());
+    }
+    try {
         (void)slface::read_eaf(out);
     } catch (const std::exception& e) {
-        slface_fuzz::fuzz_fail(std::string("merge_eaf succeeded but read_eaf refuses its output: ") + e.what());
+        slface_fuzz::fuzz_fail(std::string("merge_eaf succeeded on a file read_eaf accepts, but read_eaf refuses its output: ") +
+                               e.what());
     }
     const std::vector<std::string> input_problems = slface::check_eaf(in);
     if (input_problems.empty()) {

@@ -73,6 +73,17 @@ struct Finding {
 #endif
 }
 
+/// True when $SLFACE_FUZZ_IGNORE (a comma-separated list) names the oracle `id`: a known finding,
+/// reported and waiting for its fix, that would otherwise stop every campaign at once. Only the
+/// oracles that name an id can be ignored; crashes and sanitizer reports never are.
+inline bool ignored(const std::string& id) {
+    static const std::string list = [] {
+        const char* v = std::getenv("SLFACE_FUZZ_IGNORE");
+        return "," + std::string(v ? v : "") + ",";
+    }();
+    return list.find("," + id + ",") != std::string::npos;
+}
+
 /// Runs `body`; an slface::Error is the expected way to refuse an input, anything else thrown is
 /// a finding.
 template <class Body>

@@ -119,7 +119,7 @@ run_target() {
   fi
   local start=$SECONDS status=0
   {
-    echo "== $t: $(date -u +%FT%TZ), ${time_s} s, max_len $max_len, timeout $timeout s, rss $rss MB"
+    echo "== $t: $(date -u +%FT%TZ), ${time_s} s, max_len $max_len, timeout $timeout s, rss $rss MB, SLFACE_FUZZ_IGNORE=${SLFACE_FUZZ_IGNORE:-}"
     # Full-size files, once each (libFuzzer runs the files it is given and exits).
     local whole=()
     [ "$seeds" = eaf ] && [ -f "$shared/elan/elan-sample-3.0.eaf" ] && whole+=("$shared/elan/elan-sample-3.0.eaf")
@@ -147,7 +147,7 @@ summarise() {
     execs=$(grep -oE '^#[0-9]+' "$log" | tail -1 | tr -d '#' || true)
   fi
   local last
-  last=$(grep -E '^#[0-9]+:? .*cov: ' "$log" | tail -1 || true)
+  last=$(grep -E '^#[0-9]+:?[[:space:]].*cov: ' "$log" | tail -1 || true)
   cov=$(sed -nE 's/.*cov: ([0-9]+).*/\1/p' <<<"$last")
   ft=$(sed -nE 's/.* ft: ([0-9]+).*/\1/p' <<<"$last")
   corp=$(sed -nE 's/.*corp: ([0-9]+).*/\1/p' <<<"$last")
@@ -168,6 +168,7 @@ summarise() {
 }
 
 echo "fuzz.sh: ${targets[*]}: ${time_s} s each, $parallel at a time; logs in $work/logs"
+[ -n "${SLFACE_FUZZ_IGNORE:-}" ] && echo "fuzz.sh: SLFACE_FUZZ_IGNORE=$SLFACE_FUZZ_IGNORE: these known oracle findings are not reported"
 running=0
 for t in "${targets[@]}"; do
   if ((running >= parallel)); then wait -n || true; running=$((running - 1)); fi

@@ -54,6 +54,13 @@ const std::map<std::string, std::function<void(const unsigned char*, std::size_t
 
 // "<target>/<file>" -> why it is skipped here: findings whose fix is on another branch.
 const std::map<std::string, std::string> not_fixed_here = {
+    {"fuzz_eaf_merge/tier-without-id-or-type.eaf",
+     "merge_eaf does not refuse what read_eaf refuses (exporters/elan/eaf_merge.cpp, merge_eaf: only HEADER and "
+     "TIME_ORDER are checked); eaf-limits (H1)"},
+    {"fuzz_eaf_merge/eng-id-taken-minimised.eaf",
+     "merge_eaf adds vocabularies with LANG_REF=\"eng\" but no LANGUAGE \"eng\" when another element's *_ID is "
+     "\"eng\" (exporters/elan/eaf_merge.cpp:423); eaf-limits (H1)"},
+    {"fuzz_eaf_merge/tier-named-eng.eaf", "as eng-id-taken-minimised.eaf, with a tier named \"eng\"; eaf-limits (H1)"},
 };
 
 std::vector<unsigned char> bytes_of(const fs::path& p) {
@@ -136,8 +143,10 @@ TEST_CASE("every saved fuzz finding runs cleanly through its fuzz target's entry
     for (const auto& dir : fs::directory_iterator(regressions)) {
         if (!dir.is_directory()) continue;
         const std::string target = dir.path().filename().string();
-        INFO("fuzz/regressions/" << target << " names no fuzz target");
-        REQUIRE(targets.count(target) == 1);
+        {
+            INFO("fuzz/regressions/" << target << " names no fuzz target");
+            REQUIRE(targets.count(target) == 1);
+        }
         const auto files = files_in(dir.path());
         count += files.size();
         run_all(target, files, true);
