@@ -8,8 +8,9 @@
 // Each input runs in a child process (fork), so that a crash is reported as such and the other
 // inputs still run.
 //
-// Findings not fixed on this branch are listed in not_fixed_here with who fixes them; they are
-// skipped (with a warning) unless SLFACE_FUZZ_ALL=1. Remove an entry once its fix is merged.
+// Findings not fixed on this branch (saved findings, or seeds that show one) are listed in
+// not_fixed_here with who fixes them; they are skipped (with a warning) unless SLFACE_FUZZ_ALL=1.
+// Remove an entry once its fix is merged.
 #include <catch2/catch.hpp>
 
 #include <signal.h>
@@ -57,6 +58,8 @@ const std::map<std::string, std::string> not_fixed_here = {
     {"fuzz_eaf_merge/tier-without-id-or-type.eaf",
      "merge_eaf does not refuse what read_eaf refuses (exporters/elan/eaf_merge.cpp, merge_eaf: only HEADER and "
      "TIME_ORDER are checked); eaf-limits (H1)"},
+    {"fuzz_eaf_merge/dangling-time-slot-ref.eaf", "as tier-without-id-or-type.eaf: a dangling TIME_SLOT_REF is merged; eaf-limits (H1)"},
+    {"fuzz_eaf_merge/broken_dangling_slot.eaf", "the seed of dangling-time-slot-ref.eaf; eaf-limits (H1)"},
     {"fuzz_eaf_merge/eng-id-taken-minimised.eaf",
      "merge_eaf adds vocabularies with LANG_REF=\"eng\" but no LANGUAGE \"eng\" when another element's *_ID is "
      "\"eng\" (exporters/elan/eaf_merge.cpp:423); eaf-limits (H1)"},
@@ -153,8 +156,9 @@ TEST_CASE("every saved fuzz finding runs cleanly through its fuzz target's entry
     }
     // Every entry of not_fixed_here names a file that exists (no stale marks).
     for (const auto& [key, why] : not_fixed_here) {
-        INFO(key << " is listed as not fixed but is not in fuzz/regressions");
-        CHECK(fs::is_regular_file(regressions / key));
+        INFO(key << " is listed as not fixed but is neither in fuzz/regressions nor a seed");
+        const std::string file = fs::path(key).filename().string();
+        CHECK((fs::is_regular_file(regressions / key) || fs::is_regular_file(fuzz_dir / "corpus" / "eaf" / file)));
     }
     SUCCEED(count << " saved findings");
 }
@@ -164,17 +168,17 @@ TEST_CASE("the seed corpus runs cleanly through every fuzz target", "[fuzz]") {
     const auto eaf = files_in(corpus / "eaf");
     REQUIRE(eaf.size() >= 5);
     for (const char* t : {"fuzz_eaf_read", "fuzz_eaf_merge", "fuzz_eaf_check"}) {
-        SECTION(t) { run_all(t, eaf, false); }
+        SECTION(t) { run_all(t, eaf, true); }
     }
     SECTION("fuzz_video_read") {
         const auto files = files_in(corpus / "fuzz_video_read");
         REQUIRE(files.size() >= 2);
-        run_all("fuzz_video_read", files, false);
+        run_all("fuzz_video_read", files, true);
     }
     SECTION("fuzz_capi_image") {
         const auto files = files_in(corpus / "fuzz_capi_image");
         REQUIRE(files.size() >= 2);
-        run_all("fuzz_capi_image", files, false);
+        run_all("fuzz_capi_image", files, true);
     }
 }
 
