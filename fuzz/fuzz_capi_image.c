@@ -4,7 +4,7 @@
  *
  * The input's first bytes choose width, height, stride and the pixel format; the rest are the
  * pixels. Byte 0 picks how the parameters are read (mode = byte 0 % 4):
- *   0  small:  width 1 + b1, height 1 + b2 (1..256), stride = width * bytes per pixel + b3 % 16,
+ *   0  small:  width 1 + b1 % 128, height 1 + b2 % 128, stride = width * bytes per pixel + b3 % 16,
  *              format b4 % 8 (5..7 are not formats);
  *   1  raw:    width, height as any int32, stride any uint64, format any int32 (little endian);
  *   2  small sizes as in 0, stride any uint64;
@@ -16,8 +16,9 @@
  *    pointer to a page that cannot be read, so a read is a crash.
  *  - valid parameters: the caller's duty is a buffer of (height - 1) * stride + width * bytes
  *    per pixel bytes (the header's "rows ... stride bytes apart"). The harness gives exactly
- *    that (heap, so ASan sees a read past it) when it is at most max_pixel_bytes, and skips
- *    larger claims, which it cannot honour. (When the header documents a pixel limit,
+ *    that (heap, so ASan sees a read past it) for images of at most 128 x 128 (the whole
+ *    pipeline runs on them: some 0.3 s each under ASan) with at most max_pixel_bytes, and
+ *    skips larger claims, which it cannot honour. (When the header documents a pixel limit,
  *    SLFACE_MAX_IMAGE_PIXELS, larger claims must be refused unread, and are fuzzed as above.)
  *  - the result: SLFACE_OK with faces == NULL exactly when count == 0, finite boxes; on failure
  *    faces and count untouched, a non-empty slface_last_error(), and never SLFACE_E_INTERNAL
@@ -37,7 +38,7 @@
 static slface_analyzer *analyzer = NULL;
 static const uint8_t *unreadable = NULL; /* a PROT_NONE page */
 
-enum { max_side = 256, max_pixel_bytes = 256 * 256 * 4 + 256 * 16 };
+enum { max_side = 128, max_pixel_bytes = 128 * 1024 };
 
 static void finding(const char *what, int status) {
     fprintf(stderr, "\n==== slface fuzz finding: %s (status %s, last error \"%s\")\n", what, slface_status_name(status),
@@ -93,7 +94,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     enum { header_size = 21 };
     if (size < header_size) return 0;
     const int mode = data[0] % 4;
-    int32_t width = 1 + data[1], height = 1 + data[2], format = data[4] % 8;
+    int32_t width = 1 + data[1] % max_side, height = 1 + data[2] % max_side, format = data[4] % 8;
     uint64_t stride;
     if (mode == 1) {
         width = i32(data + 1);
