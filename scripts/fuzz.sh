@@ -117,7 +117,8 @@ run_target() {
         echo "fuzz.sh: cannot shrink ELAN's sample; fuzzing without it" >&2
     fi
   fi
-  local start=$SECONDS status=0
+  local start=$SECONDS status=0 stamp="$work/logs/$t.start"
+  touch "$stamp"
   {
     echo "== $t: $(date -u +%FT%TZ), ${time_s} s, max_len $max_len, timeout $timeout s, rss $rss MB, SLFACE_FUZZ_IGNORE=${SLFACE_FUZZ_IGNORE:-}"
     # Full-size files, once each (libFuzzer runs the files it is given and exits).
@@ -135,12 +136,12 @@ run_target() {
       -print_final_stats=1 -use_value_profile=1 $extra || status=1
     echo "== exit $status"
   } >"$log" 2>&1 || true
-  summarise "$t" "$log" $((SECONDS - start))
+  summarise "$t" "$log" $((SECONDS - start)) "$stamp"
 }
 
 # One line per target, from its log.
 summarise() {
-  local t="$1" log="$2" secs="$3"
+  local t="$1" log="$2" secs="$3" stamp="$4"
   local execs cov ft corp found
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$' || true)
   if [ -z "$execs" ]; then  # fork mode: "#N: cov: ..." lines
@@ -151,12 +152,17 @@ summarise() {
   cov=$(sed -nE 's/.*cov: ([0-9]+).*/\1/p' <<<"$last")
   ft=$(sed -nE 's/.* ft: ([0-9]+).*/\1/p' <<<"$last")
   corp=$(sed -nE 's/.*corp: ([0-9]+).*/\1/p' <<<"$last")
+  # Findings: the artifacts this run wrote (in fork mode, --keep-going, the jobs write them and
+  # the log only has their ERROR lines).
   local artifacts
-  artifacts=$(grep -oE "(Test unit written to|artifact_prefix.*Test unit written to) [^ ]+" "$log" | awk '{print $NF}' | sort -u || true)
+  artifacts=$(find "$work/artifacts" -maxdepth 1 -type f -name "$t-*" -newer "$stamp" | sort || true)
   local n=0
   [ -n "$artifacts" ] && n=$(wc -l <<<"$artifacts")
   if ((n)); then
     found="FOUND $n: $(basename -a $artifacts | tr '\n' ' ')"
+    local kinds
+    kinds=$(sed -nE 's/.*oom\/timeout\/crash: ([0-9]+\/[0-9]+\/[0-9]+).*/\1/p' <<<"$last")
+    [ -n "$kinds" ] && found="$found(oom/timeout/crash $kinds)"
   elif grep -q '^== exit 0' "$log"; then
     found="no findings"
   else
