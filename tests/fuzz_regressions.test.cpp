@@ -193,3 +193,25 @@ TEST_CASE("the harness itself reports what it must", "[fuzz]") {
     const fs::path any = fuzz_dir / "corpus" / "eaf" / "pympi_style.eaf";
     CHECK_THAT(run_in_child([](const unsigned char*, std::size_t) { std::abort(); }, any), Catch::Contains("crashed: signal 6"));
 }
+
+TEST_CASE("scripts/fuzz.sh explains itself and refuses bad arguments before building anything", "[fuzz]") {
+    const fs::path script = fs::path(SLFACE_TEST_SOURCE_DIR) / ".." / "scripts" / "fuzz.sh";
+    const fs::path dir = slface_test::scratch_dir("fuzz_script");
+    auto run = [&](const std::string& args) {
+        const std::string cmd = "bash '" + script.string() + "' " + args + " >'" + (dir / "out.txt").string() + "' 2>'" +
+                                (dir / "err.txt").string() + "' </dev/null";
+        const int raw = std::system(cmd.c_str());
+        return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    };
+    CHECK(run("--help") == 0);
+    const std::string help = slface_test::slurp(dir / "out.txt");
+    for (const char* word : {"--time", "--parallel", "--keep-going", "fuzz_eaf_read", "fuzz_eaf_merge", "fuzz_eaf_check",
+                             "fuzz_capi_image", "fuzz_video_read", ".cache/fuzz/artifacts"})
+        CHECK_THAT(help, Catch::Contains(word));
+    CHECK(run("--time 0") == 2);
+    CHECK_THAT(slface_test::slurp(dir / "err.txt"), Catch::Contains("--time must be a positive number"));
+    CHECK(run("--parallel x") == 2);
+    CHECK(run("fuzz_nothing") == 2);
+    CHECK_THAT(slface_test::slurp(dir / "err.txt"), Catch::Contains("unknown target 'fuzz_nothing'"));
+    CHECK(run("--frobnicate") == 2);
+}
