@@ -63,6 +63,9 @@ const std::map<std::string, std::string> not_fixed_here = {
     {"fuzz_eaf_merge/eng-id-taken-minimised.eaf",
      "merge_eaf adds vocabularies with LANG_REF=\"eng\" but no LANGUAGE \"eng\" when another element's *_ID is "
      "\"eng\" (exporters/elan/eaf_merge.cpp:423); eaf-limits (H1)"},
+    {"fuzz_eaf_merge/last-used-id-int64-max.eaf",
+     "lastUsedAnnotationId 9223372036854775807: signed overflow in merge_eaf (UBSan: exporters/elan/eaf_merge.cpp:275), "
+     "IDs a-9223372036854775808...; the issue's case; eaf-limits (H1)"},
     {"fuzz_eaf_merge/tier-named-eng.eaf", "as eng-id-taken-minimised.eaf, with a tier named \"eng\"; eaf-limits (H1)"},
 };
 
