@@ -108,3 +108,6 @@ add_test(NAME install_relocated
     -DMEDIA_DIR=${SLFACE_MEDIA_DIR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_relocation_test.cmake)
 set_tests_properties(install_relocated PROPERTIES TIMEOUT 600)
+slface_catch_test(fuzz_regressions ../fuzz/fuzz_eaf_read.cpp ../fuzz/fuzz_eaf_merge.cpp ../fuzz/fuzz_eaf_check.cpp ../fuzz/fuzz_video_read.cpp ../fuzz/fuzz_capi_image.c)
+target_link_libraries(test_fuzz_regressions PRIVATE slface::slface_c)
+target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
