@@ -22,7 +22,7 @@ ${all_targets[*]}) for the given time.
   --build-only     build, do not run
   --no-build       run what is built
   -h, --help       this text
-Working corpora: .cache/fuzz/<target>/ (seeded from fuzz/corpus/ and, when present, ELAN's
+Working corpora: .cache/fuzz/<target>/ (or \$SLFACE_FUZZ_WORK/<target>/; seeded from fuzz/corpus/ and, when present, ELAN's
 sample from \$SLFACE_SHARED_DIR, default ../shared). Findings: .cache/fuzz/artifacts/.
 Logs: .cache/fuzz/logs/<target>.log. Exit status: 0 when no target found anything, 1 when one
 did, 2 for a usage or build error.
@@ -52,7 +52,7 @@ for t in "${targets[@]}"; do
 done
 
 build_dir="${BUILD_DIR:-build-fuzz}"
-work="$here/.cache/fuzz"
+work="${SLFACE_FUZZ_WORK:-$here/.cache/fuzz}"  # working corpora, findings, logs
 mkdir -p "$work/artifacts" "$work/logs"
 
 # ------------------------------------------------------------------------------------ build
