@@ -55,18 +55,9 @@ const std::map<std::string, std::function<void(const unsigned char*, std::size_t
 
 // "<target>/<file>" -> why it is skipped here: findings whose fix is on another branch.
 const std::map<std::string, std::string> not_fixed_here = {
-    {"fuzz_eaf_merge/tier-without-id-or-type.eaf",
-     "merge_eaf does not refuse what read_eaf refuses (exporters/elan/eaf_merge.cpp, merge_eaf: only HEADER and "
-     "TIME_ORDER are checked); eaf-limits (H1)"},
-    {"fuzz_eaf_merge/dangling-time-slot-ref.eaf", "as tier-without-id-or-type.eaf: a dangling TIME_SLOT_REF is merged; eaf-limits (H1)"},
-    {"fuzz_eaf_merge/broken_dangling_slot.eaf", "the seed of dangling-time-slot-ref.eaf; eaf-limits (H1)"},
-    {"fuzz_eaf_merge/eng-id-taken-minimised.eaf",
-     "merge_eaf adds vocabularies with LANG_REF=\"eng\" but no LANGUAGE \"eng\" when another element's *_ID is "
-     "\"eng\" (exporters/elan/eaf_merge.cpp:423); eaf-limits (H1)"},
-    {"fuzz_eaf_merge/last-used-id-int64-max.eaf",
-     "lastUsedAnnotationId 9223372036854775807: signed overflow in merge_eaf (UBSan: exporters/elan/eaf_merge.cpp:275), "
-     "IDs a-9223372036854775808...; the issue's case; eaf-limits (H1)"},
-    {"fuzz_eaf_merge/tier-named-eng.eaf", "as eng-id-taken-minimised.eaf, with a tier named \"eng\"; eaf-limits (H1)"},
+    // Empty: the three merge_eaf findings (tier-without-id-or-type, dangling-time-slot-ref,
+    // eng-id-taken-minimised / tier-named-eng, last-used-id-int64-max) are fixed in
+    // exporters/elan/eaf_merge.cpp and run like every other regression.
 };
 
 std::vector<unsigned char> bytes_of(const fs::path& p) {
