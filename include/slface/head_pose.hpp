@@ -92,8 +92,10 @@ private:
 SLFACE_API std::unique_ptr<HeadPoseEstimator> make_head_pose_estimator(const std::string& method,
                                                                        const std::string& models_dir = {});
 
-/// Where the shipped models are: $SLFACE_MODELS_DIR if set, else the installed
-/// <datadir>/slface/models if it exists, else the source tree's models/ folder.
+/// Where the shipped models are: $SLFACE_MODELS_DIR if set, else
+/// `<folder of libslface.so>/../share/slface/models` (the install layout's libdir-to-datadir
+/// path, so a moved install keeps working; the build tree has a copy at the same place). Never
+/// the source tree. Throws Error(ErrorCode::model) naming the folder when it is missing.
 SLFACE_API std::string default_models_dir();
 
 }  // namespace v1

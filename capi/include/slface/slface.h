@@ -187,8 +187,9 @@ typedef struct slface_analyzer_options {
     /* dlib's shape_predictor_68_face_landmarks.dat; NULL or "" = $SLFACE_SHAPE_PREDICTOR, else
      * /usr/share/dlib/shape_predictor_68_face_landmarks.dat. */
     const char *shape_predictor_path;
-    /* The folder of libslface's own models; NULL or "" = $SLFACE_MODELS_DIR, else the installed
-     * ones, else the source tree's models/. */
+    /* The folder of libslface's own models; NULL or "" = $SLFACE_MODELS_DIR, else the models
+     * installed beside the library (<libdir>/../share/slface/models); SLFACE_E_MODEL naming the
+     * folder when they are missing. */
     const char *models_dir;
     /* The yaw/pitch estimator: "pnp" or "svr"; NULL or "" = the library's default ("pnp"). */
     const char *pose_method;
