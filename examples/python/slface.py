@@ -133,6 +133,14 @@ def _library_names():
     return ["libslface_c.so", "libslface_c.so.*"]
 
 
+def _sanitized(build):
+    try:
+        with open(os.path.join(build, "CMakeCache.txt"), encoding="utf-8", errors="replace") as f:
+            return any(line.strip() in ("SLFACE_SANITIZE:BOOL=ON", "SLFACE_SANITIZE:BOOL=TRUE") for line in f)
+    except OSError:
+        return False
+
+
 def _find_library():
     path = os.environ.get("SLFACE_C_LIBRARY")
     if path:
@@ -144,6 +152,8 @@ def _find_library():
     builds = sorted(os.path.basename(d) for d in glob.glob(os.path.join(root, "build*")) if os.path.isdir(d))
     for build in sorted(builds, key=lambda name: name != "build"):  # build/ first
         build = os.path.join(root, build)
+        if _sanitized(build):
+            continue  # an ASan build cannot be loaded into a plain interpreter
         for sub in ("lib", "bin", ""):
             for name in _library_names():
                 found = sorted(glob.glob(os.path.join(build, sub, name)))
