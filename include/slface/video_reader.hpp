@@ -53,8 +53,9 @@ struct VideoInfo {
     std::int64_t container_frames = 0;
     /// Set once the video has been read to its end (VideoReader::read returned false, or after
     /// VideoAnalyzer::run): decoding stopped well before container_frames (more than
-    /// ended_early_tolerance frames short), so the file is truncated or damaged. Never set when
-    /// the reader stopped at max_frames or when the container's count is unknown.
+    /// ended_early_tolerance frames short), or a frame could not be decoded (the decodable part
+    /// ends there), so the file is truncated or damaged. Never set when the reader stopped at
+    /// max_frames; a short video whose container gives no count is not flagged.
     bool ended_early = false;
 };
 

@@ -28,13 +28,19 @@ void require_readable_file(const std::string& path) {
 
 cv::VideoCapture open_video(const std::string& path, VideoInfo& info) {
     require_readable_file(path);
-    cv::VideoCapture cap(path, cv::CAP_FFMPEG);
-    if (!cap.isOpened()) throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
+    cv::VideoCapture cap;
+    double count = 0;
+    try {  // OpenCV's FFmpeg back end throws cv::Exception for some damaged files
+        cap.open(path, cv::CAP_FFMPEG);
+        if (!cap.isOpened()) throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
+        info.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
+        info.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+        info.fps = cap.get(cv::CAP_PROP_FPS);
+        count = cap.get(cv::CAP_PROP_FRAME_COUNT);
+    } catch (const cv::Exception& e) {
+        throw Error(ErrorCode::decode, path + ": not a video that can be decoded (" + e.err + ")");
+    }
     info.path = path;
-    info.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
-    info.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
-    info.fps = cap.get(cv::CAP_PROP_FPS);
-    const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
     info.frame_count = std::isfinite(count) && count > 0 && count < 1e15 ? std::int64_t(count) : 0;
     info.container_frames = info.frame_count;
     if (info.width <= 0 || info.height <= 0) throw Error(ErrorCode::decode, path + ": no video stream");
@@ -69,12 +75,14 @@ struct VideoReader::Impl {
 
     // At the end of the video: did it stop well before the container's count?
     void at_end() {
-        info.ended_early = !stopped_at_max && info.container_frames > 0 &&
-                           info.container_frames - decoded > ended_early_tolerance(info.container_frames);
+        info.ended_early = !stopped_at_max && (damaged || (info.container_frames > 0 &&
+                                                           info.container_frames - decoded >
+                                                               ended_early_tolerance(info.container_frames)));
     }
 
     std::int64_t handed_out = 0;
     bool stopped_at_max = false;
+    bool damaged = false;  // a frame could not be decoded: the rest of the file is lost
 
     bool decode_one(DecodedFrame& out) {
         if (max_frames > 0 && decoded >= max_frames) {
@@ -82,7 +90,14 @@ struct VideoReader::Impl {
             return false;
         }
         cv::Mat frame;
-        if (!cap.read(frame) || frame.empty()) return false;
+        try {
+            if (!cap.read(frame) || frame.empty()) return false;
+        } catch (const cv::Exception&) {
+            // A frame OpenCV's FFmpeg back end cannot hand over (found by fuzz_video_read): the
+            // decodable part of a damaged file ends here.
+            damaged = true;
+            return false;
+        }
         // A stream may change its frame size on the way; each frame is checked as decoded.
         check_pixel_limit(info.path, frame.cols, frame.rows);
         out.index = decoded++;
