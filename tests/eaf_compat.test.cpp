@@ -768,12 +768,16 @@ TEST_CASE("a path ELAN cannot be given is refused, nothing written", "[eaf_compa
         CHECK_FALSE(fs::exists(dir / "x.eaf"));
     }
     // A media folder that shares no first folder with the .eaf: ELAN writes no relative URL.
-    doc.media_path = "/tmp/slface elsewhere/v.mp4";
+    // (The first folder is chosen unlike the scratch folder's, wherever the clone is.)
+    const std::string first = fs::absolute(dir).begin()->string() == "/" ? (++fs::absolute(dir).begin())->string() : "";
+    const std::string other = first == "srv" ? "opt" : "srv";
+    const std::string media = "/" + other + "/slface elsewhere/v.mp4";
+    doc.media_path = media;
     write_eaf(doc, (dir / "x.eaf").string());
     const std::string text = read(dir / "x.eaf");
-    CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "MEDIA_URL") == "file:///tmp/slface elsewhere/v.mp4");
+    CHECK(attribute_of(text, "MEDIA_DESCRIPTOR", "MEDIA_URL") == "file://" + media);
     CHECK(text.find("RELATIVE_MEDIA_URL") == std::string::npos);
-    CHECK_FALSE(elan_get_relative_path(elan_path_to_url_string(fs::absolute(dir / "x.eaf").string()), "file:///tmp/slface elsewhere/v.mp4")
+    CHECK_FALSE(elan_get_relative_path(elan_path_to_url_string(fs::absolute(dir / "x.eaf").string()), "file://" + media)
                     .has_value());
 }
 
