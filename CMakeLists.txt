@@ -53,81 +53,121 @@ find_path(SLFACE_LIBSVM_INCLUDE libsvm/svm.h REQUIRED)
 
 configure_file(cmake/version.h.in "${PROJECT_BINARY_DIR}/generated/include/slface/version.h" @ONLY)
 
-# ---------------------------------------------------------------- the C++ library
-add_library(slface SHARED
-  src/common/types.cpp
-  src/common/paths.cpp
-  src/common/image.cpp
-  src/tracking/face_detector.cpp
-  src/tracking/face_tracker.cpp
-  src/landmarks/landmark_detector.cpp
-  src/landmarks/face_landmarks.cpp
-  src/headpose/roll.cpp
-  src/headpose/pnp_head_pose.cpp
-  src/headpose/estimator.cpp
-  src/headpose/skin_mask.cpp
-  src/headpose/pose_features.cpp
-  src/headpose/svr_head_pose.cpp
-  src/headpose/pose_training.cpp
-  src/model/svm_model.cpp
-  src/ensemble/regions.cpp
-  src/ensemble/retinex.cpp
-  src/ensemble/pupil.cpp
-  src/ensemble/eyebrow.cpp
-  src/ensemble/eye_corners.cpp
-  src/ensemble/skin_filter.cpp
-  src/ensemble/eyelids.cpp
-  src/ensemble/eye_element.cpp
-  src/ensemble/mouth.cpp
-  src/ensemble/landmark_ensemble.cpp
-  src/ensemble/landmark_eval.cpp
-  src/features/facial_features.cpp
-  src/features/pca.cpp
-  src/classify/naive_bayes.cpp
-  src/classify/state_classifier.cpp
-  src/classify/mcc.cpp
-  src/video/head_events.cpp
-  src/video/track_states.cpp
-  src/video/smoothing.cpp
-  src/video/segments.cpp
-  src/video/video_analyzer.cpp
-  src/video/video_reader.cpp
-  src/model/mean_face.cpp
-  src/common/atomic_file.cpp
-  exporters/elan/eaf_writer.cpp
-  exporters/elan/eaf_check.cpp
-  exporters/elan/head_pose_tiers.cpp
-  exporters/elan/eaf_reader.cpp
-  exporters/elan/eaf_merge.cpp
-  exporters/elan/eaf_xml.cpp
-  exporters/elan/state_tiers.cpp
-  exporters/plot/timeline.cpp
-  exporters/plot/boxplot.cpp
-  exporters/plot/track_timeline.cpp
-  exporters/video/overlay.cpp
-  exporters/csv/frames_csv.cpp
-)
+# ---------------------------------------------------------------- the C++ libraries
+# One shared library per layer, each linking only the layers below it (docs/ARCHITECTURE.md):
+#   slface::core      analysis: core, face, headpose, ensemble, features, states, pipeline
+#                     (include/slface/<layer>/, src/<layer>/); OpenCV, dlib, Eigen, libsvm
+#   slface::io        the file formats, pure mappings of a Track: EAF, CSV, time series
+#                     (include/slface/io/, exporters/elan, exporters/csv); pugixml
+#   slface::views     pictures of a Track: timeline, box plots, overlay video
+#                     (include/slface/views/, exporters/plot, exporters/video)
+#   slface::research  training and evaluation harnesses (include/slface/research/, src/research/)
+#   slface::slface    all four (an interface target), for programs that want everything
+#   slface::slface_c  the stable C ABI (capi/)
+# --no-undefined makes a call from a lower library into a higher one a link error; the
+# layers test (tests/check_layers.py) does the same for #include lines.
+function(slface_layer_library name)
+  cmake_parse_arguments(L "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} SHARED ${L_SOURCES})
+  string(REPLACE "slface_" "" short ${name})
+  add_library(slface::${short} ALIAS ${name})
+  target_compile_features(${name} PUBLIC cxx_std_17)
+  set_target_properties(${name} PROPERTIES
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON
+    VERSION ${PROJECT_VERSION}
+    SOVERSION ${PROJECT_VERSION_MAJOR}
+    EXPORT_NAME ${short})
+  target_compile_definitions(${name} PRIVATE SLFACE_BUILDING)
+  target_include_directories(${name}
+    PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+            $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated/include>
+            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/exporters ${SLFACE_LIBSVM_INCLUDE})
+  target_link_libraries(${name} PUBLIC ${L_PUBLIC_DEPS} PRIVATE ${L_PRIVATE_DEPS})
+  if(NOT SLFACE_SANITIZE)
+    target_link_options(${name} PRIVATE "-Wl,--no-undefined")
+  endif()
+  slface_warnings(${name})
+endfunction()
+
+slface_layer_library(slface_core
+  SOURCES
+    src/core/types.cpp
+    src/core/paths.cpp
+    src/core/image.cpp
+    src/core/atomic_file.cpp
+    src/core/svm_model.cpp
+    src/core/video_reader.cpp
+    src/core/smoothing.cpp
+    src/face/face_detector.cpp
+    src/face/face_tracker.cpp
+    src/face/landmark_detector.cpp
+    src/face/face_landmarks.cpp
+    src/headpose/roll.cpp
+    src/headpose/mean_face.cpp
+    src/headpose/pnp_head_pose.cpp
+    src/headpose/estimator.cpp
+    src/headpose/skin_mask.cpp
+    src/headpose/pose_features.cpp
+    src/headpose/svr_head_pose.cpp
+    src/ensemble/regions.cpp
+    src/ensemble/retinex.cpp
+    src/ensemble/pupil.cpp
+    src/ensemble/eyebrow.cpp
+    src/ensemble/eye_corners.cpp
+    src/ensemble/skin_filter.cpp
+    src/ensemble/eyelids.cpp
+    src/ensemble/eye_element.cpp
+    src/ensemble/mouth.cpp
+    src/ensemble/landmark_ensemble.cpp
+    src/features/facial_features.cpp
+    src/features/pca.cpp
+    src/states/naive_bayes.cpp
+    src/states/element_model.cpp
+    src/states/mcc.cpp
+    src/pipeline/head_events.cpp
+    src/pipeline/track_states.cpp
+    src/pipeline/segments.cpp
+    src/pipeline/video_analyzer.cpp
+  PUBLIC_DEPS opencv_core
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib Eigen3::Eigen
+               Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
+target_compile_definitions(slface_core PRIVATE SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
+add_dependencies(slface_core slface_models)
+
+slface_layer_library(slface_io
+  SOURCES
+    exporters/elan/eaf_writer.cpp
+    exporters/elan/eaf_check.cpp
+    exporters/elan/head_pose_tiers.cpp
+    exporters/elan/eaf_reader.cpp
+    exporters/elan/eaf_merge.cpp
+    exporters/elan/eaf_xml.cpp
+    exporters/elan/state_tiers.cpp
+    exporters/csv/frames_csv.cpp
+  PUBLIC_DEPS slface_core
+  PRIVATE_DEPS pugixml::pugixml)
+
+slface_layer_library(slface_views
+  SOURCES
+    exporters/plot/timeline.cpp
+    exporters/plot/boxplot.cpp
+    exporters/plot/track_timeline.cpp
+    exporters/video/overlay.cpp
+  PUBLIC_DEPS slface_core slface_io
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+slface_layer_library(slface_research
+  SOURCES
+    src/research/pose_training.cpp
+    src/research/landmark_eval.cpp
+  PUBLIC_DEPS slface_core slface_io
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
+
+add_library(slface INTERFACE)
 add_library(slface::slface ALIAS slface)
-target_compile_features(slface PUBLIC cxx_std_17)
-set_target_properties(slface PROPERTIES
-  CXX_VISIBILITY_PRESET hidden
-  VISIBILITY_INLINES_HIDDEN ON
-  VERSION ${PROJECT_VERSION}
-  SOVERSION ${PROJECT_VERSION_MAJOR}
-  EXPORT_NAME slface)
-target_compile_definitions(slface
-  PRIVATE SLFACE_BUILDING
-          SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
-target_include_directories(slface
-  PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-          $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated/include>
-          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/exporters ${SLFACE_LIBSVM_INCLUDE})
-target_link_libraries(slface
-  PUBLIC  opencv_core
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib pugixml::pugixml Eigen3::Eigen Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
-slface_warnings(slface)
-add_dependencies(slface slface_models)
+target_link_libraries(slface INTERFACE slface_core slface_io slface_views slface_research)
 
 # ---------------------------------------------------------------- the C ABI
 add_library(slface_c SHARED capi/slface_c.cpp)
@@ -144,7 +184,7 @@ target_include_directories(slface_c
   PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/capi/include>
           $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated/include>
           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(slface_c PRIVATE slface opencv_core opencv_imgproc)
+target_link_libraries(slface_c PRIVATE slface_core slface_io opencv_core opencv_imgproc)
 target_link_options(slface_c PRIVATE "-Wl,--version-script=${PROJECT_SOURCE_DIR}/capi/slface_c.map")
 set_property(TARGET slface_c APPEND PROPERTY LINK_DEPENDS "${PROJECT_SOURCE_DIR}/capi/slface_c.map")
 slface_warnings(slface_c)

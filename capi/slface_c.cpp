@@ -16,10 +16,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "slface/elan.hpp"
-#include "slface/elan_tiers.hpp"
-#include "slface/types.hpp"
-#include "slface/video.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/io/track_eaf.hpp"
+#include "slface/core/types.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 struct slface_analyzer {
     explicit slface_analyzer(const slface::AnalyzerOptions& options) : analyzer(options) {}

@@ -1,9 +1,9 @@
 include(CMakePackageConfigHelpers)
 
 set(SLFACE_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/slface")
-set_target_properties(slface slface_c PROPERTIES INSTALL_RPATH "$ORIGIN")
+set_target_properties(slface_core slface_io slface_views slface_research slface_c PROPERTIES INSTALL_RPATH "$ORIGIN")
 
-install(TARGETS slface slface_c EXPORT slfaceTargets
+install(TARGETS slface slface_core slface_io slface_views slface_research slface_c EXPORT slfaceTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

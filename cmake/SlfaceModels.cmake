@@ -1,5 +1,5 @@
 # Where libslface finds its models: <folder of libslface.so>/${SLFACE_MODELS_RELATIVE_DIR}
-# (src/common/paths.cpp), e.g. ../share/slface/models, the install layout's path from
+# (src/core/paths.cpp), e.g. ../share/slface/models, the install layout's path from
 # CMAKE_INSTALL_LIBDIR to CMAKE_INSTALL_DATADIR/slface/models. Nothing absolute is compiled in,
 # so an installed tree can be moved, and the source tree is never read at run time.
 #

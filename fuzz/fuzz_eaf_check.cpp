@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "fuzz_support.hpp"
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 
 void slface_fuzz::fuzz_eaf_check_one(const unsigned char* data, std::size_t size) {
     const std::string path = slface_fuzz::write_input("input.eaf", data, size);

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "fuzz_support.hpp"
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 
 namespace {
 

@@ -21,7 +21,7 @@
 #include <system_error>
 #include <typeinfo>
 
-#include "slface/types.hpp"
+#include "slface/core/types.hpp"
 
 namespace slface_fuzz {
 

@@ -12,7 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "fuzz_support.hpp"
-#include "slface/video_reader.hpp"
+#include "slface/core/video_reader.hpp"
 
 namespace {
 constexpr std::int64_t max_frames = 30;

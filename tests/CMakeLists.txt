@@ -111,3 +111,6 @@ set_tests_properties(install_relocated PROPERTIES TIMEOUT 600)
 slface_catch_test(fuzz_regressions ../fuzz/fuzz_eaf_read.cpp ../fuzz/fuzz_eaf_merge.cpp ../fuzz/fuzz_eaf_check.cpp ../fuzz/fuzz_video_read.cpp ../fuzz/fuzz_capi_image.c)
 target_link_libraries(test_fuzz_regressions PRIVATE slface::slface_c)
 target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
+
+# The layers: no file includes a header of a higher layer, and the checker catches one that does.
+add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})

@@ -11,8 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "slface/elan.hpp"
-#include "slface/states.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/states/states.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;

@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 #include "slface/version.h"
 #include "test_support.hpp"
 

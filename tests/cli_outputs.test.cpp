@@ -16,7 +16,7 @@
 #include <set>
 #include <thread>
 
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;

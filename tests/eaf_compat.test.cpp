@@ -27,7 +27,7 @@
 #include <utility>
 #include <vector>
 
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

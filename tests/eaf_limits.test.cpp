@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "slface/csv.hpp"
-#include "slface/elan.hpp"
+#include "slface/io/csv.hpp"
+#include "slface/io/eaf.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -14,9 +14,9 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "slface/ensemble.hpp"
-#include "slface/face_tracker.hpp"
-#include "slface/landmarks.hpp"
+#include "slface/ensemble/sys/lem.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/face/landmarks.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -8,8 +8,8 @@
 #include <functional>
 #include <random>
 
-#include "slface/events.hpp"
-#include "slface/video.hpp"
+#include "slface/pipeline/events.hpp"
+#include "slface/pipeline/analyzer.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -12,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "slface/face_tracker.hpp"
-#include "slface/features.hpp"
-#include "slface/landmarks.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/features/features.hpp"
+#include "slface/face/landmarks.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

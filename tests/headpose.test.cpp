@@ -9,8 +9,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "slface/head_pose.hpp"
-#include "slface/video.hpp"
+#include "slface/headpose/head_pose.hpp"
+#include "slface/pipeline/analyzer.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -15,8 +15,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "slface/elan.hpp"
-#include "slface/video_reader.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/core/video_reader.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

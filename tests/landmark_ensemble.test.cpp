@@ -12,10 +12,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "slface/face_tracker.hpp"
-#include "slface/landmark_ensemble.hpp"
-#include "slface/landmark_eval.hpp"
-#include "slface/landmarks.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/research/landmark_eval.hpp"
+#include "slface/face/landmarks.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -4,8 +4,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "slface/face_tracker.hpp"
-#include "slface/landmarks.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/face/landmarks.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

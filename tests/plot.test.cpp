@@ -8,7 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "slface/plot.hpp"
+#include "slface/views/plot.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -10,7 +10,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "slface/head_pose.hpp"
+#include "slface/headpose/head_pose.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;

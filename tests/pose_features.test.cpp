@@ -4,10 +4,10 @@
 
 #include <cmath>
 
-#include "slface/face_tracker.hpp"
-#include "slface/head_pose.hpp"
-#include "slface/pose_features.hpp"
-#include "slface/pose_training.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/headpose/head_pose.hpp"
+#include "slface/headpose/pose_features.hpp"
+#include "slface/research/pose_training.hpp"
 
 #include <algorithm>
 #include <filesystem>

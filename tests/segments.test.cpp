@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "slface/segments.hpp"
+#include "slface/pipeline/segments.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "slface/smoothing.hpp"
-#include "slface/types.hpp"
+#include "slface/core/smoothing.hpp"
+#include "slface/core/types.hpp"
 
 using namespace slface;
 

@@ -4,7 +4,7 @@
 #include <random>
 #include <sstream>
 
-#include "slface/svm.hpp"
+#include "slface/core/svm.hpp"
 
 using namespace slface;
 

@@ -8,9 +8,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include <slface/face_tracker.hpp>
-#include <slface/head_pose.hpp>
-#include <slface/landmarks.hpp>
+#include <slface/face/face_tracker.hpp>
+#include <slface/headpose/head_pose.hpp>
+#include <slface/face/landmarks.hpp>
 
 #include "synth.hpp"
 #include "test_support.hpp"

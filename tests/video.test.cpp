@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "slface/video.hpp"
+#include "slface/pipeline/analyzer.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

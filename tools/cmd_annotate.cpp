@@ -7,14 +7,14 @@
 
 #include "args.hpp"
 #include "outputs.hpp"
-#include "slface/head_pose.hpp"
-#include "slface/landmarks.hpp"
-#include "slface/states.hpp"
-#include "slface/csv.hpp"
-#include "slface/elan.hpp"
-#include "slface/elan_tiers.hpp"
-#include "slface/track_views.hpp"
-#include "slface/video.hpp"
+#include "slface/headpose/head_pose.hpp"
+#include "slface/face/landmarks.hpp"
+#include "slface/states/states.hpp"
+#include "slface/io/csv.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/io/track_eaf.hpp"
+#include "slface/views/track_views.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
 

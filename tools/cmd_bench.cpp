@@ -9,7 +9,7 @@
 
 
 #include "args.hpp"
-#include "slface/video.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
 

@@ -1,7 +1,7 @@
 #include <iostream>
 
 #include "args.hpp"
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 
 namespace slface::cli {
 

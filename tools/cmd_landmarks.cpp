@@ -10,10 +10,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "args.hpp"
-#include "slface/face_tracker.hpp"
-#include "slface/landmark_ensemble.hpp"
-#include "slface/landmark_eval.hpp"
-#include "slface/video_reader.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/research/landmark_eval.hpp"
+#include "slface/core/video_reader.hpp"
 
 namespace slface::cli {
 

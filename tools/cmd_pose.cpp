@@ -4,7 +4,7 @@
 #include <optional>
 
 #include "args.hpp"
-#include "slface/video.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
 

@@ -8,8 +8,8 @@
 #include <sstream>
 
 #include "args.hpp"
-#include "slface/pose_training.hpp"
-#include "slface/video.hpp"
+#include "slface/research/pose_training.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
 

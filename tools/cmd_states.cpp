@@ -9,10 +9,10 @@
 #include <sstream>
 
 #include "args.hpp"
-#include "slface/elan.hpp"
-#include "slface/plot.hpp"
-#include "slface/states.hpp"
-#include "slface/video.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/views/plot.hpp"
+#include "slface/states/states.hpp"
+#include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
 

@@ -26,10 +26,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "slface/elan.hpp"
-#include "slface/face_tracker.hpp"
-#include "slface/landmarks.hpp"
-#include "slface/video_reader.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/face/face_tracker.hpp"
+#include "slface/face/landmarks.hpp"
+#include "slface/core/video_reader.hpp"
 
 namespace {
 

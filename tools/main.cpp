@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "args.hpp"
-#include "slface/types.hpp"
-#include "slface/version.hpp"
+#include "slface/core/types.hpp"
+#include "slface/core/version.hpp"
 
 namespace {
 

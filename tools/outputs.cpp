@@ -12,7 +12,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "slface/types.hpp"
+#include "slface/core/types.hpp"
 
 namespace slface::cli {
 namespace {

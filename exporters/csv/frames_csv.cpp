@@ -1,10 +1,10 @@
-#include "slface/csv.hpp"
+#include "slface/io/csv.hpp"
 
 #include <charconv>
 #include <cmath>
 #include <string>
 
-#include "common/atomic_file.hpp"
+#include "core/atomic_file.hpp"
 
 namespace slface {
 inline namespace v1 {

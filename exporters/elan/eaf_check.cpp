@@ -41,8 +41,8 @@
 
 #include <pugixml.hpp>
 
-#include "slface/elan.hpp"
-#include "slface/video.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/pipeline/analyzer.hpp"
 #include "elan/eaf_detail.hpp"
 
 namespace slface {

@@ -11,7 +11,7 @@
 
 #include <pugixml.hpp>
 
-#include "slface/elan.hpp"
+#include "slface/io/eaf.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -29,10 +29,10 @@
 
 #include <pugixml.hpp>
 
-#include "common/atomic_file.hpp"
+#include "core/atomic_file.hpp"
 #include "elan/eaf_detail.hpp"
-#include "slface/elan.hpp"
-#include "slface/types.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/core/types.hpp"
 
 namespace slface {
 inline namespace v1 {

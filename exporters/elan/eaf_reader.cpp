@@ -23,8 +23,8 @@
 #include <pugixml.hpp>
 
 #include "elan/eaf_detail.hpp"
-#include "slface/elan.hpp"
-#include "slface/types.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/core/types.hpp"
 
 namespace slface {
 inline namespace v1 {

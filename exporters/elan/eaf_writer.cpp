@@ -22,9 +22,9 @@
 
 #include <pugixml.hpp>
 
-#include "common/atomic_file.hpp"
-#include "slface/elan.hpp"
-#include "slface/types.hpp"
+#include "core/atomic_file.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/core/types.hpp"
 #include "elan/eaf_detail.hpp"
 
 namespace slface {

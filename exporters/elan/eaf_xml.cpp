@@ -18,7 +18,7 @@
 #include <pugixml.hpp>
 
 #include "elan/eaf_detail.hpp"
-#include "slface/types.hpp"
+#include "slface/core/types.hpp"
 
 namespace slface {
 inline namespace v1 {

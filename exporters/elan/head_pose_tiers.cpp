@@ -3,8 +3,8 @@
 #include <cstdio>
 #include <string>
 
-#include "slface/elan.hpp"
-#include "slface/version.hpp"
+#include "slface/io/eaf.hpp"
+#include "slface/core/version.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -1,7 +1,7 @@
 // The facial-state tiers: one per element, values from paper Table 4 as a closed vocabulary.
 #include <algorithm>
 
-#include "slface/elan_tiers.hpp"
+#include "slface/io/track_eaf.hpp"
 
 namespace slface {
 inline namespace v1 {

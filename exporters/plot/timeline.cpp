@@ -10,8 +10,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "common/atomic_file.hpp"
-#include "slface/plot.hpp"
+#include "core/atomic_file.hpp"
+#include "slface/views/plot.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -1,7 +1,7 @@
 // The timeline figure of a Track (paper Figure 5): estimated states, head movements and blinks,
 // and optionally the annotated states of an .eaf below.
-#include "slface/elan_tiers.hpp"
-#include "slface/track_views.hpp"
+#include "slface/io/track_eaf.hpp"
+#include "slface/views/track_views.hpp"
 
 namespace slface {
 inline namespace v1 {

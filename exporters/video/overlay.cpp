@@ -7,9 +7,9 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "slface/landmark_ensemble.hpp"
-#include "slface/track_views.hpp"
-#include "slface/video_reader.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/views/track_views.hpp"
+#include "slface/core/video_reader.hpp"
 
 namespace slface {
 inline namespace v1 {

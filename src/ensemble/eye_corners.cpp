@@ -5,7 +5,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "slface/ensemble.hpp"
+#include "slface/ensemble/sys/lem.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -1,13 +1,13 @@
 // The Landmark Ensemble: per group of the 22 points, LEM or dlib (see landmark_ensemble.hpp).
-#include "slface/landmark_ensemble.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
 
 #include <algorithm>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
 
-#include "slface/ensemble.hpp"
-#include "slface/ensemble_mouth.hpp"
+#include "slface/ensemble/sys/lem.hpp"
+#include "slface/ensemble/sys/mouth.hpp"
 
 namespace slface {
 inline namespace v1 {

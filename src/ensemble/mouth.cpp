@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "slface/ensemble_mouth.hpp"
+#include "slface/ensemble/sys/mouth.hpp"
 
 namespace slface {
 inline namespace v1 {

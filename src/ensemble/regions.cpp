@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "slface/ensemble.hpp"
+#include "slface/ensemble/sys/lem.hpp"
 
 namespace slface {
 inline namespace v1 {

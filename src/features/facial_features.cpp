@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "slface/features.hpp"
+#include "slface/features/features.hpp"
 
 namespace slface {
 inline namespace v1 {

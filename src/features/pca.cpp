@@ -7,7 +7,7 @@
 
 #include <Eigen/Dense>
 
-#include "slface/features.hpp"
+#include "slface/features/features.hpp"
 
 namespace slface {
 inline namespace v1 {

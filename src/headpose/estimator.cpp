@@ -1,4 +1,4 @@
-#include "slface/head_pose.hpp"
+#include "slface/headpose/head_pose.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -4,8 +4,8 @@
 
 #include <opencv2/calib3d.hpp>
 
-#include "model/mean_face.hpp"
-#include "slface/head_pose.hpp"
+#include "headpose/mean_face.hpp"
+#include "slface/headpose/head_pose.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -1,8 +1,8 @@
-#include "slface/pose_features.hpp"
+#include "slface/headpose/pose_features.hpp"
 
 #include <cmath>
 
-#include "slface/head_pose.hpp"
+#include "slface/headpose/head_pose.hpp"
 
 namespace slface {
 inline namespace v1 {

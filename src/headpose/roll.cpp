@@ -1,6 +1,6 @@
 #include <cmath>
 
-#include "slface/head_pose.hpp"
+#include "slface/headpose/head_pose.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -4,7 +4,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "slface/pose_features.hpp"
+#include "slface/headpose/pose_features.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -2,8 +2,8 @@
 #include <optional>
 #include <sstream>
 
-#include "common/atomic_file.hpp"
-#include "slface/head_pose.hpp"
+#include "core/atomic_file.hpp"
+#include "slface/headpose/head_pose.hpp"
 
 namespace slface {
 inline namespace v1 {

@@ -1,0 +1,62 @@
+// What a Track becomes in ELAN: the tiers of the complete export (head pose, head movements,
+// facial states, blinks) with their controlled vocabularies. elan.hpp is the file format;
+// this header is the mapping from analysis results to tiers.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "slface/io/eaf.hpp"
+#include "slface/pipeline/events.hpp"
+#include "slface/pipeline/analyzer.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+/// The tier names of the facial states, per FacialElement (paper Table 4).
+struct StateTierNames {
+    std::array<std::string, facial_element_count> names{"Eyebrows", "Eyes", "MouthVertical", "MouthHorizontal"};
+};
+
+/// The controlled vocabulary of one element's states in `labels` (Table 4 values, each with a
+/// description of what it looks like). Its id is e.g. "EyebrowsProgressive".
+SLFACE_API ControlledVocabulary state_vocabulary(FacialElement element, LabelSet labels);
+
+/// The states of `element` over `track` as segments: each run of consecutive frames with the
+/// same known state is one segment [its first frame's time, the next frame's time) (the last
+/// frame ends at Track::duration_ms); unknown frames are gaps. Empty when the track has no
+/// states for the element (Track::state_labels).
+SLFACE_API std::vector<Segment> state_segments(const Track& track, FacialElement element);
+
+/// Appends to `doc` one tier per element that `track` has states for, named by `names`, each
+/// with its vocabulary (added once).
+SLFACE_API void add_state_tiers(EafDocument& doc, const Track& track, const StateTierNames& names = {});
+
+/// Everything the complete export writes, and how.
+struct TrackDocumentOptions {
+    HeadPoseTierOptions head_pose;   ///< HeadYaw, HeadPitch, HeadRoll
+    bool head_movements = true;      ///< the HeadMovement tier (nod, shake, tilt, turn)
+    HeadEventOptions events;
+    bool event_directions = true;    ///< "tilt left", "turn right" rather than plain "tilt", "turn"
+    bool states = true;              ///< one tier per element that has states
+    StateTierNames state_tiers;
+    bool blinks = true;              ///< the Blink tier
+    BlinkOptions blink;
+};
+
+/// The controlled vocabulary of the HeadMovement tier ("HeadMovementEvent").
+SLFACE_API ControlledVocabulary head_movement_vocabulary(bool with_directions);
+
+/// The continuous values of `track` for ELAN's time-series viewer: head_pose_time_series (the
+/// smoothed yaw, pitch, roll) and, per frame, the raw geometric features that show the states
+/// best: the eye openness of each eye (o^E), the brow height over each eye (o^B5), the mouth
+/// width over the face scale (o^Mw before the baseline) and the upper and lower lip heights
+/// over the mouth width (o^M1, o^M2), and the inner-lip gap over the mouth width. Frames without a face have no value.
+SLFACE_API TimeSeries track_time_series(const Track& track);
+
+/// The complete document of `track`: the head-pose tiers (head_pose_document), then
+/// HeadMovement, the four state tiers, and Blink, as `options` asks.
+SLFACE_API EafDocument track_document(const Track& track, const TrackDocumentOptions& options = {});
+
+}  // namespace v1
+}  // namespace slface

@@ -1,0 +1,189 @@
+// The pipeline: a video (or a still) through FaceTracker, LandmarkDetector, a HeadPoseEstimator
+// and the LandmarkEnsemble, frame by frame, with the paper's low-pass filter over the angle
+// tracks and the geometric features of each frame; then, over the whole Track, the facial
+// states (estimate_states: baseline, classifiers, median filter).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "slface/face/face_tracker.hpp"
+#include "slface/features/features.hpp"
+#include "slface/headpose/head_pose.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/face/landmarks.hpp"
+#include "slface/core/smoothing.hpp"
+#include "slface/states/states.hpp"
+#include "slface/core/types.hpp"
+#include "slface/core/video_reader.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+/// One face seen in one image.
+struct FaceObservation {
+    Box box;
+    TrackSource source = TrackSource::detected;
+    double score = 0.0;  ///< the detector's confidence when source is detected; 0 when tracked
+    /// dlib's 68 points, the 8 base points, and in `extended` the 22 points of the
+    /// LandmarkEnsemble (AnalyzerOptions::landmark_method).
+    FaceLandmarks landmarks;
+    std::array<PointSource, ext_point_count> point_source{};  ///< who supplied each extended point
+    HeadPose pose;  ///< unfiltered
+    FacialFeatures features;  ///< equations 9-20 of `landmarks.extended`, before any baseline
+};
+
+/// Everything found in one video frame.
+struct FrameResult {
+    std::int64_t index = 0;   ///< 0-based frame number in decoding order
+    double time_ms = 0.0;     ///< presentation time from the container
+    std::optional<FaceObservation> face;  ///< the signer; nullopt when no face was found
+    std::optional<HeadPose> smoothed;     ///< low-pass filtered pose; nullopt without a face
+};
+
+/// The compact per-frame record a Track keeps (no landmarks: bounded by the frame count only).
+struct TrackFrame {
+    std::int64_t index = 0;
+    double time_ms = 0.0;
+    std::optional<Box> box;
+    std::optional<HeadPose> pose;      ///< unfiltered
+    std::optional<HeadPose> smoothed;  ///< low-pass filtered
+    std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points; nullopt without a face
+    std::optional<FacialFeatures> features;  ///< before the baseline; nullopt without a face
+    /// Per FacialElement, after estimate_states (median-filtered); unknown before it, without a
+    /// face, or where the element was not measured.
+    std::array<StatePrediction, facial_element_count> states{};
+};
+
+/// A whole video's results, as the exporters take them.
+struct SLFACE_API Track {
+    /// The video's properties. video.frame_count is the frames decoded; video.container_frames
+    /// the container's count and video.ended_early whether decoding stopped well before it
+    /// (a truncated or damaged file).
+    VideoInfo video;
+    std::vector<TrackFrame> frames;
+    double duration_ms = 0.0;  ///< end of the last frame
+    /// The label set of TrackFrame::states, per FacialElement; nullopt where no state was
+    /// estimated (no model for that element).
+    std::array<std::optional<LabelSet>, facial_element_count> state_labels{};
+
+    std::size_t faces_found() const;
+};
+
+struct Progress {
+    std::int64_t frames_done = 0;
+    std::int64_t frames_total = 0;  ///< the container's estimate; 0 when unknown
+    double time_ms = 0.0;
+};
+
+/// Called every AnalyzerOptions::progress_every frames and at the end; return false to cancel
+/// (the run then throws Error(ErrorCode::cancelled)).
+using ProgressCallback = std::function<bool(const Progress&)>;
+/// Receives each frame once, in order, shortly after it was decoded (the smoothing looks
+/// a few frames ahead).
+using FrameCallback = std::function<void(const FrameResult&)>;
+
+struct AnalyzerOptions {
+    TrackerOptions tracker;
+    std::string pose_method = "pnp";   ///< see make_head_pose_estimator
+    std::string landmark_method = "ensemble";  ///< the 22 points: "lem", "dlib" or "ensemble"
+    /// The facial-state models (a StateModelSet file) analyze() applies; empty =
+    /// default_models_dir() + "/states.txt" when that file exists; "none" = no states.
+    std::string state_models;
+    int median_window = 5;             ///< frames of the states' median filter (0 or 1: none)
+    std::string shape_predictor_path;  ///< empty = LandmarkDetector::default_model_path()
+    std::string models_dir;            ///< empty = default_models_dir()
+    SmoothingOptions smoothing;
+    int progress_every = 10;           ///< frames between progress calls
+    std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
+};
+
+class FrameStream;
+
+/// Streams videos through the components in bounded memory.
+/// Holds the models; not thread-safe (use one per thread).
+class SLFACE_API VideoAnalyzer {
+public:
+    /// Loads the models. Throws Error(ErrorCode::model) when one is missing or malformed.
+    explicit VideoAnalyzer(const AnalyzerOptions& options = {});
+    ~VideoAnalyzer();
+    VideoAnalyzer(VideoAnalyzer&&) noexcept;
+    VideoAnalyzer& operator=(VideoAnalyzer&&) noexcept;
+
+    /// Every face in a still image (8-bit grey or BGR), largest first. Throws
+    /// Error(invalid_argument) for an image larger than max_image_pixels. An image of more
+    /// than max_detection_pixels is searched for faces on a copy scaled down to that size
+    /// (the boxes are mapped back; landmarks, pose and features come from the full image), so
+    /// that any accepted image takes seconds: faces narrower than about 80 px times the
+    /// scale-down (160 px in a 64-megapixel image) are then not found.
+    std::vector<FaceObservation> analyze_image(const cv::Mat& image);
+
+    /// Decodes `path` and calls `on_frame` for every frame. Throws Error: io when the file is
+    /// missing, decode when it is not a video (or its frames are larger than
+    /// max_image_pixels), cancelled when `progress` returns false. The VideoInfo returned has
+    /// frame_count = the frames decoded, and ended_early set when the video stopped well
+    /// before its container's count (a truncated or damaged file: still a result).
+    VideoInfo run(const std::string& path, const FrameCallback& on_frame,
+                  const ProgressCallback& progress = {});
+
+    /// run() collected into a Track, then estimate_states with the analyzer's state models
+    /// (when it has any).
+    Track analyze(const std::string& path, const ProgressCallback& progress = {});
+
+    /// The state models analyze() applies; nullptr when there are none.
+    const StateModelSet* state_models() const;
+
+    const AnalyzerOptions& options() const;
+    const HeadPoseEstimator& pose_estimator() const;
+    const LandmarkDetector& landmark_detector() const;
+
+private:
+    friend class FrameStream;
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+/// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
+/// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
+/// the callback in order, a few frames after their push (the smoothing looks ahead), and the
+/// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
+/// analyzer thread.
+/// The facial states of every frame of `track`, in place: the per-video baseline of
+/// `models.baseline()` over the track's features, each element's model, then the median filter
+/// of `median_window` frames over each run of consecutive frames. Sets Track::state_labels.
+/// Frames without features, and elements without a model, stay unknown.
+SLFACE_API void estimate_states(Track& track, const StateModelSet& models, int median_window = 5);
+
+/// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
+SLFACE_API TrackFrame track_frame(const FrameResult& frame);
+
+class SLFACE_API FrameStream {
+public:
+    FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);
+    ~FrameStream();
+    FrameStream(const FrameStream&) = delete;
+    FrameStream& operator=(const FrameStream&) = delete;
+
+    /// Analyses the next frame (8-bit BGR, BGRA or grey) shown at `time_ms`. `gray`, when
+    /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
+    /// for a frame larger than max_image_pixels.
+    void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
+    /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
+    /// of the same video (the smoothing does not reach across).
+    void finish();
+    /// Frames pushed so far.
+    std::int64_t frames() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace v1
+}  // namespace slface

@@ -1,0 +1,229 @@
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <filesystem>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/image.hpp"
+#include "slface/pipeline/analyzer.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+std::size_t Track::faces_found() const {
+    return std::size_t(std::count_if(frames.begin(), frames.end(), [](const TrackFrame& f) { return f.box.has_value(); }));
+}
+
+namespace {
+
+// The angle of a pose, as the smoothing sees it.
+std::optional<double> angle_of(const FrameResult& f, int which) {
+    if (!f.face) return std::nullopt;
+    return which == 0 ? f.face->pose.yaw : which == 1 ? f.face->pose.pitch : f.face->pose.roll;
+}
+
+}  // namespace
+
+struct VideoAnalyzer::Impl {
+    AnalyzerOptions options;
+    LandmarkDetector landmarks;
+    std::unique_ptr<HeadPoseEstimator> pose;
+    LandmarkEnsemble ensemble;
+    std::unique_ptr<StateModelSet> states;
+    FaceDetector detector;
+    std::vector<double> kernel;
+
+    explicit Impl(const AnalyzerOptions& o)
+        : options(o),
+          landmarks(o.shape_predictor_path),
+          pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
+          ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
+          states(load_states(o)),
+          detector(o.tracker),
+          kernel(zero_phase_kernel(o.smoothing)) {}
+
+    // `image` is the frame as given (colour, for the methods that look at skin).
+    FaceObservation observe(const cv::Mat& image, const Box& box, TrackSource source, const FaceLandmarks& lm) const {
+        FaceObservation obs;
+        obs.box = box;
+        obs.source = source;
+        obs.landmarks = lm;
+        obs.pose = pose->estimate(image, lm, box);
+        const EnsembleLandmarks ext = ensemble.locate(image, lm);
+        obs.landmarks.extended = ext.points;
+        obs.point_source = ext.source;
+        obs.features = compute_facial_features(obs.landmarks);
+        return obs;
+    }
+
+    static std::unique_ptr<StateModelSet> load_states(const AnalyzerOptions& o) {
+        if (o.state_models == "none") return nullptr;
+        std::string path = o.state_models;
+        if (path.empty()) {
+            path = (o.models_dir.empty() ? default_models_dir() : o.models_dir) + "/states.txt";
+            std::error_code ec;
+            if (!std::filesystem::exists(path, ec)) return nullptr;
+        }
+        return std::make_unique<StateModelSet>(StateModelSet::load(path));
+    }
+
+    // The smoothed pose of buffer[at], from its neighbours within the kernel's reach.
+    std::optional<HeadPose> smoothed_at(const std::deque<FrameResult>& buffer, long at) const {
+        if (!buffer[std::size_t(at)].face) return std::nullopt;
+        const long half = long(kernel.size() / 2);
+        HeadPose out;
+        std::vector<std::optional<double>> window(kernel.size());
+        for (int which = 0; which < 3; ++which) {
+            for (long k = -half; k <= half; ++k) {
+                const long j = at + k;
+                window[std::size_t(k + half)] =
+                    (j >= 0 && j < long(buffer.size())) ? angle_of(buffer[std::size_t(j)], which) : std::nullopt;
+            }
+            const double v = *filter_at(window, kernel);
+            (which == 0 ? out.yaw : which == 1 ? out.pitch : out.roll) = v;
+        }
+        return out;
+    }
+};
+
+VideoAnalyzer::VideoAnalyzer(const AnalyzerOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+VideoAnalyzer::~VideoAnalyzer() = default;
+VideoAnalyzer::VideoAnalyzer(VideoAnalyzer&&) noexcept = default;
+VideoAnalyzer& VideoAnalyzer::operator=(VideoAnalyzer&&) noexcept = default;
+
+const AnalyzerOptions& VideoAnalyzer::options() const { return impl_->options; }
+const HeadPoseEstimator& VideoAnalyzer::pose_estimator() const { return *impl_->pose; }
+const LandmarkDetector& VideoAnalyzer::landmark_detector() const { return impl_->landmarks; }
+const StateModelSet* VideoAnalyzer::state_models() const { return impl_->states.get(); }
+
+TrackFrame track_frame(const FrameResult& f) {
+    TrackFrame t;
+    t.index = f.index;
+    t.time_ms = f.time_ms;
+    if (f.face) {
+        t.box = f.face->box;
+        t.pose = f.face->pose;
+        t.extended = f.face->landmarks.extended;
+        t.features = f.face->features;
+    }
+    t.smoothed = f.smoothed;
+    return t;
+}
+
+std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) {
+    check_pixel_limit("analyze_image", image.cols, image.rows, ErrorCode::invalid_argument);
+    const cv::Mat gray = detail::to_gray(image);
+    const cv::Mat bgr = detail::to_bgr(image);
+    // A large image is searched for faces on a scaled-down copy (FaceDetector::detect); the
+    // landmarks, the pose and the features come from the full image.
+    const std::vector<FaceDetection> faces = impl_->detector.detect(gray);
+    std::vector<FaceObservation> out;
+    for (const auto& face : faces) {
+        out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, impl_->landmarks.detect(gray, face.box)));
+        out.back().score = face.score;
+    }
+    return out;
+}
+
+struct FrameStream::Impl {
+    VideoAnalyzer::Impl& analyzer;
+    FrameCallback on_frame;
+    FaceTracker tracker;
+    long half;
+    std::int64_t pushed = 0;
+    // Frames wait here until the smoothing has seen `half` frames after them; the ones before
+    // them stay as long as they are within the kernel's reach. Memory stays bounded.
+    std::deque<FrameResult> buffer;
+    long next_emit = 0;  // position in `buffer` of the next frame to hand out
+
+    Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
+        : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {}
+
+    void emit_ready(bool flush) {
+        while (next_emit < long(buffer.size()) && (flush || long(buffer.size()) - 1 - next_emit >= half)) {
+            FrameResult& f = buffer[std::size_t(next_emit)];
+            f.smoothed = analyzer.smoothed_at(buffer, next_emit);
+            if (on_frame) on_frame(f);
+            ++next_emit;
+            while (next_emit > half) {
+                buffer.pop_front();
+                --next_emit;
+            }
+        }
+    }
+
+    void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray) {
+        check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
+        const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
+        FrameResult result;
+        result.index = pushed++;
+        result.time_ms = time_ms;
+        std::optional<TrackedFace> face = tracker.next(gray);
+        std::optional<FaceLandmarks> lm;
+        if (face) {
+            lm = analyzer.landmarks.detect(gray, face->box);
+            if (!tracker.update(*lm)) {
+                face = tracker.next(gray);  // the tracked box lost the face: look for it again
+                lm.reset();
+                if (face) {
+                    lm = analyzer.landmarks.detect(gray, face->box);
+                    tracker.update(*lm);
+                }
+            }
+        }
+        if (face && lm) result.face = analyzer.observe(image.channels() == 4 ? detail::to_bgr(image) : image, face->box, face->source, *lm);
+        buffer.push_back(std::move(result));
+        emit_ready(false);
+    }
+
+    void finish() {
+        emit_ready(true);
+        buffer.clear();
+        next_emit = 0;
+    }
+};
+
+FrameStream::FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame)
+    : impl_(std::make_unique<Impl>(*analyzer.impl_, std::move(on_frame))) {}
+FrameStream::~FrameStream() = default;
+void FrameStream::push(const cv::Mat& frame, double time_ms, const cv::Mat& gray) { impl_->push(frame, time_ms, gray); }
+void FrameStream::finish() { impl_->finish(); }
+std::int64_t FrameStream::frames() const { return impl_->pushed; }
+
+VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_frame, const ProgressCallback& progress) {
+    VideoReader reader(path, true, impl_->options.max_frames);
+    VideoInfo info = reader.info();
+    FrameStream stream(*this, on_frame);
+    DecodedFrame frame;
+    const int every = std::max(1, impl_->options.progress_every);
+    while (reader.read(frame)) {
+        stream.push(frame.bgr, frame.time_ms, frame.gray);
+        const std::int64_t count = stream.frames();
+        if (progress && count % every == 0 && !progress(Progress{count, info.frame_count, frame.time_ms}))
+            throw Error(ErrorCode::cancelled, path + ": cancelled");
+    }
+    const std::int64_t count = stream.frames();
+    if (count == 0) throw Error(ErrorCode::decode, path + ": no frame could be decoded");
+    stream.finish();
+    if (progress && !progress(Progress{count, count, frame.time_ms}))
+        throw Error(ErrorCode::cancelled, path + ": cancelled");
+    info.frame_count = count;
+    info.ended_early = reader.info().ended_early;
+    return info;
+}
+
+Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& progress) {
+    Track track;
+    track.video = run(
+        path,
+        [&track](const FrameResult& f) { track.frames.push_back(track_frame(f)); },
+        progress);
+    const double step = track.video.fps > 0 ? 1000.0 / track.video.fps : 40.0;
+    track.duration_ms = track.frames.empty() ? 0.0 : track.frames.back().time_ms + step;
+    if (impl_->states) estimate_states(track, *impl_->states, impl_->options.median_window);
+    return track;
+}
+
+}  // namespace v1
+}  // namespace slface
