@@ -98,6 +98,8 @@ slface_layer_library(slface_core
     src/core/image.cpp
     src/core/atomic_file.cpp
     src/core/svm_model.cpp
+    src/core/libsvm.cpp
+    src/core/folds.cpp
     src/core/video_reader.cpp
     src/core/smoothing.cpp
     src/face/face_detector.cpp
@@ -126,6 +128,7 @@ slface_layer_library(slface_core
     src/states/naive_bayes.cpp
     src/states/element_model.cpp
     src/states/mcc.cpp
+    src/states/state_classifier.cpp
     src/pipeline/head_events.cpp
     src/pipeline/track_states.cpp
     src/pipeline/segments.cpp

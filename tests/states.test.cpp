@@ -13,6 +13,7 @@
 #include "slface/face/face_tracker.hpp"
 #include "slface/features/features.hpp"
 #include "slface/face/landmarks.hpp"
+#include "slface/states/state_classifier.hpp"
 #include "slface/states/states.hpp"
 #include "test_support.hpp"
 
@@ -160,7 +161,7 @@ TEST_CASE("Gaussian naive Bayes on separable data, with a variance floor", "[sta
 TEST_CASE("element models with NB and SVM separate synthetic states and survive save and load", "[states][svm]") {
     const auto train = clusters(60, 3, 1), test = clusters(40, 3, 2);
     std::vector<double> test_mcc;
-    StateModelSet set;
+    StateClassifier set;
     for (ClassifierKind kind : {ClassifierKind::naive_bayes, ClassifierKind::svm}) {
         INFO(classifier_name(kind));
         ElementModelOptions o;
@@ -210,6 +211,7 @@ TEST_CASE("element models with NB and SVM separate synthetic states and survive 
     // A full set (SVM with and without probabilities, NB) saved and loaded gives identical predictions.
     ElementModelOptions o;
     o.classifier = ClassifierKind::svm;
+    o.svm.probability = true;
     set.set(train_element_model(train, FacialElement::eye, o));
     o.svm.probability = false;
     std::vector<StateSample> mouth;
@@ -226,7 +228,7 @@ TEST_CASE("element models with NB and SVM separate synthetic states and survive 
     const auto dir = slface_test::scratch_dir("states_roundtrip");
     const std::string path = (dir / "states.txt").string();
     set.save(path);
-    const StateModelSet loaded = StateModelSet::load(path);
+    const StateClassifier loaded = StateClassifier::load(path);
     CHECK(loaded.baseline().method == BaselineMethod::median);
     CHECK(loaded.baseline().frames == 250);
     CHECK(loaded.baseline().scale_eyes);
@@ -248,16 +250,16 @@ TEST_CASE("element models with NB and SVM separate synthetic states and survive 
     CHECK(s1.str() == s2.str());
     // Broken files are refused with the reason.
     std::stringstream truncated(s1.str().substr(0, s1.str().size() / 2));
-    CHECK_THROWS_AS(StateModelSet::load(truncated), Error);
+    CHECK_THROWS_AS(StateClassifier::load(truncated), Error);
     std::stringstream other("slface-states v9\n");
     try {
-        StateModelSet::load(other);
+        StateClassifier::load(other);
         FAIL("a v9 file was accepted");
     } catch (const Error& e) {
         CHECK(e.code() == ErrorCode::model);
         CHECK(std::string(e.what()).find("v9") != std::string::npos);
     }
-    CHECK_THROWS_AS(StateModelSet::load((dir / "missing.txt").string()), Error);
+    CHECK_THROWS_AS(StateClassifier::load((dir / "missing.txt").string()), Error);
 }
 
 TEST_CASE("degenerate inputs give unknown or a clear Error", "[states]") {
@@ -313,10 +315,12 @@ TEST_CASE("degenerate inputs give unknown or a clear Error", "[states]") {
     CHECK_FALSE(m.predict(f).known());
     CHECK_FALSE(m.predict(std::vector<double>{NAN, 0.1}).known());
     CHECK_THROWS_AS(m.predict(std::vector<double>{0.1}), Error);
-    StateModelSet set;
+    StateClassifier set;
     set.set(train_element_model(clusters(20, 1, 4), FacialElement::eye, o));
-    const auto all = set.predict(FacialFeatures{});
-    for (const auto& p : all) CHECK_FALSE(p.known());
+    const auto all = set.classify({FacialFeatures{}, std::nullopt});
+    REQUIRE(all.size() == 2);
+    for (const auto& frame : all)
+        for (const auto& p : frame) CHECK_FALSE(p.known());
 }
 
 TEST_CASE("eye state from dlib's eye openness on cap13_edit2, one part trained, the other tested", "[states][video]") {

@@ -11,7 +11,7 @@
 #include "args.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/views/plot.hpp"
-#include "slface/states/states.hpp"
+#include "slface/states/state_classifier.hpp"
 #include "slface/pipeline/analyzer.hpp"
 
 namespace slface::cli {
@@ -31,29 +31,34 @@ const char* train_help =
     "\n"
     "  -o, --output DIR          folder for states.txt (created; refuses an existing states.txt\n"
     "                            unless --force)\n"
-    "  --labels SET              progressive (default: down/neutral/raised, closed/squint/open/\n"
-    "                            wide, ...) or absolute (two states each)\n"
-    "  --element-labels ELEMENT=SET  the state set of one element (e.g. eye=absolute)\n"
+    "  --labels SET              progressive (down/neutral/raised, closed/squint/open/wide,\n"
+    "                            ...) or absolute (two states each) for every element (default:\n"
+    "                            eye absolute, the others progressive)\n"
+    "  --element-labels ELEMENT=SET  the state set of one element (e.g. eyebrow=absolute)\n"
     "  --classifier KIND         nb or svm for every element (default: per element, see below)\n"
     "  --eyebrow KIND, --eye KIND, --mouth-v KIND, --mouth-h KIND\n"
-    "                            the classifier of one element (defaults: nb, nb, nb, svm)\n"
+    "                            the classifier of one element (defaults: nb, nb, nb, svm; the\n"
+    "                            SVM without probabilities, its classes balanced)\n"
     "  --landmarks METHOD        the 22 points: ensemble (default), lem or dlib\n"
     "  --baseline B              per-video scaling of the size features: first (the paper: the\n"
     "                            mean of the first 5 frames), first:N, median (the median over\n"
     "                            the whole video, default), median:N (over the first N frames)\n"
     "                            or none\n"
     "  --scale-eyes              also divide the eye openness by its baseline (beyond the paper)\n"
-    "  --scale-mouth             also divide the lip heights and mouth aspect by their baseline\n"
-    "  --pca ELEMENT=N           PCA dimensions of an element (default: the paper's eyebrow 4,\n"
-    "                            eye 2, mouth_v 1, mouth_h 3)\n"
+    "  --no-scale-mouth          do not divide the lip heights and mouth aspect by their\n"
+    "                            baseline (the default does; --scale-mouth changes nothing)\n"
+    "  --pca ELEMENT=N           PCA dimensions of an element (defaults: eyebrow 4, eye 2,\n"
+    "                            mouth_v 4, mouth_h 3)\n"
+    "  --median N                median filter length in frames, saved with the models\n"
+    "                            (default 5; 0 or 1: none)\n"
     "  --tier ELEMENT=NAME       the tier of an element (eyebrow, eye, mouth_v, mouth_h;\n"
     "                            defaults Eyebrows, Eyes, MouthVertical, MouthHorizontal)\n"
     "  --max-frames N            analyse only the first N frames of each video\n"
     "  --force                   replace an existing DIR/states.txt\n"
     "  --quiet                   no progress on stderr\n"
     "\n"
-    "The shipped models/states.txt were made by scripts/states.sh train: --baseline median\n"
-    "--scale-mouth --pca mouth_v=4 --element-labels eye=absolute (docs/RESULTS.md says why).\n";
+    "The defaults are the shipped recipe: models/states.txt is `slface train-states` on the two\n"
+    "annotated videos with no other option (scripts/states.sh train; docs/STATES.md says why).\n";
 
 const char* eval_help =
     "usage: slface eval-states --video V --eaf A.eaf --video V2 --eaf A2.eaf [...] [options]\n"
@@ -63,14 +68,16 @@ const char* eval_help =
     "own, after the 5-frame median filter; the score is the multiclass MCC (Gorodkin's R_K;\n"
     "binary MCC for two states) over the frames both the annotation and the estimate label.\n"
     "Rows: every element x classifier (nb, svm) x landmarks (lem, dlib, and ensemble) x label set\n"
-    "(progressive, absolute); columns: the MCC of each held-out video and their mean.\n"
+    "(progressive, absolute); columns: the MCC of each held-out video and their mean. The other\n"
+    "settings are train-states' defaults (the shipped recipe) unless given.\n"
     "\n"
     "  --landmarks LIST          comma-separated methods (default lem,dlib,ensemble)\n"
     "  --classifiers LIST        default nb,svm\n"
     "  --label-sets LIST         default progressive,absolute\n"
     "  --baseline B              as in train-states (default median)\n"
-    "  --scale-eyes, --scale-mouth  as in train-states\n"
-    "  --pca ELEMENT=N           as in train-states\n"
+    "  --scale-eyes, --no-scale-mouth  as in train-states\n"
+    "  --pca ELEMENT=N           as in train-states (defaults eyebrow 4, eye 2, mouth_v 4,\n"
+    "                            mouth_h 3)\n"
     "  --median N                median filter length in frames (default 5; 1 = none)\n"
     "  --tier ELEMENT=NAME       as in train-states\n"
     "  --plot OUT.png            box-and-whisker plot of the MCCs per row (Figure 4)\n"
@@ -136,13 +143,6 @@ FacialElement parse_element_arg(const std::string& name) {
     throw UsageError("unknown facial element '" + name + "' (eyebrow, eye, mouth_v, mouth_h)");
 }
 
-// One annotated video, analysed with one landmark method: per frame its features (before the
-// baseline) and its progressive labels.
-struct LabelledVideo {
-    std::string video, eaf;
-    std::vector<std::optional<FacialFeatures>> features;
-    FacialStateLabels labels;
-};
 
 struct Inputs {
     std::vector<std::pair<std::string, std::string>> pairs;  // video, eaf
@@ -197,11 +197,10 @@ std::vector<EafContents> check_inputs(const Inputs& in) {
     return eafs;
 }
 
-LabelledVideo analyse(VideoAnalyzer& analyzer, const std::string& video, const std::string& eaf_path,
-                      const EafContents& eaf, const Inputs& in, const std::string& what) {
-    LabelledVideo out;
-    out.video = video;
-    out.eaf = eaf_path;
+// One annotated video analysed with one landmark method: per frame its features (before the
+// baseline) and its progressive labels.
+LabelledSequence analyse(VideoAnalyzer& analyzer, const std::string& video, const EafContents& eaf, const Inputs& in, const std::string& what) {
+    LabelledSequence out;
     std::vector<double> times;
     double last_shown = -1e9;
     ProgressCallback progress;
@@ -223,36 +222,14 @@ LabelledVideo analyse(VideoAnalyzer& analyzer, const std::string& video, const s
         progress);
     FacialStateLabelOptions opts = in.tiers;
     if (info.fps > 0 && !times.empty()) opts.last_frame_end_ms = times.back() + 1000.0 / info.fps;
-    out.labels = facial_state_labels(eaf, times, opts);
+    const FacialStateLabels labels = facial_state_labels(eaf, times, opts);
+    for (int e = 0; e < facial_element_count; ++e)
+        for (const auto& l : labels.labels[std::size_t(e)]) out.truth[std::size_t(e)].push_back(l.value_or(unknown_state));
+    out.truth_labels = LabelSet::progressive;
     return out;
 }
 
-// The samples of one element from one analysed video, in `labels`, after `baseline`.
-void add_samples(std::vector<StateSample>& samples, const LabelledVideo& v, FacialElement element, LabelSet labels,
-                 const BaselineOptions& baseline_options, int group) {
-    std::vector<FacialFeatures> measured;
-    for (const auto& f : v.features)
-        if (f) measured.push_back(*f);
-    const FeatureBaseline baseline = FeatureBaseline::compute(measured, baseline_options);
-    const auto& truth = v.labels.labels[std::size_t(element)];
-    for (std::size_t i = 0; i < v.features.size(); ++i) {
-        if (i >= truth.size() || !truth[i]) continue;
-        StateSample s;
-        s.group = group;
-        s.frame = int(i);
-        s.state = labels == LabelSet::absolute ? absolute_state(element, *truth[i]) : *truth[i];
-        if (!v.features[i]) continue;
-        const auto x = element_features(baseline.apply(*v.features[i]), element);
-        // A labelled frame whose element could not be measured (no face) is no sample: in
-        // training it has nothing to learn from; in evaluation it would be an unknown
-        // prediction, which the MCC leaves out anyway (eval-states reports the frame counts).
-        if (!x) continue;
-        s.features = *x;
-        samples.push_back(std::move(s));
-    }
-}
-
-// --pca ELEMENT=N: PCA dimensions per element (0 = the paper's 4, 2, 1, 3).
+// --pca ELEMENT=N: PCA dimensions per element (0 = the recipe's).
 std::array<int, facial_element_count> parse_pca(const Args& args) {
     std::array<int, facial_element_count> dims{};
     for (const std::string& t : args.values("--pca")) {
@@ -273,23 +250,21 @@ std::array<int, facial_element_count> parse_pca(const Args& args) {
     return dims;
 }
 
-ElementModelOptions element_options(ClassifierKind kind, LabelSet labels, int pca = 0) {
-    ElementModelOptions o;
-    o.pca_components = pca;
+// The recipe's options of `element` with a classifier, label set and PCA size (0: the recipe's).
+ElementModelOptions element_options(FacialElement element, ClassifierKind kind, LabelSet labels, int pca) {
+    ElementModelOptions o = default_element_options(element);
     o.classifier = kind;
     o.labels = labels;
-    o.svm.probability = false;
-    o.svm.balance_classes = true;
-    o.naive_bayes.uniform_priors = false;
+    if (pca > 0) o.pca_components = pca;
     return o;
 }
 
-ClassifierKind default_classifier(FacialElement e) {
-    // From eval-states on the annotated videos (docs/RESULTS.md): naive Bayes scored higher
-    // than the SVM for the eye and the vertical mouth; the eyebrow follows the paper (NB), the
-    // horizontal mouth too (SVM), since our data cannot tell (their states do not overlap
-    // between the two videos).
-    return e == FacialElement::horizontal_mouth ? ClassifierKind::svm : ClassifierKind::naive_bayes;
+// --baseline, --scale-eyes, --no-scale-mouth (default: the recipe's).
+BaselineOptions baseline_options(const Args& args) {
+    BaselineOptions b = parse_baseline(args.value_or("--baseline", "median"));
+    b.scale_eyes = args.flag("--scale-eyes");
+    b.scale_mouth = !args.flag("--no-scale-mouth");
+    return b;
 }
 
 ClassifierKind parse_kind(const std::string& s) {
@@ -304,13 +279,65 @@ std::string fmt(double v, int decimals = 3) {
     return buf;
 }
 
+
+// The training options of the command line: the library's defaults (the shipped recipe)
+// changed by what is given.
+StateTrainingOptions training_options(const Args& args) {
+    StateTrainingOptions o;
+    if (const auto labels = args.value("--labels")) {
+        const auto set = parse_label_set(*labels);
+        if (!set) throw UsageError("--labels: '" + *labels + "' is not progressive or absolute");
+        for (auto& e : o.elements) e->labels = *set;
+    }
+    for (const std::string& t : args.values("--element-labels")) {
+        const auto eq = t.find('=');
+        const auto set = eq == std::string::npos ? std::nullopt : parse_label_set(t.substr(eq + 1));
+        if (!set) throw UsageError("--element-labels: expected ELEMENT=progressive|absolute, got '" + t + "'");
+        o.elements[std::size_t(parse_element_arg(t.substr(0, eq)))]->labels = *set;
+    }
+    if (const auto k = args.value("--classifier"))
+        for (auto& e : o.elements) e->classifier = parse_kind(*k);
+    const char* per_element[] = {"--eyebrow", "--eye", "--mouth-v", "--mouth-h"};
+    for (int e = 0; e < facial_element_count; ++e)
+        if (const auto k = args.value(per_element[e])) o.elements[std::size_t(e)]->classifier = parse_kind(*k);
+    const auto pca = parse_pca(args);
+    for (int e = 0; e < facial_element_count; ++e)
+        if (pca[std::size_t(e)] > 0) o.elements[std::size_t(e)]->pca_components = pca[std::size_t(e)];
+    o.baseline = baseline_options(args);
+    o.median_window = int(args.integer("--median", 5, 0, 999));
+    if (o.median_window > 1 && o.median_window % 2 == 0) throw UsageError("--median: the filter length must be odd");
+    return o;
+}
+
+// One line per element: what was trained on how many frames of each state, or why not.
+void print_report(const StateTrainingOptions& options, const StateTrainingReport& report) {
+    for (int e = 0; e < facial_element_count; ++e) {
+        const auto element = FacialElement(e);
+        const ElementTrainingReport& r = report[std::size_t(e)];
+        std::string dist;
+        for (std::size_t s = 0; s < r.state_frames.size(); ++s)
+            if (r.state_frames[s] > 0)
+                dist += std::string(dist.empty() ? "" : ", ") + state_name(element, *r.labels, int(s)) + " " +
+                        std::to_string(r.state_frames[s]);
+        if (!r.trained)
+            std::printf("%-16s skipped: %ld labelled frames (%s); needs at least two states\n", element_name(element), r.frames,
+                        dist.empty() ? "none" : dist.c_str());
+        else
+            std::printf("%-16s %s, %s states, on %ld frames (%s)\n", element_name(element),
+                        classifier_name(options.elements[std::size_t(e)]->classifier), label_set_name(*r.labels), r.frames,
+                        dist.c_str());
+    }
+}
+
 }  // namespace
 
 int cmd_train_states(const std::vector<std::string>& argv) {
     const Args args(argv,
-                    {"--video", "--eaf", "--output", "--labels", "--classifier", "--eyebrow", "--eye", "--mouth-v",
-                     "--mouth-h", "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor", "--pca", "--element-labels"},
-                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth"}, {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
+                    {"--video", "--eaf", "--output", "--labels", "--classifier", "--eyebrow", "--eye", "--mouth-v", "--mouth-h",
+                     "--landmarks", "--baseline", "--tier", "--max-frames", "--models", "--shape-predictor", "--pca",
+                     "--element-labels", "--median"},
+                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth", "--no-scale-mouth"},
+                    {{"-o", "--output"}, {"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << train_help;
         return 0;
@@ -319,26 +346,7 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     const Inputs in = parse_inputs(args);
     const auto out_dir = args.value("--output");
     if (!out_dir) throw UsageError("-o DIR is required");
-    const auto labels = parse_label_set(args.value_or("--labels", "progressive"));
-    if (!labels) throw UsageError("--labels: '" + args.value_or("--labels", "") + "' is not progressive or absolute");
-    std::array<LabelSet, facial_element_count> element_labels{};
-    element_labels.fill(*labels);
-    for (const std::string& t : args.values("--element-labels")) {
-        const auto eq = t.find('=');
-        const auto set = eq == std::string::npos ? std::nullopt : parse_label_set(t.substr(eq + 1));
-        if (!set) throw UsageError("--element-labels: expected ELEMENT=progressive|absolute, got '" + t + "'");
-        element_labels[std::size_t(parse_element_arg(t.substr(0, eq)))] = *set;
-    }
-    std::array<ClassifierKind, facial_element_count> kinds{};
-    for (int e = 0; e < facial_element_count; ++e) kinds[std::size_t(e)] = default_classifier(FacialElement(e));
-    if (const auto k = args.value("--classifier")) kinds.fill(parse_kind(*k));
-    const char* per_element[] = {"--eyebrow", "--eye", "--mouth-v", "--mouth-h"};
-    for (int e = 0; e < facial_element_count; ++e)
-        if (const auto k = args.value(per_element[e])) kinds[std::size_t(e)] = parse_kind(*k);
-    BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
-    baseline.scale_eyes = args.flag("--scale-eyes");
-    baseline.scale_mouth = args.flag("--scale-mouth");
-    const auto pca = parse_pca(args);
+    const StateTrainingOptions options = training_options(args);
     const std::string method = args.value_or("--landmarks", "ensemble");
     parse_landmark_method(method);
 
@@ -349,35 +357,16 @@ int cmd_train_states(const std::vector<std::string>& argv) {
     const std::vector<EafContents> eafs = check_inputs(in);
 
     VideoAnalyzer analyzer(analyzer_options(args, in, method));
-    std::vector<LabelledVideo> videos;
-    for (std::size_t i = 0; i < in.pairs.size(); ++i)
-        videos.push_back(analyse(analyzer, in.pairs[i].first, in.pairs[i].second, eafs[i], in, method));
-
-    StateModelSet set;
-    set.set_baseline(baseline);
-    for (int e = 0; e < facial_element_count; ++e) {
-        const auto element = FacialElement(e);
-        std::vector<StateSample> samples;
-        const LabelSet set_e = element_labels[std::size_t(e)];
-        for (std::size_t v = 0; v < videos.size(); ++v) add_samples(samples, videos[v], element, set_e, baseline, int(v));
-        std::map<int, long> counts;
-        for (const auto& s : samples) ++counts[s.state];
-        std::string dist;
-        for (const auto& [state, n] : counts) dist += std::string(dist.empty() ? "" : ", ") + state_name(element, set_e, state) + " " + std::to_string(n);
-        if (counts.size() < 2) {
-            std::printf("%-16s skipped: %zu labelled frames (%s); needs at least two states\n", element_name(element),
-                        samples.size(), dist.empty() ? "none" : dist.c_str());
-            continue;
-        }
-        set.set(train_element_model(samples, element, element_options(kinds[std::size_t(e)], set_e, pca[std::size_t(e)])));
-        std::printf("%-16s %s, %s states, on %zu frames (%s)\n", element_name(element),
-                    classifier_name(kinds[std::size_t(e)]), label_set_name(set_e), samples.size(), dist.c_str());
-    }
+    std::vector<LabelledSequence> videos;
+    for (std::size_t i = 0; i < in.pairs.size(); ++i) videos.push_back(analyse(analyzer, in.pairs[i].first, eafs[i], in, method));
+    StateTrainingReport report;
+    const StateClassifier classifier = StateClassifier::train(videos, options, &report);
+    print_report(options, report);
     std::filesystem::create_directories(*out_dir, ec);
     if (!std::filesystem::is_directory(*out_dir)) throw Error(ErrorCode::io, *out_dir + ": cannot create the folder");
-    set.save(model_path.string());
+    classifier.save(model_path.string());
     std::printf("wrote %s (landmarks %s, baseline %s)\n", model_path.string().c_str(), method.c_str(),
-                baseline_text(baseline).c_str());
+                baseline_text(options.baseline).c_str());
     return 0;
 }
 
@@ -385,7 +374,8 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     const Args args(argv,
                     {"--video", "--eaf", "--landmarks", "--classifiers", "--label-sets", "--baseline", "--median", "--tier",
                      "--plot", "--csv", "--max-frames", "--models", "--shape-predictor", "--pca"},
-                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth"}, {{"-h", "--help"}, {"-q", "--quiet"}});
+                    {"--force", "--quiet", "--help", "--scale-eyes", "--scale-mouth", "--no-scale-mouth"},
+                    {{"-h", "--help"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << eval_help;
         return 0;
@@ -404,9 +394,7 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
         sets.push_back(*l);
     }
     if (methods.empty() || kinds.empty() || sets.empty()) throw UsageError("empty --landmarks, --classifiers or --label-sets");
-    BaselineOptions baseline = parse_baseline(args.value_or("--baseline", "median"));
-    baseline.scale_eyes = args.flag("--scale-eyes");
-    baseline.scale_mouth = args.flag("--scale-mouth");
+    const BaselineOptions baseline = baseline_options(args);
     const auto pca = parse_pca(args);
     const int median = int(args.integer("--median", 5, 0, 999));
     if (median > 1 && median % 2 == 0) throw UsageError("--median: the filter length must be odd");
@@ -420,11 +408,11 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     const std::vector<EafContents> eafs = check_inputs(in);
 
     // Analyse each video once per landmark method.
-    std::map<std::string, std::vector<LabelledVideo>> analysed;
+    std::map<std::string, std::vector<LabelledSequence>> analysed;
     for (const auto& method : methods) {
         VideoAnalyzer analyzer(analyzer_options(args, in, method));
         for (std::size_t i = 0; i < in.pairs.size(); ++i)
-            analysed[method].push_back(analyse(analyzer, in.pairs[i].first, in.pairs[i].second, eafs[i], in, method));
+            analysed[method].push_back(analyse(analyzer, in.pairs[i].first, eafs[i], in, method));
     }
 
     std::string header = "element,labels,classifier,landmarks";
@@ -442,10 +430,9 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
         for (LabelSet set : sets)
             for (ClassifierKind kind : kinds)
                 for (const auto& method : methods) {
-                    std::vector<StateSample> samples;
-                    const auto& vids = analysed[method];
-                    for (std::size_t v = 0; v < vids.size(); ++v) add_samples(samples, vids[v], element, set, baseline, int(v));
-                    const auto result = leave_one_group_out(samples, element, element_options(kind, set, pca[std::size_t(e)]), median);
+                    const auto samples = training_samples(analysed[method], element, set, baseline);
+                    const auto result =
+                        leave_one_group_out(samples, element, element_options(element, kind, set, pca[std::size_t(e)]), median);
                     std::string row = std::string(element_name(element)) + "," + label_set_name(set) + "," +
                                       classifier_name(kind) + "," + method;
                     std::printf("%-17s %-11s %-4s %-9s", element_name(element), label_set_name(set), classifier_name(kind),

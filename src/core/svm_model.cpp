@@ -14,61 +14,15 @@
 #include <sstream>
 #include <unistd.h>
 
-#include <libsvm/svm.h>
-
-#include "core/libsvm_quiet.hpp"
+#include "core/folds.hpp"
+#include "core/libsvm.hpp"
 
 namespace slface {
 inline namespace v1 {
 
 namespace {
 
-using detail::quiet_libsvm;
-
-// libsvm reads and writes models only through file names: a private temporary file bridges it
-// to streams.
-struct TempFile {
-    std::string path;
-    TempFile() {
-        std::string tmpl = (std::filesystem::temp_directory_path() / "slface-svm-XXXXXX").string();
-        const int fd = ::mkstemp(tmpl.data());
-        if (fd < 0) throw Error(ErrorCode::io, "cannot create a temporary file for libsvm");
-        ::close(fd);
-        path = tmpl;
-    }
-    ~TempFile() { std::remove(path.c_str()); }
-};
-
-// libsvm's model reading and writing switch the process's locale (setlocale) and back, which
-// is not thread-safe: one at a time.
-std::mutex& libsvm_io_mutex() {
-    static std::mutex m;
-    return m;
-}
-
-svm_model* load_model_file(const std::string& path) {
-    std::lock_guard<std::mutex> lock(libsvm_io_mutex());
-    return svm_load_model(path.c_str());
-}
-
-bool save_model_file(const std::string& path, const svm_model* model) {
-    std::lock_guard<std::mutex> lock(libsvm_io_mutex());
-    return svm_save_model(path.c_str(), model) == 0;
-}
-
-std::string read_all(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-std::vector<svm_node> to_nodes(const std::vector<double>& x) {
-    std::vector<svm_node> nodes(x.size() + 1);
-    for (std::size_t i = 0; i < x.size(); ++i) nodes[i] = {int(i + 1), x[i]};
-    nodes.back() = {-1, 0.0};
-    return nodes;
-}
+using detail::LibsvmModel;
 
 }  // namespace
 
@@ -76,10 +30,7 @@ struct SvmModel::Impl {
     SvmKind kind = SvmKind::epsilon_svr;
     SvmParams params;
     std::vector<double> mean, scale;
-    svm_model* model = nullptr;
-    ~Impl() {
-        if (model) svm_free_and_destroy_model(&model);
-    }
+    std::shared_ptr<const LibsvmModel> model;
     std::vector<double> standardise(const std::vector<double>& x) const {
         if (x.size() != mean.size())
             throw Error(ErrorCode::invalid_argument, "SVM input has " + std::to_string(x.size()) + " features, model expects " +
@@ -97,7 +48,6 @@ SvmModel::~SvmModel() = default;
 
 SvmModel SvmModel::train(SvmKind kind, const std::vector<std::vector<double>>& X, const std::vector<double>& y,
                          const SvmParams& params) {
-    quiet_libsvm();
     if (X.empty() || X.size() != y.size()) throw Error(ErrorCode::invalid_argument, "SVM training needs as many targets as rows, and some rows");
     const std::size_t d = X.front().size();
     for (const auto& row : X)
@@ -113,43 +63,26 @@ SvmModel SvmModel::train(SvmKind kind, const std::vector<std::vector<double>>& X
         for (std::size_t i = 0; i < d; ++i) m.impl_->scale[i] += (row[i] - m.impl_->mean[i]) * (row[i] - m.impl_->mean[i]) / double(X.size());
     for (double& s : m.impl_->scale) s = s > 1e-12 ? std::sqrt(s) : 1.0;  // a constant feature stays 0
 
-    std::vector<std::vector<svm_node>> rows;
-    rows.reserve(X.size());
-    std::vector<svm_node*> pointers;
-    for (const auto& row : X) rows.push_back(to_nodes(m.impl_->standardise(row)));
-    for (auto& r : rows) pointers.push_back(r.data());
-    std::vector<double> targets = y;
-    svm_problem problem{int(X.size()), targets.data(), pointers.data()};
-    svm_parameter p{};
-    p.svm_type = kind == SvmKind::epsilon_svr ? EPSILON_SVR : C_SVC;
-    p.kernel_type = RBF;
-    p.gamma = params.gamma;
+    std::vector<std::vector<double>> Z;
+    Z.reserve(X.size());
+    for (const auto& row : X) Z.push_back(m.impl_->standardise(row));
+    detail::LibsvmTrainParams p;
+    p.type = kind == SvmKind::epsilon_svr ? detail::LibsvmType::epsilon_svr : detail::LibsvmType::c_svc;
     p.C = params.C;
-    p.p = params.epsilon;
-    p.eps = 1e-3;
-    p.cache_size = 100;
-    p.shrinking = 1;
-    if (const char* err = svm_check_parameter(&problem, &p)) throw Error(ErrorCode::invalid_argument, std::string("libsvm: ") + err);
-    svm_model* trained = svm_train(&problem, &p);
-    // The trained model points into `rows`; a save and load gives it its own copy.
-    TempFile tmp;
-    const bool saved = save_model_file(tmp.path, trained);
-    svm_free_and_destroy_model(&trained);
-    if (!saved) throw Error(ErrorCode::io, "libsvm could not write its model");
-    m.impl_->model = load_model_file(tmp.path);
-    if (!m.impl_->model) throw Error(ErrorCode::internal, "libsvm could not read back its model");
+    p.gamma = params.gamma;
+    p.epsilon = params.epsilon;
+    // The model kept is the one its saved text gives (libsvm writes support vectors with 8
+    // digits), so that a saved and loaded model predicts exactly as the trained one.
+    m.impl_->model = LibsvmModel::parse_libsvm_text(LibsvmModel::train(Z, y, p)->libsvm_text());
     return m;
 }
 
 double SvmModel::predict(const std::vector<double>& x) const {
-    const auto nodes = to_nodes(impl_->standardise(x));
-    return svm_predict(impl_->model, nodes.data());
+    return impl_->model->predict(impl_->standardise(x));
 }
 
 void SvmModel::save(std::ostream& out) const {
-    TempFile tmp;
-    if (!save_model_file(tmp.path, impl_->model)) throw Error(ErrorCode::io, "libsvm could not write its model");
-    const std::string text = read_all(tmp.path);
+    const std::string text = impl_->model->libsvm_text();
     out.precision(17);
     out << "svm v1 " << (impl_->kind == SvmKind::epsilon_svr ? "epsilon_svr" : "c_svc") << " " << impl_->mean.size()
         << " C " << impl_->params.C << " gamma " << impl_->params.gamma << " epsilon " << impl_->params.epsilon << "\n";
@@ -161,7 +94,6 @@ void SvmModel::save(std::ostream& out) const {
 }
 
 SvmModel SvmModel::load(std::istream& in) {
-    quiet_libsvm();
     auto fail = [](const std::string& what) { return Error(ErrorCode::model, "SVM model: " + what); };
     std::string word, version, kind;
     std::size_t d = 0;
@@ -190,40 +122,21 @@ SvmModel SvmModel::load(std::istream& in) {
     std::string text(bytes, '\0');
     if (!in.read(text.data(), std::streamsize(bytes))) throw fail("libsvm text is cut short");
     if (!(in >> word >> kind) || word != "end" || kind != "svm") throw fail("expected 'end svm'");
-    TempFile tmp;
-    std::ofstream(tmp.path, std::ios::binary) << text;
-    m.impl_->model = load_model_file(tmp.path);
-    if (!m.impl_->model) throw fail("libsvm could not parse its part");
+    m.impl_->model = LibsvmModel::parse_libsvm_text(text);
+    if (std::size_t(m.impl_->model->dimensions()) > d) throw fail("libsvm part has more features than the model");
     return m;
 }
 
 SvmKind SvmModel::kind() const { return impl_->kind; }
 const SvmParams& SvmModel::params() const { return impl_->params; }
 std::size_t SvmModel::dimensions() const { return impl_->mean.size(); }
-int SvmModel::support_vectors() const { return svm_get_nr_sv(impl_->model); }
+int SvmModel::support_vectors() const { return impl_->model->support_vectors(); }
 
 GridSearchResult grid_search_svr(const std::vector<std::vector<double>>& X, const std::vector<double>& y,
                                  const SvrGrid& grid, const std::vector<int>& groups, unsigned seed) {
     if (X.size() < 4) throw Error(ErrorCode::invalid_argument, "grid search needs at least 4 samples");
     const int k = std::max(2, grid.folds);
-    // Fold of each row: by group when there are enough groups, else shuffled rows.
-    std::vector<int> fold(X.size());
-    std::map<int, int> group_fold;
-    if (groups.size() == X.size()) {
-        std::vector<int> distinct(groups);
-        std::sort(distinct.begin(), distinct.end());
-        distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
-        if (int(distinct.size()) >= k)
-            for (std::size_t i = 0; i < distinct.size(); ++i) group_fold[distinct[i]] = int(i) % k;
-    }
-    if (!group_fold.empty()) {
-        for (std::size_t i = 0; i < X.size(); ++i) fold[i] = group_fold[groups[i]];
-    } else {
-        std::vector<std::size_t> order(X.size());
-        std::iota(order.begin(), order.end(), 0);
-        std::shuffle(order.begin(), order.end(), std::mt19937(seed));
-        for (std::size_t i = 0; i < order.size(); ++i) fold[order[i]] = int(i) % k;
-    }
+    const std::vector<int> fold = detail::assign_folds(X.size(), k, groups, seed);
     GridSearchResult best;
     best.mean_absolute_error = std::numeric_limits<double>::infinity();
     const double dims = double(X.front().size());

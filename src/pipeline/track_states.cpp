@@ -1,6 +1,6 @@
-// The facial states of a whole Track: the per-video baseline, the element models, the median
-// filter (paper 4.2-4.3); and the blinks, which follow from the eye states. A Track-level step because the baseline and the filter look at many
-// frames; per-frame analysis stops at the features.
+// The facial states of a whole Track, a mapping of its frames through StateClassifier::classify
+// (a Track-level step because the baseline and the median filter look at many frames;
+// per-frame analysis stops at the features); and the blinks, which follow from the eye states.
 #include <vector>
 
 #include "slface/pipeline/events.hpp"
@@ -9,28 +9,13 @@
 namespace slface {
 inline namespace v1 {
 
-void estimate_states(Track& track, const StateModelSet& models, int median_window) {
-    // The baseline over the frames with a face, in time order (unmeasured features are skipped
-    // by FeatureBaseline itself).
-    std::vector<FacialFeatures> measured;
-    measured.reserve(track.frames.size());
-    for (const TrackFrame& f : track.frames)
-        if (f.features) measured.push_back(*f.features);
-    const FeatureBaseline baseline = FeatureBaseline::compute(measured, models.baseline());
-
-    std::array<std::vector<StatePrediction>, facial_element_count> per_element;
-    for (auto& v : per_element) v.reserve(track.frames.size());
-    for (const TrackFrame& f : track.frames) {
-        std::array<StatePrediction, facial_element_count> p{};
-        if (f.features) p = models.predict(baseline.apply(*f.features));
-        for (int e = 0; e < facial_element_count; ++e) per_element[std::size_t(e)].push_back(p[std::size_t(e)]);
-    }
-    for (int e = 0; e < facial_element_count; ++e) {
-        const ElementModel* model = models.get(FacialElement(e));
-        track.state_labels[std::size_t(e)] = model ? std::optional<LabelSet>(model->labels()) : std::nullopt;
-        const std::vector<StatePrediction> filtered = median_filter_states(per_element[std::size_t(e)], median_window);
-        for (std::size_t i = 0; i < track.frames.size(); ++i) track.frames[i].states[std::size_t(e)] = filtered[i];
-    }
+void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window) {
+    std::vector<std::optional<FacialFeatures>> features;
+    features.reserve(track.frames.size());
+    for (const TrackFrame& f : track.frames) features.push_back(f.features);
+    const std::vector<FrameStates> states = classifier.classify(features, median_window);
+    for (std::size_t i = 0; i < track.frames.size(); ++i) track.frames[i].states = states[i];
+    track.state_labels = classifier.labels();
 }
 
 std::vector<Segment> track_blinks(const Track& track, const BlinkOptions& options) {

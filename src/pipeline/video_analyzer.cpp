@@ -30,7 +30,7 @@ struct VideoAnalyzer::Impl {
     LandmarkDetector landmarks;
     std::unique_ptr<HeadPoseEstimator> pose;
     LandmarkEnsemble ensemble;
-    std::unique_ptr<StateModelSet> states;
+    std::unique_ptr<StateClassifier> states;
     FaceDetector detector;
     std::vector<double> kernel;
 
@@ -57,7 +57,7 @@ struct VideoAnalyzer::Impl {
         return obs;
     }
 
-    static std::unique_ptr<StateModelSet> load_states(const AnalyzerOptions& o) {
+    static std::unique_ptr<StateClassifier> load_states(const AnalyzerOptions& o) {
         if (o.state_models == "none") return nullptr;
         std::string path = o.state_models;
         if (path.empty()) {
@@ -65,7 +65,7 @@ struct VideoAnalyzer::Impl {
             std::error_code ec;
             if (!std::filesystem::exists(path, ec)) return nullptr;
         }
-        return std::make_unique<StateModelSet>(StateModelSet::load(path));
+        return std::make_unique<StateClassifier>(StateClassifier::load(path));
     }
 
     // The smoothed pose of buffer[at], from its neighbours within the kernel's reach.
@@ -95,7 +95,7 @@ VideoAnalyzer& VideoAnalyzer::operator=(VideoAnalyzer&&) noexcept = default;
 const AnalyzerOptions& VideoAnalyzer::options() const { return impl_->options; }
 const HeadPoseEstimator& VideoAnalyzer::pose_estimator() const { return *impl_->pose; }
 const LandmarkDetector& VideoAnalyzer::landmark_detector() const { return impl_->landmarks; }
-const StateModelSet* VideoAnalyzer::state_models() const { return impl_->states.get(); }
+const StateClassifier* VideoAnalyzer::state_models() const { return impl_->states.get(); }
 
 TrackFrame track_frame(const FrameResult& f) {
     TrackFrame t;

@@ -17,6 +17,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/folds.hpp"
+
 namespace slface {
 inline namespace v1 {
 
@@ -311,17 +313,14 @@ PoseEvaluation evaluate_pose(const std::vector<PoseSample>& all, const PnpHeadPo
     if (o.protocol == Protocol::leave_one_identity_out && identities.size() < 2)
         throw Error(ErrorCode::invalid_argument, "leave-one-identity-out needs at least two identities");
 
-    // The folds: the test samples of each.
-    std::vector<std::vector<std::size_t>> folds;
-    if (o.protocol == Protocol::leave_one_identity_out) {
-        for (const auto& id : identities) {
-            folds.emplace_back();
-            for (std::size_t i = 0; i < samples.size(); ++i)
-                if (samples[i].identity == id) folds.back().push_back(i);
-        }
-    } else {
-        for (std::size_t i = 0; i < samples.size(); ++i) folds.push_back({i});
-    }
+    // The folds (one per identity, in name order, or one per sample): the test samples of each.
+    std::vector<int> identity_rank;
+    if (o.protocol == Protocol::leave_one_identity_out)
+        for (const auto& s : samples)
+            identity_rank.push_back(int(std::distance(identities.begin(), identities.find(s.identity))));
+    const std::vector<int> fold_of = detail::assign_folds(samples.size(), 0, identity_rank);
+    std::vector<std::vector<std::size_t>> folds(identity_rank.empty() ? samples.size() : identities.size());
+    for (std::size_t i = 0; i < samples.size(); ++i) folds[std::size_t(fold_of[i])].push_back(i);
 
     PoseEvaluation ev;
     ev.samples = samples.size();

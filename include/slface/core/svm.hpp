@@ -1,6 +1,7 @@
-// Support vector machines (libsvm) behind a small value-like class: regression (epsilon-SVR)
-// for head pose, classification (C-SVC) for facial states; RBF kernel; features standardised
-// inside the model; saved and loaded as versioned text.
+// Support vector machines (libsvm) behind a small value-like class: regression (epsilon-SVR,
+// the head pose SVRs) and classification (C-SVC); RBF kernel; features standardised inside
+// the model; saved and loaded as versioned text ("svm v1", with libsvm's own model text).
+// No libsvm type appears here.
 #pragma once
 
 #include <iosfwd>
@@ -63,7 +64,9 @@ struct GridSearchResult {
 
 /// Chooses C, gamma and epsilon of an epsilon-SVR by k-fold cross-validated mean absolute
 /// error. `groups` (optional, one per row): folds are made of whole groups (e.g. identities)
-/// when there are at least `folds` of them, so that a person is never on both sides.
+/// when there are at least `folds` of them, so that a person is never on both sides; else the
+/// rows are shuffled with `seed` into folds. Throws Error(invalid_argument) for fewer than 4
+/// rows or a non-empty `groups` of another length than X. Thread-safe (no shared state).
 SLFACE_API GridSearchResult grid_search_svr(const std::vector<std::vector<double>>& X, const std::vector<double>& y,
                                             const SvrGrid& grid, const std::vector<int>& groups = {},
                                             unsigned seed = 1);

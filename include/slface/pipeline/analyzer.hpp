@@ -19,7 +19,7 @@
 #include "slface/ensemble/landmark_ensemble.hpp"
 #include "slface/face/landmarks.hpp"
 #include "slface/core/smoothing.hpp"
-#include "slface/states/states.hpp"
+#include "slface/states/state_classifier.hpp"
 #include "slface/core/types.hpp"
 #include "slface/core/video_reader.hpp"
 
@@ -137,7 +137,7 @@ public:
     Track analyze(const std::string& path, const ProgressCallback& progress = {});
 
     /// The state models analyze() applies; nullptr when there are none.
-    const StateModelSet* state_models() const;
+    const StateClassifier* state_models() const;
 
     const AnalyzerOptions& options() const;
     const HeadPoseEstimator& pose_estimator() const;
@@ -154,11 +154,10 @@ private:
 /// the callback in order, a few frames after their push (the smoothing looks ahead), and the
 /// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
 /// analyzer thread.
-/// The facial states of every frame of `track`, in place: the per-video baseline of
-/// `models.baseline()` over the track's features, each element's model, then the median filter
-/// of `median_window` frames over each run of consecutive frames. Sets Track::state_labels.
-/// Frames without features, and elements without a model, stay unknown.
-SLFACE_API void estimate_states(Track& track, const StateModelSet& models, int median_window = 5);
+/// The facial states of every frame of `track`, in place: TrackFrame::states =
+/// classifier.classify(the frames' features, median_window) (the track's frames are one
+/// video's consecutive frames), Track::state_labels = classifier.labels().
+SLFACE_API void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window = std::nullopt);
 
 /// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
 SLFACE_API TrackFrame track_frame(const FrameResult& frame);

@@ -152,10 +152,13 @@ struct SvmClassifierOptions {
     double gamma = 0.0;       ///< RBF width on standardised inputs; 0 means 1 / dimensions
     /// libsvm's Platt-scaled probabilities (5-fold internal cross-validation at training, so
     /// slower): the state is the most probable one and the confidence its probability.
-    /// Without: the state is libsvm's one-against-one vote and the confidence is
-    /// 1 / (1 + exp(-m)), m the smallest decision value of the winner against another class.
-    bool probability = true;
-    bool balance_classes = false;  ///< weight each class's C by n / (classes x n_class)
+    /// Without (the default, the shipped recipe): the state is libsvm's one-against-one vote
+    /// and the confidence is 1 / (1 + exp(-m)), m the smallest decision value of the winner
+    /// against another class.
+    bool probability = false;
+    /// Weight each present class's C by n / (present classes x n_class) (the default, the
+    /// shipped recipe: the states are far from balanced).
+    bool balance_classes = true;
     /// Choose C and gamma by cross-validation over groups (folds of whole videos when there are
     /// at least grid_folds groups, else of shuffled samples), by pooled MCC.
     bool grid_search = false;
@@ -250,41 +253,6 @@ struct GroupEvaluation {
 /// result).
 SLFACE_API std::vector<GroupEvaluation> leave_one_group_out(const std::vector<StateSample>& samples, FacialElement element,
                                                             const ElementModelOptions& options, int median_window = 5);
-
-/// The models of a whole face (any subset of the four elements) with the baseline they were
-/// trained with. Saved as one versioned text file:
-///     slface-states v1
-///     baseline <none|first_frames_mean|median> <frames>
-///     elements <n>
-///     <n element_model blocks>
-///     end slface-states
-class SLFACE_API StateModelSet {
-public:
-    StateModelSet();
-    StateModelSet(StateModelSet&&) noexcept;
-    StateModelSet& operator=(StateModelSet&&) noexcept;
-    ~StateModelSet();
-
-    const BaselineOptions& baseline() const;
-    void set_baseline(const BaselineOptions& options);
-    /// Adds or replaces the model of its element.
-    void set(ElementModel model);
-    /// The element's model, or nullptr.
-    const ElementModel* get(FacialElement element) const;
-
-    /// Each element's state (indexed by FacialElement) from a frame's baselined features;
-    /// unknown for an element without a model or not measured.
-    std::array<StatePrediction, facial_element_count> predict(const FacialFeatures& features) const;
-
-    void save(std::ostream& out) const;
-    static StateModelSet load(std::istream& in);  ///< Error(model) naming what is wrong
-    void save(const std::string& path) const;     ///< Error(io) when it cannot be written
-    static StateModelSet load(const std::string& path);  ///< Error(io) when missing
-
-private:
-    BaselineOptions baseline_;
-    std::array<std::unique_ptr<ElementModel>, facial_element_count> models_;
-};
 
 }  // namespace v1
 }  // namespace slface
