@@ -280,6 +280,45 @@ std::string fmt(double v, int decimals = 3) {
 }
 
 
+// One row of eval-states: printed, and returned as a CSV line; `values` gets its MCCs.
+std::string report_row(FacialElement element, LabelSet labels, ClassifierKind kind, const std::string& method,
+                       const std::vector<GroupEvaluation>& result, const Inputs& in, std::vector<double>& values) {
+    std::string row =
+        std::string(element_name(element)) + "," + label_set_name(labels) + "," + classifier_name(kind) + "," + method;
+    std::printf("%-17s %-11s %-4s %-9s", element_name(element), label_set_name(labels), classifier_name(kind), method.c_str());
+    for (std::size_t v = 0; v < in.pairs.size(); ++v) {
+        const auto it = std::find_if(result.begin(), result.end(), [&](const GroupEvaluation& g) { return g.group == int(v); });
+        if (it != result.end() && it->mcc) {
+            values.push_back(*it->mcc);
+            row += "," + fmt(*it->mcc);
+            std::printf(" %6s (%5ld)", fmt(*it->mcc).c_str(), it->frames);
+        } else {
+            row += ",";
+            std::printf(" %14s", "n/a");
+        }
+    }
+    double mean = 0.0;
+    for (double x : values) mean += x;
+    if (!values.empty()) mean /= double(values.size());
+    row += "," + (values.empty() ? std::string() : fmt(mean));
+    std::printf(" %7s\n", values.empty() ? "n/a" : fmt(mean).c_str());
+    for (const auto& g : result)
+        if (!g.mcc && !g.note.empty())
+            std::fprintf(stderr, "  %s, held out %s: %s\n", element_name(element), in.pairs[std::size_t(g.group)].first.c_str(),
+                         g.note.c_str());
+    return row;
+}
+
+// `text` into `path` through a temporary file beside it.
+void write_text(const std::string& path, const std::string& text) {
+    const std::string tmp = path + ".tmp";
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) throw Error(ErrorCode::io, path + ": cannot write");
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !ok) throw Error(ErrorCode::io, path + ": cannot write");
+    std::filesystem::rename(tmp, path);
+}
+
 // The training options of the command line: the library's defaults (the shipped recipe)
 // changed by what is given.
 StateTrainingOptions training_options(const Args& args) {
@@ -433,49 +472,16 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
                     const auto samples = training_samples(analysed[method], element, set, baseline);
                     const auto result =
                         leave_one_group_out(samples, element, element_options(element, kind, set, pca[std::size_t(e)]), median);
-                    std::string row = std::string(element_name(element)) + "," + label_set_name(set) + "," +
-                                      classifier_name(kind) + "," + method;
-                    std::printf("%-17s %-11s %-4s %-9s", element_name(element), label_set_name(set), classifier_name(kind),
-                                method.c_str());
-                    std::vector<double> values;
-                    for (std::size_t v = 0; v < in.pairs.size(); ++v) {
-                        const auto it = std::find_if(result.begin(), result.end(),
-                                                     [&](const GroupEvaluation& g) { return g.group == int(v); });
-                        if (it != result.end() && it->mcc) {
-                            values.push_back(*it->mcc);
-                            row += "," + fmt(*it->mcc);
-                            std::printf(" %6s (%5ld)", fmt(*it->mcc).c_str(), it->frames);
-                        } else {
-                            row += ",";
-                            std::printf(" %14s", "n/a");
-                        }
-                    }
-                    double mean = 0.0;
-                    for (double x : values) mean += x;
-                    if (!values.empty()) mean /= double(values.size());
-                    row += "," + (values.empty() ? std::string() : fmt(mean));
-                    std::printf(" %7s\n", values.empty() ? "n/a" : fmt(mean).c_str());
-                    rows.push_back(row);
                     boxes.push_back({std::string(element_name(element)) + " " + (set == LabelSet::absolute ? "2st" : "prog") +
                                          " " + classifier_name(kind) + " " + method,
-                                     values});
-                    for (const auto& g : result)
-                        if (!g.mcc && !g.note.empty())
-                            std::fprintf(stderr, "  %s, held out %s: %s\n", element_name(element),
-                                         in.pairs[std::size_t(g.group)].first.c_str(), g.note.c_str());
+                                     {}});
+                    rows.push_back(report_row(element, set, kind, method, result, in, boxes.back().values));
                 }
     }
     if (csv) {
         std::string text = header + "\n";
         for (const auto& r : rows) text += r + "\n";
-        const std::string tmp = *csv + ".tmp";
-        {
-            std::FILE* f = std::fopen(tmp.c_str(), "wb");
-            if (!f) throw Error(ErrorCode::io, *csv + ": cannot write");
-            const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-            if (std::fclose(f) != 0 || !ok) throw Error(ErrorCode::io, *csv + ": cannot write");
-        }
-        std::filesystem::rename(tmp, *csv);
+        write_text(*csv, text);
         std::printf("wrote %s\n", csv->c_str());
     }
     if (plot) {

@@ -360,13 +360,16 @@ ConfusionMatrix evaluate_element_model(const ElementModel& model, const std::vec
 
 std::vector<GroupEvaluation> leave_one_group_out(const std::vector<StateSample>& samples, FacialElement element,
                                                  const ElementModelOptions& options, int median_window) {
-    std::set<int> groups;
-    for (const auto& s : samples) groups.insert(s.group);
+    std::vector<int> group(samples.size());
+    for (std::size_t i = 0; i < samples.size(); ++i) group[i] = samples[i].group;
+    const std::vector<int> fold = detail::assign_folds(samples.size(), 0, group);  // one per group, ascending
+    const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
     std::vector<GroupEvaluation> out;
     const int states = state_count(element, options.labels);
-    for (int g : groups) {
+    for (int f = 0; f < folds; ++f) {
         std::vector<StateSample> train, test;
-        for (const auto& s : samples) (s.group == g ? test : train).push_back(s);
+        for (std::size_t i = 0; i < samples.size(); ++i) (fold[i] == f ? test : train).push_back(samples[i]);
+        const int g = test.front().group;
         GroupEvaluation e;
         e.group = g;
         e.confusion = ConfusionMatrix(states);

@@ -1,7 +1,8 @@
-// States of the facial elements (Luzardo et al. section 4, Table 4): the label sets, per-frame
-// predictions with a confidence or "unknown", the 5-frame median filter, the multiclass MCC,
-// the classifiers (Gaussian naive Bayes; libsvm RBF C-SVC), one model per element (PCA +
-// classifier), a saved set of them, and the training and leave-one-video-out evaluation.
+// The parts of the facial states (Luzardo et al. section 4, Table 4): the label sets, per-frame
+// predictions with a confidence or "unknown", the median filter, the multiclass MCC, the
+// classifiers (Gaussian naive Bayes; libsvm RBF C-SVC), one model per element (PCA +
+// classifier), its training and leave-one-video-out evaluation. The whole-face component that
+// uses them is StateClassifier (state_classifier.hpp); the algorithms are in docs/STATES.md.
 // No Eigen or libsvm type appears here.
 #pragma once
 
@@ -55,16 +56,11 @@ struct StatePrediction {
     bool known() const { return state != unknown_state; }
 };
 
-/// The paper's median filter over a sequence of consecutive frames. States are ordinal within
-/// each label set (Table 4's order), so the median is meaningful; for two states it is the
-/// majority.
-///
-/// Unknown stays explicit: a frame that is unknown stays unknown (no state is invented for a
-/// frame without a face or element); a known frame takes the median of the *known* states of
-/// the window centred on it (truncated at the sequence's ends). With an even number of known
-/// states the two middle ones are candidates and the one nearer to the frame's own state wins
-/// (the frame's own state when it is one of them, else the lower). Its confidence is the mean
-/// confidence of the window's frames that have the output state.
+/// The paper's median filter over a sequence of consecutive frames (docs/STATES.md). An
+/// unknown frame stays unknown; a known frame takes the median of the known states of the
+/// window of `window` frames centred on it (truncated at the ends; of two middle states the
+/// one nearer the frame's own); its confidence is the mean confidence of the window's frames
+/// with the output state. Never throws for valid windows; thread-safe.
 ///
 /// Requires: window >= 0 and odd, or 0 (0 and 1 return the input unchanged; otherwise
 /// Error(invalid_argument)).
@@ -91,12 +87,9 @@ public:
     long ignored() const;  ///< frames left out for being unknown on either side
     double accuracy() const;  ///< 0 when nothing is counted
 
-    /// Gorodkin's multiclass correlation R_K (2004):
-    ///     (c s - sum_k p_k t_k) / sqrt((s^2 - sum_k p_k^2) (s^2 - sum_k t_k^2)),
-    /// c the correct frames, s the total, p_k the frames predicted k, t_k the frames truly k.
-    /// For 2 classes it equals the classical (TP TN - FP FN) / sqrt(...). In [-1, 1]; 1 for a
-    /// perfect diagonal; 0 when undefined (a zero denominator: nothing counted, or all truth or
-    /// all predictions in one class).
+    /// Gorodkin's multiclass correlation R_K (docs/STATES.md; for 2 classes the classical
+    /// MCC). In [-1, 1]; 1 for a perfect diagonal; 0 when undefined (nothing counted, or all
+    /// truth or all predictions in one class).
     double mcc() const;
 
 private:
@@ -179,9 +172,10 @@ struct ElementModelOptions {
 };
 
 /// One training frame: the element's raw features (element_features of the baselined
-/// FacialFeatures), its true state in the label set being trained, its video, and its frame
-/// number in that video (for the median filter in evaluation; -1: the samples of a group are
-/// consecutive frames in their order).
+/// FacialFeatures; training_samples in state_classifier.hpp makes them from labelled videos),
+/// its true state in the label set being trained, its video, and its frame number in that
+/// video (for the median filter in evaluation; -1: the samples of a group are consecutive
+/// frames in their order). A plain value.
 struct StateSample {
     std::vector<double> features;
     int state = unknown_state;
