@@ -3,6 +3,7 @@
 // are written only once nothing can fail any more.
 #include "slface/slface.h"
 
+#include <optional>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -385,15 +386,15 @@ int slface_eaf_options_init(slface_eaf_options* opts, unsigned int version) {
                                               " (this library knows 1.." +
                                               std::to_string(SLFACE_EAF_OPTIONS_VERSION) + ")");
         // The C++ defaults are the reference; SLFACE_EAF_OPTIONS_INIT repeats them (tests compare).
-        const slface::HeadPoseTierOptions defaults;
+        const slface::TrackAnalysisOptions defaults;
         slface_eaf_options r;
         std::memset(&r, 0, sizeof r);
         r.version = version;
         r.overwrite = 0;
-        r.yaw_threshold_deg = defaults.yaw.threshold_deg;
-        r.pitch_threshold_deg = defaults.pitch.threshold_deg;
-        r.roll_threshold_deg = defaults.roll.threshold_deg;
-        r.min_duration_ms = defaults.yaw.min_duration_ms;
+        r.yaw_threshold_deg = defaults.directions[std::size_t(slface::Angle::yaw)].threshold_deg;
+        r.pitch_threshold_deg = defaults.directions[std::size_t(slface::Angle::pitch)].threshold_deg;
+        r.roll_threshold_deg = defaults.directions[std::size_t(slface::Angle::roll)].threshold_deg;
+        r.min_duration_ms = defaults.directions[std::size_t(slface::Angle::yaw)].min_duration_ms;
         *opts = r;
         return SLFACE_OK;
     });
@@ -405,7 +406,8 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
         if (!track) return null_argument(fn, "track");
         if (!eaf_path) return null_argument(fn, "eaf_path");
         if (!*eaf_path) return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": eaf_path is empty");
-        slface::HeadPoseTierOptions tiers;
+        slface::TrackAnalysisOptions analysis = track->track.analysis;
+        auto& tiers = analysis.directions;
         bool overwrite = false;
         if (opts) {
             if (opts->version < 1 || opts->version > SLFACE_EAF_OPTIONS_VERSION)
@@ -425,16 +427,23 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
                                                                " must be a finite number >= 0, not " +
                                                                std::to_string(c.value));
             overwrite = opts->overwrite != 0;
-            tiers.yaw.threshold_deg = opts->yaw_threshold_deg;
-            tiers.pitch.threshold_deg = opts->pitch_threshold_deg;
-            tiers.roll.threshold_deg = opts->roll_threshold_deg;
-            tiers.yaw.min_duration_ms = opts->min_duration_ms;
-            tiers.pitch.min_duration_ms = opts->min_duration_ms;
-            tiers.roll.min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::yaw)].threshold_deg = opts->yaw_threshold_deg;
+            tiers[std::size_t(slface::Angle::pitch)].threshold_deg = opts->pitch_threshold_deg;
+            tiers[std::size_t(slface::Angle::roll)].threshold_deg = opts->roll_threshold_deg;
+            tiers[std::size_t(slface::Angle::yaw)].min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::pitch)].min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::roll)].min_duration_ms = opts->min_duration_ms;
         }
-        slface::TrackDocumentOptions document;
-        document.head_pose = tiers;
-        const slface::EafDocument doc = slface::track_document(track->track, document);
+        // The head-pose thresholds are analysis options: other values than the track's mean
+        // the direction segments of a copy analysed with them (the pipeline's analyze_track).
+        const slface::Track* source = &track->track;
+        std::optional<slface::Track> reanalysed;
+        if (analysis.directions != track->track.analysis.directions) {
+            reanalysed = track->track;
+            slface::analyze_track(*reanalysed, analysis);
+            source = &*reanalysed;
+        }
+        const slface::EafDocument doc = slface::track_document(*source, slface::TrackDocumentOptions{});
         slface::write_eaf(doc, eaf_path, overwrite);
         return SLFACE_OK;
     });

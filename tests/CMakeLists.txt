@@ -114,3 +114,5 @@ target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
 
 # The layers: no file includes a header of a higher layer, and the checker catches one that does.
 add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})
+slface_catch_test(track_exports)
+add_dependencies(test_track_exports slface_cli)

@@ -106,12 +106,16 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     const std::string schema = "xmllint --noout --schema " + q(fs::path(slface_test::schema_path())) + " " + q(eaf) + " 2>/dev/null";
     CHECK(std::system(schema.c_str()) == 0);
     const std::string rows = slurp(csv);
-    CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n", 0) == 0);
+    CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n", 0) == 0);
     CHECK(count_lines(rows) == 121);
     // The state columns are filled with Table 4 names for frames with a face.
     const std::string second = rows.substr(rows.find('\n') + 1, rows.find('\n', rows.find('\n') + 1) - rows.find('\n') - 1);
-    CHECK(std::count(second.begin(), second.end(), ',') == 9);
-    CHECK(second.back() != ',');
+    CHECK(std::count(second.begin(), second.end(), ',') == 11);
+    std::vector<std::string> cells;
+    std::istringstream fields(second);
+    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+    REQUIRE(cells.size() >= 10);
+    for (std::size_t c = 6; c < 10; ++c) CHECK(!cells[c].empty());
 
     // A second run without --force refuses and keeps both files as they were.
     const Run again = run_slface(args, dir);

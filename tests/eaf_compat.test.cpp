@@ -439,6 +439,7 @@ Track tiny_track(const std::string& video) {
         t.frames.push_back(f);
     }
     t.duration_ms = 2000.0;
+    analyze_track(t);  // what the pipeline does at the end of every video
     return t;
 }
 

@@ -205,6 +205,7 @@ Track sample_track(const std::string& video_path) {
         t.frames.push_back(f);
     }
     t.duration_ms = 75 * 40.0;
+    analyze_track(t);  // what the pipeline does at the end of every video
     return t;
 }
 

@@ -82,6 +82,7 @@ Track sample_track(const std::string& video_path) {
     }
     t.frames.back().time_ms = 74 * 40.0;
     t.duration_ms = 75 * 40.0;
+    analyze_track(t);  // what the pipeline does at the end of every video
     return t;
 }
 
@@ -526,18 +527,18 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
     for (std::string line; std::getline(in, line);) lines.push_back(line);
 
     REQUIRE(lines.size() == 5);
-    CHECK(lines[0] == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h");
-    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,");
+    CHECK(lines[0] == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink");
+    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,,,");
     CHECK(lines[2].rfind("1,41.667,0,6.00,", 0) == 0);
-    CHECK(lines[3] == "2,83.333,,,,,,,,");
+    CHECK(lines[3] == "2,83.333,,,,,,,,,,");
     CHECK(lines[4].rfind("3,125,0,8.00,", 0) == 0);
-    for (const auto& l : lines) CHECK(std::count(l.begin(), l.end(), ',') == 9);
+    for (const auto& l : lines) CHECK(std::count(l.begin(), l.end(), ',') == 11);
 
     // Refused when it exists, replaced when allowed.
     CHECK_THROWS_AS(write_frames_csv(Track{}, csv.string()), Error);
     CHECK(read(csv) == text);
     write_frames_csv(Track{}, csv.string(), true);
-    CHECK(read(csv) == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n");
+    CHECK(read(csv) == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n");
     CHECK(files_in(dir).size() == 1);
 }
 

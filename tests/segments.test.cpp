@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "slface/pipeline/segments.hpp"
+#include "slface/pipeline/track.hpp"
 #include "test_support.hpp"
 
 using namespace slface;

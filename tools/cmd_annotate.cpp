@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include <unistd.h>
 
@@ -51,7 +52,8 @@ const char* annotate_help =
     "                           that tier was written by libslface\n"
     "  --replace-ours           with --merge: replace tiers an earlier slface run added\n"
     "  --csv FRAMES.csv         also one row per frame: frame,time_ms,face,yaw,pitch,roll,\n"
-    "                           eyebrow,eye,mouth_v,mouth_h (smoothed angles in degrees)\n"
+    "                           eyebrow,eye,mouth_v,mouth_h,head_movement,blink (smoothed\n"
+    "                           angles in degrees; the events as the .eaf has them)\n"
     "  --timeline OUT.png       the states over time (paper Figure 5), with --truth below\n"
     "  --truth A.eaf            hand-annotated state tiers to draw under the timeline\n"
     "  --overlay OUT.mp4        the video with the landmarks and states drawn on it\n"
@@ -66,6 +68,15 @@ const char* annotate_help =
     "  --roll-threshold DEG     |roll| beyond this is a tilt (default 8)\n"
     "  --hysteresis DEG         a label changes only this far past a threshold (default 2)\n"
     "  --min-duration MS        shorter segments merge into their neighbours (default 200)\n"
+    "  --nod-swing DEG          a nod's pitch swings, peak to trough, at least this (default 5)\n"
+    "  --shake-swing DEG        a shake's yaw swings, peak to trough, at least this (default 5)\n"
+    "  --min-swings N           alternating swings for a nod or a shake (default 2)\n"
+    "  --tilt-threshold DEG     roll held this far from the signer's own is a tilt (default 8)\n"
+    "  --turn-threshold DEG     yaw held this far from the signer's own is a turn (default 10)\n"
+    "  --min-hold MS            a tilt or a turn lasts at least this (default 400)\n"
+    "  --min-blink MS           shorter eye closures are noise (default 50)\n"
+    "  --max-blink MS           longer closures are \"closed\", not \"blink\" (default 500)\n"
+    "  --median-window N        frames of the states' median filter, odd; 0 or 1: none (default 5)\n"
     "  --cutoff C               low-pass cut-off in cycles per frame, 0 < C < 0.5 (default 0.2)\n"
     "  --no-smoothing           use the unfiltered angles\n"
     "  --verify-interval N      check the tracked face with the detector every N frames (8)\n"
@@ -75,11 +86,13 @@ const char* annotate_help =
     "  --shape-predictor FILE   dlib's 68-point model\n"
     "  --progress / --quiet     force / suppress the progress line (default: on a terminal)\n";
 
-// The tier IDs the run will write: the document of an empty track with the run's options and,
-// as analyze() does, the states of the loaded models (so the two can never disagree).
-std::vector<std::string> planned_tier_ids(const TrackDocumentOptions& document, const StateModelSet* models) {
+// The tier IDs the run will write: the document of an empty track analysed with the run's
+// options and, as analyze() does, the states of the loaded models (so the two never disagree).
+std::vector<std::string> planned_tier_ids(const AnalyzerOptions& options, const TrackDocumentOptions& document,
+                                          const StateModelSet* models) {
     Track empty;
-    if (models) estimate_states(empty, *models);
+    if (models) estimate_states(empty, *models, options.median_window);
+    analyze_track(empty, options.analysis);
     std::vector<std::string> ids;
     for (const auto& t : track_document(empty, document).tiers) ids.push_back(t.id);
     return ids;
@@ -103,34 +116,39 @@ std::string clock_text(double seconds) {
         std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);
     return buf;
 }
-}  // namespace
+// What one annotate run reads, writes and how.
+struct AnnotateJob {
+    std::string video, output;
+    std::optional<std::string> csv, merge, timeline, truth, overlay;
+    bool timeseries = true, force = false, replace_ours = false;
+    AnalyzerOptions options;
+    TrackDocumentOptions document;
+};
 
-int cmd_annotate(const std::vector<std::string>& argv) {
-    const Args args(argv,
-                    {"--output", "--csv", "--pose", "--yaw-threshold", "--pitch-threshold", "--roll-threshold",
-                     "--hysteresis", "--min-duration", "--cutoff", "--verify-interval", "--redetect-interval",
-                     "--max-frames", "--models", "--shape-predictor", "--merge", "--timeline", "--truth", "--overlay",
-                     "--states", "--landmarks"},
-                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries"},
-                    {{"-o", "--output"}, {"-h", "--help"}, {"-f", "--force"}, {"-q", "--quiet"}});
-    if (args.flag("--help")) {
-        std::cout << annotate_help;
-        return 0;
-    }
-    if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
-    const std::string video = args.positionals().front();
-    const auto output = args.value("--output");
-    if (!output) throw UsageError("-o OUT.eaf is required");
-    const auto csv = args.value("--csv");
-    const auto merge = args.value("--merge");
-    const auto timeline = args.value("--timeline");
-    const auto truth = args.value("--truth");
-    const auto overlay = args.value("--overlay");
-    const bool timeseries = !args.flag("--no-timeseries");
-    const bool force = args.flag("--force");
-    if (truth && !timeline) throw UsageError("--truth draws under the timeline: give --timeline OUT.png too");
-    if (args.flag("--replace-ours") && !merge) throw UsageError("--replace-ours goes with --merge");
+// The whole-video analysis options of the command line.
+TrackAnalysisOptions analysis_options(const Args& args) {
+    TrackAnalysisOptions a;
+    const double min_ms = args.number("--min-duration", 200.0, 0.0, 1e7);
+    const double hyst = args.number("--hysteresis", 2.0, 0.0, 45.0);
+    a.directions[std::size_t(Angle::yaw)] = {args.number("--yaw-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
+    a.directions[std::size_t(Angle::pitch)] = {args.number("--pitch-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
+    a.directions[std::size_t(Angle::roll)] = {args.number("--roll-threshold", 8.0, 0.0, 90.0), hyst, min_ms};
+    HeadEventOptions& e = a.head_events;
+    e.nod_swing_deg = args.number("--nod-swing", e.nod_swing_deg, 0.0, 90.0);
+    e.shake_swing_deg = args.number("--shake-swing", e.shake_swing_deg, 0.0, 90.0);
+    e.min_swings = int(args.integer("--min-swings", e.min_swings, 1, 1000));
+    e.tilt_deg = args.number("--tilt-threshold", e.tilt_deg, 0.0, 90.0);
+    e.turn_deg = args.number("--turn-threshold", e.turn_deg, 0.0, 90.0);
+    e.min_hold_ms = args.number("--min-hold", e.min_hold_ms, 0.0, 1e7);
+    BlinkOptions& b = a.blinks;
+    b.min_blink_ms = args.number("--min-blink", b.min_blink_ms, 0.0, 1e7);
+    b.max_blink_ms = args.number("--max-blink", b.max_blink_ms, 0.0, 1e7);
+    if (b.min_blink_ms > b.max_blink_ms) throw UsageError("--min-blink must not exceed --max-blink");
+    return a;
+}
 
+// The analyzer's options of the command line.
+AnalyzerOptions analyzer_options(const Args& args) {
     AnalyzerOptions options;
     options.pose_method = args.value_or("--pose", options.pose_method);
     options.models_dir = args.value_or("--models", "");
@@ -143,151 +161,210 @@ int cmd_annotate(const std::vector<std::string>& argv) {
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
+    options.median_window = int(args.integer("--median-window", options.median_window, 0, 1001));
+    if (options.median_window > 1 && options.median_window % 2 == 0)
+        throw UsageError("--median-window must be odd (or 0 or 1 for none), not " + std::to_string(options.median_window));
+    options.analysis = analysis_options(args);
+    return options;
+}
 
-    TrackDocumentOptions document;
-    HeadPoseTierOptions& tiers = document.head_pose;
-    const double min_ms = args.number("--min-duration", 200.0, 0.0, 1e7);
-    const double hyst = args.number("--hysteresis", 2.0, 0.0, 45.0);
-    tiers.yaw = {args.number("--yaw-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
-    tiers.pitch = {args.number("--pitch-threshold", 10.0, 0.0, 90.0), hyst, min_ms};
-    tiers.roll = {args.number("--roll-threshold", 8.0, 0.0, 90.0), hyst, min_ms};
-
+AnnotateJob parse_annotate(const Args& args) {
+    if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
+    AnnotateJob job;
+    job.video = args.positionals().front();
+    const auto output = args.value("--output");
+    if (!output) throw UsageError("-o OUT.eaf is required");
+    job.output = *output;
+    job.csv = args.value("--csv");
+    job.merge = args.value("--merge");
+    job.timeline = args.value("--timeline");
+    job.truth = args.value("--truth");
+    job.overlay = args.value("--overlay");
+    job.timeseries = !args.flag("--no-timeseries");
+    job.force = args.flag("--force");
+    job.replace_ours = args.flag("--replace-ours");
+    if (job.truth && !job.timeline) throw UsageError("--truth draws under the timeline: give --timeline OUT.png too");
+    if (job.replace_ours && !job.merge) throw UsageError("--replace-ours goes with --merge");
+    job.options = analyzer_options(args);
     // The state models, resolved here as AnalyzerOptions documents it and handed to the analyzer
-    // by path, so that the tiers checked against --merge below are the tiers the run writes.
-    if (options.state_models.empty()) {
-        const std::string shipped = (options.models_dir.empty() ? default_models_dir() : options.models_dir) + "/states.txt";
+    // by path, so that the tiers checked against --merge are the tiers the run writes.
+    if (job.options.state_models.empty()) {
+        const std::string shipped =
+            (job.options.models_dir.empty() ? default_models_dir() : job.options.models_dir) + "/states.txt";
         std::error_code ec;
-        options.state_models = std::filesystem::exists(shipped, ec) ? shipped : "none";
+        job.options.state_models = std::filesystem::exists(shipped, ec) ? shipped : "none";
     }
-    std::optional<StateModelSet> state_models;
-    if (options.state_models != "none") state_models = StateModelSet::load(options.state_models);
+    return job;
+}
 
-    // Every file the run reads and writes, before any work: no output may be an input or another
-    // output, and --force replaces only files at output paths.
-    OutputSet files(force);
-    files.add_input(video, "the video");
-    if (merge) files.add_input(*merge, "the --merge file");
-    if (truth) files.add_input(*truth, "the --truth file");
-    if (options.state_models != "none") files.add_input(options.state_models, "the state models");
-    files.add_input_folder(options.models_dir.empty() ? default_models_dir() : options.models_dir, "a model file");
-    files.add_input(options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path()
-                                                         : options.shape_predictor_path,
+// The output slots of one run (indices into its OutputSet).
+struct AnnotateOutputs {
+    std::size_t eaf = 0;
+    std::string series_path, tsconf_path;
+    std::optional<std::size_t> series, tsconf, csv, timeline, overlay;
+};
+
+// Every file the run reads and writes, before any work: no output may be an input or another
+// output, and --force replaces only files at output paths.
+AnnotateOutputs register_files(const AnnotateJob& job, OutputSet& files) {
+    const AnalyzerOptions& o = job.options;
+    files.add_input(job.video, "the video");
+    if (job.merge) files.add_input(*job.merge, "the --merge file");
+    if (job.truth) files.add_input(*job.truth, "the --truth file");
+    if (o.state_models != "none") files.add_input(o.state_models, "the state models");
+    files.add_input_folder(o.models_dir.empty() ? default_models_dir() : o.models_dir, "a model file");
+    files.add_input(o.shape_predictor_path.empty() ? LandmarkDetector::default_model_path() : o.shape_predictor_path,
                     "the shape predictor");
-    const bool in_place = merge && std::filesystem::weakly_canonical(std::filesystem::absolute(*merge)) ==
-                                       std::filesystem::weakly_canonical(std::filesystem::absolute(*output));
-    const std::size_t eaf_out = in_place ? files.add_in_place_output(*output, "the -o file", *merge)
-                                         : files.add_output(*output, "the -o file");
+    AnnotateOutputs out;
+    const bool in_place = job.merge && std::filesystem::weakly_canonical(std::filesystem::absolute(*job.merge)) ==
+                                           std::filesystem::weakly_canonical(std::filesystem::absolute(job.output));
+    out.eaf = in_place ? files.add_in_place_output(job.output, "the -o file", *job.merge)
+                       : files.add_output(job.output, "the -o file");
     // The time-series pair beside the .eaf, named as write_time_series_files names them.
-    const std::string tsconf_out_path = tsconf_path_for(*output);
-    const std::string series_out_path =
-        tsconf_out_path.substr(0, tsconf_out_path.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv";
-    std::optional<std::size_t> series_out, tsconf_out, csv_out, timeline_out, overlay_out;
-    if (timeseries) {
-        series_out = files.add_output(series_out_path, "the time-series CSV");
-        tsconf_out = files.add_output(tsconf_out_path, "the time-series configuration");
+    out.tsconf_path = tsconf_path_for(job.output);
+    out.series_path = out.tsconf_path.substr(0, out.tsconf_path.size() - std::string("_tsconf.xml").size()) +
+                      "_timeseries.csv";
+    if (job.timeseries) {
+        out.series = files.add_output(out.series_path, "the time-series CSV");
+        out.tsconf = files.add_output(out.tsconf_path, "the time-series configuration");
     }
-    if (csv) csv_out = files.add_output(*csv, "the --csv file");
-    if (timeline) timeline_out = files.add_output(*timeline, "the --timeline file");
-    if (overlay) overlay_out = files.add_output(*overlay, "the --overlay file");
+    if (job.csv) out.csv = files.add_output(*job.csv, "the --csv file");
+    if (job.timeline) out.timeline = files.add_output(*job.timeline, "the --timeline file");
+    if (job.overlay) out.overlay = files.add_output(*job.overlay, "the --overlay file");
+    return out;
+}
 
-    // Refuse before the long analysis, not after it: unreadable inputs, a --merge file the merge
-    // would refuse, an existing output without --force, a missing or unwritable folder
-    // (prepare() creates the temporary files now).
-    std::optional<EafContents> truth_eaf;
-    if (truth) truth_eaf = read_eaf(*truth);
-    probe_video(video);  // a clear error for a missing or undecodable file before loading models
-    MergeOptions merge_options;
-    merge_options.on_clash = args.flag("--replace-ours") ? TierClash::replace_ours : TierClash::refuse;
-    merge_options.overwrite = true;  // the merge writes to its temporary file; commit() decides
-    if (merge) {
-        const std::vector<std::string> planned = planned_tier_ids(document, state_models ? &*state_models : nullptr);
-        check_merge(*merge, planned, merge_options);  // what merge_eaf would refuse, refused now
-    }
-    files.prepare();
+// The progress line on stderr: one line redrawn on a terminal, a line now and then elsewhere.
+ProgressCallback progress_printer(const std::string& video) {
+    struct State {
+        std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+        double last_drawn = -1e9;
+        std::int64_t drawn_frames = -1;
+    };
+    auto state = std::make_shared<State>();
+    const bool redraw = stderr_is_terminal();
+    return [state, redraw, video](const Progress& p) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - state->started).count();
+        const bool last = p.frames_total > 0 && p.frames_done >= p.frames_total;
+        if (p.frames_done == state->drawn_frames) return true;  // the end is reported twice
+        if (!last && elapsed - state->last_drawn < (redraw ? 0.25 : 10.0)) return true;
+        state->last_drawn = elapsed;
+        state->drawn_frames = p.frames_done;
+        const double fps = elapsed > 0 ? p.frames_done / elapsed : 0.0;
+        const char* end = redraw ? "   \r" : "\n";
+        if (p.frames_total > 0) {
+            const double eta = fps > 0 ? (p.frames_total - p.frames_done) / fps : 0.0;
+            std::fprintf(stderr, "%s: frame %lld/%lld (%3.0f%%)  %.0f fps  %s left%s", video.c_str(),
+                         (long long)p.frames_done, (long long)p.frames_total,
+                         100.0 * double(p.frames_done) / double(p.frames_total), fps, clock_text(eta).c_str(), end);
+        } else {
+            std::fprintf(stderr, "%s: frame %lld  %.0f fps%s", video.c_str(), (long long)p.frames_done, fps, end);
+        }
+        std::fflush(stderr);
+        return true;
+    };
+}
 
-    const bool show_progress = args.flag("--progress") || (!args.flag("--quiet") && stderr_is_terminal());
-    const bool redraw = stderr_is_terminal();  // on a terminal one line redrawn; elsewhere a line now and then
-    VideoAnalyzer analyzer(options);
-    const auto started = std::chrono::steady_clock::now();
-    double last_drawn = -1e9;
-    std::int64_t drawn_frames = -1;
-    ProgressCallback progress;
-    if (show_progress) {
-        progress = [&](const Progress& p) {
-            const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-            const bool last = p.frames_total > 0 && p.frames_done >= p.frames_total;
-            if (p.frames_done == drawn_frames) return true;  // the end is reported twice
-            if (!last && elapsed - last_drawn < (redraw ? 0.25 : 10.0)) return true;
-            last_drawn = elapsed;
-            drawn_frames = p.frames_done;
-            const double fps = elapsed > 0 ? p.frames_done / elapsed : 0.0;
-            const char* end = redraw ? "   \r" : "\n";
-            if (p.frames_total > 0) {
-                const double eta = fps > 0 ? (p.frames_total - p.frames_done) / fps : 0.0;
-                std::fprintf(stderr, "%s: frame %lld/%lld (%3.0f%%)  %.0f fps  %s left%s", video.c_str(),
-                             (long long)p.frames_done, (long long)p.frames_total,
-                             100.0 * double(p.frames_done) / double(p.frames_total), fps, clock_text(eta).c_str(), end);
-            } else {
-                std::fprintf(stderr, "%s: frame %lld  %.0f fps%s", video.c_str(), (long long)p.frames_done, fps, end);
-            }
-            std::fflush(stderr);
-            return true;
-        };
-    }
-    const Track track = analyzer.analyze(video, progress);
-    if (show_progress && redraw) std::fprintf(stderr, "\n");
-
-    // Every output to its temporary file; they appear together at commit().
-    EafDocument doc = track_document(track, document);
-    if (timeseries) {
+// Every output of `track` to its temporary file; they appear together at commit().
+EafDocument write_outputs(const AnnotateJob& job, const Track& track, const std::optional<EafContents>& truth_eaf,
+                          const MergeOptions& merge_options, OutputSet& files, const AnnotateOutputs& out,
+                          MergeResult& merged) {
+    EafDocument doc = track_document(track, job.document);
+    if (job.timeseries) {
         const TimeSeries series = track_time_series(track);
-        files.write(*series_out, [&](const std::string& tmp) { write_time_series_csv(series, tmp, true); });
+        files.write(*out.series, [&](const std::string& tmp) { write_time_series_csv(series, tmp, true); });
         // source-url names the CSV where it will be, not its temporary file.
-        files.write(*tsconf_out, [&](const std::string& tmp) { write_tsconf(series, series_out_path, tmp, true); });
-        doc.linked_files = {LinkedFile{series_out_path, "text/plain", 0}, LinkedFile{tsconf_out_path, "text/xml", 0}};
+        files.write(*out.tsconf, [&](const std::string& tmp) { write_tsconf(series, out.series_path, tmp, true); });
+        doc.linked_files = {LinkedFile{out.series_path, "text/plain", 0}, LinkedFile{out.tsconf_path, "text/xml", 0}};
     }
     // The temporary .eaf is in the output's folder: the relative URLs come out as for the output.
-    MergeResult merged;
-    if (merge)
-        files.write(eaf_out, [&](const std::string& tmp) { merged = merge_eaf(*merge, doc, tmp, merge_options); });
+    if (job.merge)
+        files.write(out.eaf, [&](const std::string& tmp) { merged = merge_eaf(*job.merge, doc, tmp, merge_options); });
     else
-        files.write(eaf_out, [&](const std::string& tmp) { write_eaf(doc, tmp, true); });
-    if (csv_out) files.write(*csv_out, [&](const std::string& tmp) { write_frames_csv(track, tmp, true); });
-    if (timeline_out)
-        files.write(*timeline_out, [&](const std::string& tmp) {
+        files.write(out.eaf, [&](const std::string& tmp) { write_eaf(doc, tmp, true); });
+    if (out.csv) files.write(*out.csv, [&](const std::string& tmp) { write_frames_csv(track, tmp, true); });
+    if (out.timeline)
+        files.write(*out.timeline, [&](const std::string& tmp) {
             write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), tmp, {}, true);
         });
-    if (overlay_out)
-        files.write_interruptible(*overlay_out, overlay_scratch_path(files.temporary_path(*overlay_out)),
-                                  [&](const std::string& tmp) { write_overlay_video(video, track, tmp, {}, true); });
-    files.commit();
+    if (out.overlay)
+        files.write_interruptible(*out.overlay, overlay_scratch_path(files.temporary_path(*out.overlay)),
+                                  [&](const std::string& tmp) { write_overlay_video(job.video, track, tmp, {}, true); });
+    return doc;
+}
 
+void print_summary(const AnnotateJob& job, const Track& track, const EafDocument& doc, const MergeResult& merged,
+                   bool have_states, const std::string& backup) {
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
     const double found = track.frames.empty() ? 0.0 : 100.0 * double(track.faces_found()) / double(track.frames.size());
     // Frames decoded, against the container's count when it gives one.
     const std::string of_container =
         track.video.container_frames > 0 ? " of " + std::to_string(track.video.container_frames) + " in the container" : "";
-    std::printf("%s: %zu frames decoded%s, face found in %zu (%.1f%%)\n", video.c_str(), track.frames.size(),
+    std::printf("%s: %zu frames decoded%s, face found in %zu (%.1f%%)\n", job.video.c_str(), track.frames.size(),
                 of_container.c_str(), track.faces_found(), found);
-    if (!analyzer.state_models())
-        std::printf("no facial-state models (see --states): the state tiers are left out\n");
-    if (merge) {
-        std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", output->c_str(), merge->c_str(),
+    if (!have_states) std::printf("no facial-state models (see --states): the state tiers are left out\n");
+    if (job.merge) {
+        std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", job.output.c_str(), job.merge->c_str(),
                     merged.added_tiers.size() + merged.replaced_tiers.size(), annotations,
-                    files.backup_path(eaf_out).empty() ? "" : (", original kept as " + files.backup_path(eaf_out)).c_str());
+                    backup.empty() ? "" : (", original kept as " + backup).c_str());
     } else {
-        std::printf("wrote %s (%zu tiers, %zu annotations)\n", output->c_str(), doc.tiers.size(), annotations);
+        std::printf("wrote %s (%zu tiers, %zu annotations)\n", job.output.c_str(), doc.tiers.size(), annotations);
     }
     for (const auto& lf : doc.linked_files) std::printf("wrote %s\n", lf.path.c_str());
-    for (const auto& p : {csv, timeline, overlay})
+    for (const auto& p : {job.csv, job.timeline, job.overlay})
         if (p) std::printf("wrote %s\n", p->c_str());
     // A truncated or damaged video is still a result (exit 0), but it says so (issue 9).
     if (track.video.ended_early) {
         std::fflush(stdout);
         std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
-                     video.c_str(), track.frames.size(), (long long)track.video.container_frames);
+                     job.video.c_str(), track.frames.size(), (long long)track.video.container_frames);
     }
+}
+}  // namespace
+
+int cmd_annotate(const std::vector<std::string>& argv) {
+    const Args args(argv,
+                    {"--output", "--csv", "--pose", "--yaw-threshold", "--pitch-threshold", "--roll-threshold",
+                     "--hysteresis", "--min-duration", "--cutoff", "--verify-interval", "--redetect-interval",
+                     "--max-frames", "--models", "--shape-predictor", "--merge", "--timeline", "--truth", "--overlay",
+                     "--states", "--landmarks", "--nod-swing", "--shake-swing", "--min-swings", "--tilt-threshold",
+                     "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window"},
+                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries"},
+                    {{"-o", "--output"}, {"-h", "--help"}, {"-f", "--force"}, {"-q", "--quiet"}});
+    if (args.flag("--help")) {
+        std::cout << annotate_help;
+        return 0;
+    }
+    const AnnotateJob job = parse_annotate(args);
+    std::optional<StateModelSet> state_models;
+    if (job.options.state_models != "none") state_models = StateModelSet::load(job.options.state_models);
+
+    OutputSet files(job.force);
+    const AnnotateOutputs out = register_files(job, files);
+    // Refuse before the long analysis, not after it: unreadable inputs, a --merge file the merge
+    // would refuse, an existing output without --force, a missing or unwritable folder
+    // (prepare() creates the temporary files now).
+    std::optional<EafContents> truth_eaf;
+    if (job.truth) truth_eaf = read_eaf(*job.truth);
+    probe_video(job.video);  // a clear error for a missing or undecodable file before loading models
+    MergeOptions merge_options;
+    merge_options.on_clash = job.replace_ours ? TierClash::replace_ours : TierClash::refuse;
+    merge_options.overwrite = true;  // the merge writes to its temporary file; commit() decides
+    if (job.merge)  // what merge_eaf would refuse, refused now
+        check_merge(*job.merge, planned_tier_ids(job.options, job.document, state_models ? &*state_models : nullptr),
+                    merge_options);
+    files.prepare();
+
+    const bool show_progress = args.flag("--progress") || (!args.flag("--quiet") && stderr_is_terminal());
+    VideoAnalyzer analyzer(job.options);
+    const Track track = analyzer.analyze(job.video, show_progress ? progress_printer(job.video) : ProgressCallback());
+    if (show_progress && stderr_is_terminal()) std::fprintf(stderr, "\n");
+
+    MergeResult merged;
+    const EafDocument doc = write_outputs(job, track, truth_eaf, merge_options, files, out, merged);
+    files.commit();
+    print_summary(job, track, doc, merged, analyzer.state_models() != nullptr, files.backup_path(out.eaf));
     return 0;
 }
 

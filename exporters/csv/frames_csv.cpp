@@ -33,11 +33,30 @@ std::string time_cell(double ms) {
 
 std::string angle_cell(double deg) { return std::isfinite(deg) ? fixed(deg, 2) : std::string(); }
 
+// The value of the segment that covers each frame's time ([start, end)), in one pass over
+// segments ordered by start and not overlapping; "" where none does.
+class SegmentCursor {
+public:
+    explicit SegmentCursor(std::vector<Segment> segments) : segments_(std::move(segments)) {}
+    const std::string& at(double time_ms) {
+        while (next_ < segments_.size() && segments_[next_].end_ms <= time_ms) ++next_;
+        if (next_ < segments_.size() && segments_[next_].start_ms <= time_ms) return segments_[next_].value;
+        return none_;
+    }
+
+private:
+    std::vector<Segment> segments_;
+    std::size_t next_ = 0;
+    std::string none_;
+};
+
 }  // namespace
 
 void write_frames_csv(const Track& track, const std::string& path, bool overwrite) {
     detail::AtomicFileWriter out(path, overwrite);
-    out.write("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h\n");
+    out.write("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n");
+    SegmentCursor head(head_event_segments(track.head_events, true));
+    SegmentCursor blink(track.blinks);
     std::string row;
     for (const TrackFrame& f : track.frames) {
         row.clear();
@@ -65,6 +84,10 @@ void write_frames_csv(const Track& track, const std::string& path, bool overwrit
             const StatePrediction& p = f.states[std::size_t(e)];
             if (labels && p.known()) row += state_name(FacialElement(e), *labels, p.state);
         }
+        row += ',';
+        row += head.at(f.time_ms);  // the event names have no comma, quote or line break
+        row += ',';
+        row += blink.at(f.time_ms);
         row += '\n';
         out.write(row);
     }

@@ -58,18 +58,17 @@ ControlledVocabulary roll_vocabulary(const QuantiseOptions& o) {
 
 }  // namespace
 
-EafDocument head_pose_document(const Track& track, const HeadPoseTierOptions& options) {
+EafDocument head_pose_document(const Track& track) {
+    const auto& o = track.analysis.directions;
     EafDocument doc;
     doc.media_path = track.video.path;
     doc.author = "libslface " + version();
-    doc.vocabularies = {yaw_vocabulary(options.yaw), pitch_vocabulary(options.pitch),
-                        roll_vocabulary(options.roll)};
+    doc.vocabularies = {yaw_vocabulary(o[std::size_t(Angle::yaw)]), pitch_vocabulary(o[std::size_t(Angle::pitch)]),
+                        roll_vocabulary(o[std::size_t(Angle::roll)])};
     doc.tiers = {
-        {"HeadYaw", "HeadYawDirection", segment_angle(track, Angle::yaw, options.yaw, default_labels(Angle::yaw))},
-        {"HeadPitch", "HeadPitchDirection",
-         segment_angle(track, Angle::pitch, options.pitch, default_labels(Angle::pitch))},
-        {"HeadRoll", "HeadRollDirection",
-         segment_angle(track, Angle::roll, options.roll, default_labels(Angle::roll))},
+        {"HeadYaw", "HeadYawDirection", track.directions[std::size_t(Angle::yaw)]},
+        {"HeadPitch", "HeadPitchDirection", track.directions[std::size_t(Angle::pitch)]},
+        {"HeadRoll", "HeadRollDirection", track.directions[std::size_t(Angle::roll)]},
     };
     return doc;
 }

@@ -59,28 +59,6 @@ ControlledVocabulary state_vocabulary(FacialElement element, LabelSet labels) {
     return cv;
 }
 
-std::vector<Segment> state_segments(const Track& track, FacialElement element) {
-    std::vector<Segment> out;
-    const auto e = std::size_t(element);
-    if (!track.state_labels[e]) return out;
-    const LabelSet labels = *track.state_labels[e];
-    const auto& frames = track.frames;
-    std::size_t i = 0;
-    while (i < frames.size()) {
-        const int s = frames[i].states[e].state;
-        if (s == unknown_state) {
-            ++i;
-            continue;
-        }
-        std::size_t j = i + 1;
-        while (j < frames.size() && frames[j].states[e].state == s) ++j;
-        const double end = j < frames.size() ? frames[j].time_ms : std::max(track.duration_ms, frames[j - 1].time_ms + 1.0);
-        if (end > frames[i].time_ms) out.push_back({frames[i].time_ms, end, state_name(element, labels, s)});
-        i = j;
-    }
-    return out;
-}
-
 void add_state_tiers(EafDocument& doc, const Track& track, const StateTierNames& names) {
     for (int e = 0; e < facial_element_count; ++e) {
         const auto el = FacialElement(e);
@@ -93,7 +71,7 @@ void add_state_tiers(EafDocument& doc, const Track& track, const StateTierNames&
         EafTier tier;
         tier.id = names.names[std::size_t(e)];
         tier.vocabulary_id = cv_id;
-        tier.segments = state_segments(track, el);
+        tier.segments = track.state_segments[std::size_t(e)];
         doc.tiers.push_back(std::move(tier));
     }
 }
@@ -156,23 +134,27 @@ TimeSeries track_time_series(const Track& track) {
 }
 
 EafDocument track_document(const Track& track, const TrackDocumentOptions& options) {
-    EafDocument doc = head_pose_document(track, options.head_pose);
+    EafDocument doc = head_pose_document(track);
+    if (!options.head_pose) {
+        doc.tiers.clear();
+        doc.vocabularies.clear();
+    }
     if (options.head_movements) {
         doc.vocabularies.push_back(head_movement_vocabulary(options.event_directions));
-        doc.tiers.push_back({"HeadMovement", "HeadMovementEvent",
-                             head_event_segments(head_movement_events(track, options.events), options.event_directions)});
+        doc.tiers.push_back({"HeadMovement", "HeadMovementEvent", head_event_segments(track.head_events, options.event_directions)});
     }
     if (options.states) add_state_tiers(doc, track, options.state_tiers);
     if (options.blinks) {
+        const BlinkOptions& blink = track.analysis.blinks;
         ControlledVocabulary cv;
         cv.id = "BlinkEvent";
         cv.description = "Eye closures found by libslface: short ones are blinks, longer ones eyes closed.";
-        cv.entries.push_back({options.blink.blink_label, "both eyes close and open again within " +
-                                                             std::to_string(int(options.blink.max_blink_ms)) + " ms"});
-        if (!options.blink.closed_label.empty())
-            cv.entries.push_back({options.blink.closed_label, "the eyes stay closed longer than a blink"});
+        cv.entries.push_back({blink.blink_label, "both eyes close and open again within " +
+                                                     std::to_string(int(blink.max_blink_ms)) + " ms"});
+        if (!blink.closed_label.empty())
+            cv.entries.push_back({blink.closed_label, "the eyes stay closed longer than a blink"});
         doc.vocabularies.push_back(cv);
-        doc.tiers.push_back({"Blink", "BlinkEvent", track_blinks(track, options.blink)});
+        doc.tiers.push_back({"Blink", "BlinkEvent", track.blinks});
     }
     // How much of the video the tiers cover: a truncated or damaged file says so in the header.
     doc.properties["slface:frames-decoded"] = std::to_string(track.frames.size());

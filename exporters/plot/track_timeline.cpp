@@ -76,8 +76,8 @@ TimelinePlot track_timeline(const Track& track, const EafContents* truth, const 
             plot.reference_rows.push_back(std::move(row));
         }
     }
-    TimelineSegmentRow head{"Head", head_event_segments(head_movement_events(track), true), {}};
-    TimelineSegmentRow blink{"Blink", track_blinks(track), {}};
+    TimelineSegmentRow head{"Head", head_event_segments(track.head_events, true), {}};
+    TimelineSegmentRow blink{"Blink", track.blinks, {}};
     plot.segment_rows = {head, blink};
     return plot;
 }

@@ -20,6 +20,7 @@
 // Frame times as in segments.cpp: a frame covers [its time, the next frame's time) and the
 // last one frame_ms; a frame without a value is a gap that every event stops at.
 #include "slface/pipeline/events.hpp"
+#include "slface/pipeline/track.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -29,6 +29,7 @@
 // An empty label yields no segment (the merging still treats it as a state), so a caller can
 // leave `neutral` empty to annotate only the turns.
 #include "slface/pipeline/segments.hpp"
+#include "slface/pipeline/track.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -11,10 +11,6 @@
 namespace slface {
 inline namespace v1 {
 
-std::size_t Track::faces_found() const {
-    return std::size_t(std::count_if(frames.begin(), frames.end(), [](const TrackFrame& f) { return f.box.has_value(); }));
-}
-
 namespace {
 
 // The angle of a pose, as the smoothing sees it.
@@ -104,7 +100,9 @@ TrackFrame track_frame(const FrameResult& f) {
     if (f.face) {
         t.box = f.face->box;
         t.pose = f.face->pose;
+        t.shape = f.face->landmarks.shape;
         t.extended = f.face->landmarks.extended;
+        t.point_source = f.face->point_source;
         t.features = f.face->features;
     }
     t.smoothed = f.smoothed;
@@ -214,14 +212,20 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
 }
 
 Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& progress) {
+    std::vector<TrackFrame> frames;
+    VideoInfo video = run(
+        path, [&frames](const FrameResult& f) { frames.push_back(track_frame(f)); }, progress);
+    return finish_track(std::move(video), std::move(frames));
+}
+
+Track VideoAnalyzer::finish_track(VideoInfo video, std::vector<TrackFrame> frames) const {
     Track track;
-    track.video = run(
-        path,
-        [&track](const FrameResult& f) { track.frames.push_back(track_frame(f)); },
-        progress);
+    track.video = std::move(video);
+    track.frames = std::move(frames);
     const double step = track.video.fps > 0 ? 1000.0 / track.video.fps : 40.0;
     track.duration_ms = track.frames.empty() ? 0.0 : track.frames.back().time_ms + step;
     if (impl_->states) estimate_states(track, *impl_->states, impl_->options.median_window);
+    analyze_track(track, impl_->options.analysis);
     return track;
 }
 

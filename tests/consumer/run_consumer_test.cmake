@@ -24,7 +24,8 @@ endfunction()
 
 run(${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${prefix}")
 foreach(f include/slface/slface.hpp include/slface/slface.h include/slface/version.h
-          lib/libslface.so lib/libslface_c.so lib/cmake/slface/slfaceConfig.cmake
+          lib/libslface_core.so lib/libslface_io.so lib/libslface_views.so lib/libslface_research.so
+          lib/libslface_c.so lib/cmake/slface/slfaceConfig.cmake
           lib/pkgconfig/slface.pc share/slface/models/mean_face_68.txt bin/slface)
   file(GLOB found "${prefix}/${f}" "${prefix}/lib/*/${f}")
   string(REPLACE "lib/" "lib/x86_64-linux-gnu/" alt "${f}")

@@ -75,14 +75,7 @@ struct EafDocument {
     std::map<std::string, std::string> properties = {};
 };
 
-struct HeadPoseTierOptions {
-    QuantiseOptions yaw{10.0, 2.0, 200.0};
-    QuantiseOptions pitch{10.0, 2.0, 200.0};
-    QuantiseOptions roll{8.0, 2.0, 200.0};
-};
-
-/// The head-pose tiers (HeadYaw, HeadPitch, HeadRoll) of `track` with their vocabularies.
-SLFACE_API EafDocument head_pose_document(const Track& track, const HeadPoseTierOptions& options = {});
+SLFACE_API EafDocument head_pose_document(const Track& track);
 
 /// Writes `doc` as EAF 3.0 to `eaf_path`, atomically (a temporary file in the same folder,
 /// then a rename). `eaf_path`'s folder is where the relative media and link URLs start from.

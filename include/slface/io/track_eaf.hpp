@@ -1,14 +1,13 @@
 // What a Track becomes in ELAN: the tiers of the complete export (head pose, head movements,
-// facial states, blinks) with their controlled vocabularies. elan.hpp is the file format;
-// this header is the mapping from analysis results to tiers.
+// facial states, blinks) with their controlled vocabularies. eaf.hpp is the file format; this
+// header is the mapping from a Track's results to tiers (it computes nothing).
 #pragma once
 
 #include <array>
 #include <string>
 
 #include "slface/io/eaf.hpp"
-#include "slface/pipeline/events.hpp"
-#include "slface/pipeline/analyzer.hpp"
+#include "slface/pipeline/track.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -22,26 +21,20 @@ struct StateTierNames {
 /// description of what it looks like). Its id is e.g. "EyebrowsProgressive".
 SLFACE_API ControlledVocabulary state_vocabulary(FacialElement element, LabelSet labels);
 
-/// The states of `element` over `track` as segments: each run of consecutive frames with the
-/// same known state is one segment [its first frame's time, the next frame's time) (the last
-/// frame ends at Track::duration_ms); unknown frames are gaps. Empty when the track has no
-/// states for the element (Track::state_labels).
-SLFACE_API std::vector<Segment> state_segments(const Track& track, FacialElement element);
-
-/// Appends to `doc` one tier per element that `track` has states for, named by `names`, each
-/// with its vocabulary (added once).
+/// Appends to `doc` one tier per element that `track` has states for (Track::state_segments),
+/// named by `names`, each with its vocabulary (added once).
 SLFACE_API void add_state_tiers(EafDocument& doc, const Track& track, const StateTierNames& names = {});
 
-/// Everything the complete export writes, and how.
+/// Which tiers the complete export writes. What is in them is the Track's (Track::directions,
+/// head_events, state_segments, blinks, made with Track::analysis): choose the analysis
+/// options in AnalyzerOptions::analysis (or analyze_track), not here.
 struct TrackDocumentOptions {
-    HeadPoseTierOptions head_pose;   ///< HeadYaw, HeadPitch, HeadRoll
+    bool head_pose = true;           ///< HeadYaw, HeadPitch, HeadRoll
     bool head_movements = true;      ///< the HeadMovement tier (nod, shake, tilt, turn)
-    HeadEventOptions events;
     bool event_directions = true;    ///< "tilt left", "turn right" rather than plain "tilt", "turn"
     bool states = true;              ///< one tier per element that has states
     StateTierNames state_tiers;
     bool blinks = true;              ///< the Blink tier
-    BlinkOptions blink;
 };
 
 /// The controlled vocabulary of the HeadMovement tier ("HeadMovementEvent").
@@ -55,7 +48,9 @@ SLFACE_API ControlledVocabulary head_movement_vocabulary(bool with_directions);
 SLFACE_API TimeSeries track_time_series(const Track& track);
 
 /// The complete document of `track`: the head-pose tiers (head_pose_document), then
-/// HeadMovement, the four state tiers, and Blink, as `options` asks.
+/// HeadMovement (head_event_segments of Track::head_events), the four state tiers, and Blink
+/// (Track::blinks), as `options` asks; the header PROPERTYs slface:frames-decoded,
+/// slface:frames-in-container and slface:ended-early from Track::video.
 SLFACE_API EafDocument track_document(const Track& track, const TrackDocumentOptions& options = {});
 
 }  // namespace v1

@@ -1,7 +1,8 @@
-// The pipeline: a video (or a still) through FaceTracker, LandmarkDetector, a HeadPoseEstimator
-// and the LandmarkEnsemble, frame by frame, with the paper's low-pass filter over the angle
-// tracks and the geometric features of each frame; then, over the whole Track, the facial
-// states (estimate_states: baseline, classifiers, median filter).
+// The pipeline: a video (or a still, or frames pushed one by one) through FaceTracker,
+// LandmarkDetector, a HeadPoseEstimator and the LandmarkEnsemble, frame by frame, with the
+// paper's low-pass filter over the angle tracks and the geometric features of each frame; then,
+// over the whole Track, the facial states and the analysis of slface/pipeline/track.hpp, done
+// once here so that every exporter maps the same results.
 #pragma once
 
 #include <cstdint>
@@ -22,6 +23,7 @@
 #include "slface/states/states.hpp"
 #include "slface/core/types.hpp"
 #include "slface/core/video_reader.hpp"
+#include "slface/pipeline/track.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -45,35 +47,6 @@ struct FrameResult {
     double time_ms = 0.0;     ///< presentation time from the container
     std::optional<FaceObservation> face;  ///< the signer; nullopt when no face was found
     std::optional<HeadPose> smoothed;     ///< low-pass filtered pose; nullopt without a face
-};
-
-/// The compact per-frame record a Track keeps (no landmarks: bounded by the frame count only).
-struct TrackFrame {
-    std::int64_t index = 0;
-    double time_ms = 0.0;
-    std::optional<Box> box;
-    std::optional<HeadPose> pose;      ///< unfiltered
-    std::optional<HeadPose> smoothed;  ///< low-pass filtered
-    std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points; nullopt without a face
-    std::optional<FacialFeatures> features;  ///< before the baseline; nullopt without a face
-    /// Per FacialElement, after estimate_states (median-filtered); unknown before it, without a
-    /// face, or where the element was not measured.
-    std::array<StatePrediction, facial_element_count> states{};
-};
-
-/// A whole video's results, as the exporters take them.
-struct SLFACE_API Track {
-    /// The video's properties. video.frame_count is the frames decoded; video.container_frames
-    /// the container's count and video.ended_early whether decoding stopped well before it
-    /// (a truncated or damaged file).
-    VideoInfo video;
-    std::vector<TrackFrame> frames;
-    double duration_ms = 0.0;  ///< end of the last frame
-    /// The label set of TrackFrame::states, per FacialElement; nullopt where no state was
-    /// estimated (no model for that element).
-    std::array<std::optional<LabelSet>, facial_element_count> state_labels{};
-
-    std::size_t faces_found() const;
 };
 
 struct Progress {
@@ -100,6 +73,7 @@ struct AnalyzerOptions {
     std::string shape_predictor_path;  ///< empty = LandmarkDetector::default_model_path()
     std::string models_dir;            ///< empty = default_models_dir()
     SmoothingOptions smoothing;
+    TrackAnalysisOptions analysis;     ///< the whole-video analysis of every Track (analyze_track)
     int progress_every = 10;           ///< frames between progress calls
     std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
 };
@@ -132,9 +106,15 @@ public:
     VideoInfo run(const std::string& path, const FrameCallback& on_frame,
                   const ProgressCallback& progress = {});
 
-    /// run() collected into a Track, then estimate_states with the analyzer's state models
-    /// (when it has any).
+    /// run() collected into a Track (track_frame of every frame), then finish_track.
     Track analyze(const std::string& path, const ProgressCallback& progress = {});
+
+    /// The Track of frames analysed elsewhere (collected from a FrameStream's callback with
+    /// track_frame): Track::duration_ms (the last frame lasts 1000 / video.fps ms, or 40 ms when
+    /// the rate is unknown), the facial states with the analyzer's state models (when it has
+    /// any; estimate_states) and analyze_track with options().analysis. analyze() is run() and
+    /// this, so a stream of the same frames gives the same Track.
+    Track finish_track(VideoInfo video, std::vector<TrackFrame> frames) const;
 
     /// The state models analyze() applies; nullptr when there are none.
     const StateModelSet* state_models() const;

@@ -13,10 +13,11 @@
 
 #include "slface/pipeline/segments.hpp"
 #include "slface/core/types.hpp"
-#include "slface/pipeline/analyzer.hpp"
 
 namespace slface {
 inline namespace v1 {
+
+struct Track;  // slface/pipeline/track.hpp
 
 // ------------------------------------------------------------------ head movements
 

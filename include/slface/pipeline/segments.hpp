@@ -4,10 +4,13 @@
 #include <string>
 #include <vector>
 
-#include "slface/pipeline/analyzer.hpp"
+#include "slface/core/export.hpp"
+
 
 namespace slface {
 inline namespace v1 {
+
+struct Track;  // slface/pipeline/track.hpp
 
 /// A labelled span of time, [start_ms, end_ms).
 struct Segment {
@@ -23,6 +26,12 @@ struct QuantiseOptions {
     double hysteresis_deg = 2.0;   ///< a label changes only once the angle is this far past the threshold
     double min_duration_ms = 200;  ///< shorter runs are merged into their neighbours
 };
+
+inline bool operator==(const QuantiseOptions& a, const QuantiseOptions& b) {
+    return a.threshold_deg == b.threshold_deg && a.hysteresis_deg == b.hysteresis_deg &&
+           a.min_duration_ms == b.min_duration_ms;
+}
+inline bool operator!=(const QuantiseOptions& a, const QuantiseOptions& b) { return !(a == b); }
 
 /// The labels for angle < -threshold, |angle| < threshold, angle > threshold.
 struct DirectionLabels {

@@ -1,0 +1,93 @@
+// The Track: everything the pipeline found in one video, per frame and over the whole video,
+// with the options that made it. The pipeline (VideoAnalyzer::analyze, VideoAnalyzer::finish_track)
+// computes it once; every exporter (EAF, CSV, time series, timeline, overlay, the C ABI) maps
+// it and computes nothing, so no two outputs of one run can disagree.
+//
+// Thread safety: a Track is a plain value; a const Track may be read from several threads.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "slface/core/types.hpp"
+#include "slface/core/video_reader.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/face/landmarks.hpp"
+#include "slface/features/features.hpp"
+#include "slface/pipeline/events.hpp"
+#include "slface/pipeline/segments.hpp"
+#include "slface/states/states.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+/// One frame of a Track. Everything is nullopt (states unknown) in a frame without a face.
+struct TrackFrame {
+    std::int64_t index = 0;   ///< 0-based frame number in decoding (or push) order
+    double time_ms = 0.0;     ///< presentation time
+    std::optional<Box> box;   ///< the signer's face box
+    std::optional<std::array<Point2, shape_point_count>> shape;   ///< dlib's 68 points
+    std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points (AnalyzerOptions::landmark_method)
+    std::array<PointSource, ext_point_count> point_source{};      ///< who placed each of the 22
+    std::optional<HeadPose> pose;      ///< unfiltered
+    std::optional<HeadPose> smoothed;  ///< low-pass filtered (the unfiltered pose when smoothing is off)
+    std::optional<FacialFeatures> features;  ///< equations 9-20 of the 22 points, before any baseline
+    /// Per FacialElement, final (baseline, classifier, median filter); unknown without a face,
+    /// where the element was not measured, or without a model for it.
+    std::array<StatePrediction, facial_element_count> states{};
+};
+
+/// The options of the whole-video analysis (analyze_track). AnalyzerOptions::analysis holds
+/// the ones a VideoAnalyzer applies.
+struct TrackAnalysisOptions {
+    /// The direction segments of each angle (indexed by Angle: yaw, pitch, roll) over the
+    /// smoothed pose, with default_labels.
+    std::array<QuantiseOptions, 3> directions{{{10.0, 2.0, 200.0}, {10.0, 2.0, 200.0}, {8.0, 2.0, 200.0}}};
+    HeadEventOptions head_events;  ///< nod, shake, tilt, turn
+    BlinkOptions blinks;           ///< blinks and longer closures
+};
+
+/// A whole video's results.
+struct SLFACE_API Track {
+    /// The video's properties. video.frame_count is the frames decoded; video.container_frames
+    /// the container's count and video.ended_early whether decoding stopped well before it
+    /// (a truncated or damaged file).
+    VideoInfo video;
+    std::vector<TrackFrame> frames;
+    double duration_ms = 0.0;  ///< end of the last frame
+    /// The label set of TrackFrame::states, per FacialElement; nullopt where no state was
+    /// estimated (no model for that element).
+    std::array<std::optional<LabelSet>, facial_element_count> state_labels{};
+
+    // ---- the whole-video analysis (analyze_track), empty until it ran
+    TrackAnalysisOptions analysis;  ///< the options that made what follows
+    /// By Angle (yaw, pitch, roll): segment_angle of the smoothed angle with
+    /// analysis.directions and default_labels.
+    std::array<std::vector<Segment>, 3> directions{};
+    /// The signer's neutral pose the held positions are measured from (analysis.head_events
+    /// .baseline, else head_baseline); nullopt without a smoothed pose.
+    std::optional<HeadPose> head_baseline;
+    std::vector<HeadEvent> head_events;  ///< head_movement_events with analysis.head_events
+    std::vector<Segment> blinks;         ///< track_blinks with analysis.blinks
+    /// Per FacialElement, the runs of TrackFrame::states (state_runs); empty without states.
+    std::array<std::vector<Segment>, facial_element_count> state_segments{};
+
+    std::size_t faces_found() const;
+};
+
+/// The states of `element` over `track` as segments: each run of consecutive frames with the
+/// same known state is one segment [its first frame's time, the next frame's time) (the last
+/// frame ends at Track::duration_ms); unknown frames are gaps. Values are state_name of
+/// Track::state_labels. Empty when the track has no states for the element.
+SLFACE_API std::vector<Segment> state_runs(const Track& track, FacialElement element);
+
+/// Fills the whole-video analysis of `track` from its frames (which must be complete, states
+/// included): Track::analysis = `options`, then directions, head_baseline, head_events, blinks
+/// and state_segments. Idempotent. Throws Error(invalid_argument) for options the underlying
+/// functions refuse (segment_angle, head_movement_events, blink_events).
+SLFACE_API void analyze_track(Track& track, const TrackAnalysisOptions& options = {});
+
+}  // namespace v1
+}  // namespace slface

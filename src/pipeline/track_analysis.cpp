@@ -1,0 +1,51 @@
+// The whole-video analysis of a Track, done once by the pipeline (analyze_track): direction
+// segments, head movements, blinks and state runs. The exporters map these; none recomputes them.
+#include <algorithm>
+
+#include "slface/pipeline/track.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+std::size_t Track::faces_found() const {
+    return std::size_t(std::count_if(frames.begin(), frames.end(), [](const TrackFrame& f) { return f.box.has_value(); }));
+}
+
+std::vector<Segment> state_runs(const Track& track, FacialElement element) {
+    std::vector<Segment> out;
+    const auto e = std::size_t(element);
+    if (!track.state_labels[e]) return out;
+    const LabelSet labels = *track.state_labels[e];
+    const auto& frames = track.frames;
+    std::size_t i = 0;
+    while (i < frames.size()) {
+        const int s = frames[i].states[e].state;
+        if (s == unknown_state) {
+            ++i;
+            continue;
+        }
+        std::size_t j = i + 1;
+        while (j < frames.size() && frames[j].states[e].state == s) ++j;
+        const double end = j < frames.size() ? frames[j].time_ms : std::max(track.duration_ms, frames[j - 1].time_ms + 1.0);
+        if (end > frames[i].time_ms) out.push_back({frames[i].time_ms, end, state_name(element, labels, s)});
+        i = j;
+    }
+    return out;
+}
+
+void analyze_track(Track& track, const TrackAnalysisOptions& options) {
+    track.analysis = options;
+    for (int a = 0; a < 3; ++a)
+        track.directions[std::size_t(a)] =
+            segment_angle(track, Angle(a), options.directions[std::size_t(a)], default_labels(Angle(a)));
+    track.head_baseline = options.head_events.baseline ? options.head_events.baseline : head_baseline(track);
+    HeadEventOptions events = options.head_events;
+    events.baseline = track.head_baseline;
+    track.head_events = head_movement_events(track, events);
+    track.blinks = track_blinks(track, options.blinks);
+    for (int e = 0; e < facial_element_count; ++e)
+        track.state_segments[std::size_t(e)] = state_runs(track, FacialElement(e));
+}
+
+}  // namespace v1
+}  // namespace slface
