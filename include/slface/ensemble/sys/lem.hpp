@@ -162,8 +162,7 @@ SLFACE_API std::optional<std::pair<Point2, Point2>> eye_corners(const cv::Mat& g
 /// the weakly non-skin pixels that touch the region's border and hold a strongly non-skin pixel
 /// are removed (the hysteresis takes the blend of hair and skin at a hairline too), and of them
 /// only the pixels outside the central band: a brow or an eye inside the band is kept whatever
-/// its colour. (Measured on 14 faces: dlib's brow and eye points are never removed, except the
-/// outer brow end in 7 of 28 regions, where dlib puts it on the temple hair or the face's edge.)
+/// its colour (how often it removes dlib's points: docs/LANDMARKS.md).
 ///
 /// Requires: `bgr_region` is CV_8UC3 (otherwise slface::Error, ErrorCode::invalid_argument).
 /// Ensures: CV_8UC1 of the region's size, 255 where a pixel is removed, 0 elsewhere; all 0 for

@@ -82,8 +82,7 @@ SLFACE_API cv::Mat oval_mask(const cv::Size& size);
 /// those touching the border of the candidate area are removed. The paper's "image border" is
 /// read as the oval's rim (oval pixels with a 4-neighbour outside it): after the oval cut, the
 /// region's own edge is touched only at four points, while hair, nostrils and the background
-/// in the region's corners reach the rim (measured on real faces: without this, kim1_crop's
-/// hair and franck's nose shadow were taken as lips).
+/// in the region's corners reach the rim (why: docs/LANDMARKS.md).
 ///
 /// Requires: `raw_mask` is CV_8UC1 (otherwise slface::Error, ErrorCode::invalid_argument);
 /// any non-zero value counts as a candidate.
