@@ -139,7 +139,7 @@ TEST_CASE("train-states and eval-states on the hand annotations") {
     Run r = run_slface("train-states" + pairs + " --element-labels eye=absolute -o " + q(dir / "m"), dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
-    const auto set = slface::StateModelSet::load((dir / "m" / "states.txt").string());
+    const auto set = slface::StateClassifier::load((dir / "m" / "states.txt").string());
     REQUIRE(set.get(slface::FacialElement::eye) != nullptr);
     CHECK(set.get(slface::FacialElement::eye)->labels() == slface::LabelSet::absolute);
     CHECK(set.get(slface::FacialElement::vertical_mouth) != nullptr);

@@ -10,7 +10,7 @@
 #include "outputs.hpp"
 #include "slface/headpose/head_pose.hpp"
 #include "slface/face/landmarks.hpp"
-#include "slface/states/states.hpp"
+#include "slface/states/state_classifier.hpp"
 #include "slface/io/csv.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/io/track_eaf.hpp"
@@ -76,7 +76,8 @@ const char* annotate_help =
     "  --min-hold MS            a tilt or a turn lasts at least this (default 400)\n"
     "  --min-blink MS           shorter eye closures are noise (default 50)\n"
     "  --max-blink MS           longer closures are \"closed\", not \"blink\" (default 500)\n"
-    "  --median-window N        frames of the states' median filter, odd; 0 or 1: none (default 5)\n"
+    "  --median-window N        frames of the states' median filter, odd; 0 or 1: none\n"
+    "                           (default: the state models' own, 5 for the shipped ones)\n"
     "  --cutoff C               low-pass cut-off in cycles per frame, 0 < C < 0.5 (default 0.2)\n"
     "  --no-smoothing           use the unfiltered angles\n"
     "  --verify-interval N      check the tracked face with the detector every N frames (8)\n"
@@ -89,7 +90,7 @@ const char* annotate_help =
 // The tier IDs the run will write: the document of an empty track analysed with the run's
 // options and, as analyze() does, the states of the loaded models (so the two never disagree).
 std::vector<std::string> planned_tier_ids(const AnalyzerOptions& options, const TrackDocumentOptions& document,
-                                          const StateModelSet* models) {
+                                          const StateClassifier* models) {
     Track empty;
     if (models) estimate_states(empty, *models, options.median_window);
     analyze_track(empty, options.analysis);
@@ -161,9 +162,12 @@ AnalyzerOptions analyzer_options(const Args& args) {
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
-    options.median_window = int(args.integer("--median-window", options.median_window, 0, 1001));
-    if (options.median_window > 1 && options.median_window % 2 == 0)
-        throw UsageError("--median-window must be odd (or 0 or 1 for none), not " + std::to_string(options.median_window));
+    if (args.value("--median-window")) {
+        const int window = int(args.integer("--median-window", 5, 0, 1001));
+        if (window > 1 && window % 2 == 0)
+            throw UsageError("--median-window must be odd (or 0 or 1 for none), not " + std::to_string(window));
+        options.median_window = window;
+    }
     options.analysis = analysis_options(args);
     return options;
 }
@@ -337,8 +341,8 @@ int cmd_annotate(const std::vector<std::string>& argv) {
         return 0;
     }
     const AnnotateJob job = parse_annotate(args);
-    std::optional<StateModelSet> state_models;
-    if (job.options.state_models != "none") state_models = StateModelSet::load(job.options.state_models);
+    std::optional<StateClassifier> state_models;
+    if (job.options.state_models != "none") state_models = StateClassifier::load(job.options.state_models);
 
     OutputSet files(job.force);
     const AnnotateOutputs out = register_files(job, files);

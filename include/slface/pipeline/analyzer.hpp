@@ -66,10 +66,12 @@ struct AnalyzerOptions {
     TrackerOptions tracker;
     std::string pose_method = "pnp";   ///< see make_head_pose_estimator
     std::string landmark_method = "ensemble";  ///< the 22 points: "lem", "dlib" or "ensemble"
-    /// The facial-state models (a StateModelSet file) analyze() applies; empty =
+    /// The facial-state models (a StateClassifier file, slface-states v1 or v2) analyze() applies; empty =
     /// default_models_dir() + "/states.txt" when that file exists; "none" = no states.
     std::string state_models;
-    int median_window = 5;             ///< frames of the states' median filter (0 or 1: none)
+    /// Frames of the states' median filter (odd; 0 or 1: none); nullopt = the state models' own
+    /// (StateClassifier::median_window, 5 for the shipped models).
+    std::optional<int> median_window;
     std::string shape_predictor_path;  ///< empty = LandmarkDetector::default_model_path()
     std::string models_dir;            ///< empty = default_models_dir()
     SmoothingOptions smoothing;
@@ -129,11 +131,6 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-/// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
-/// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
-/// the callback in order, a few frames after their push (the smoothing looks ahead), and the
-/// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
-/// analyzer thread.
 /// The facial states of every frame of `track`, in place: TrackFrame::states =
 /// classifier.classify(the frames' features, median_window) (the track's frames are one
 /// video's consecutive frames), Track::state_labels = classifier.labels().
@@ -142,6 +139,11 @@ SLFACE_API void estimate_states(Track& track, const StateClassifier& classifier,
 /// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
 SLFACE_API TrackFrame track_frame(const FrameResult& frame);
 
+/// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
+/// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
+/// the callback in order, a few frames after their push (the smoothing looks ahead), and the
+/// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
+/// analyzer thread.
 class SLFACE_API FrameStream {
 public:
     FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);
