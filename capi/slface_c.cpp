@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <cstdio>
+#include <filesystem>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -16,10 +18,14 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "slface/core/types.hpp"
+#include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/features/features.hpp"
+#include "slface/headpose/head_pose.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/io/track_eaf.hpp"
-#include "slface/core/types.hpp"
 #include "slface/pipeline/analyzer.hpp"
+#include "slface/states/states.hpp"
 
 struct slface_analyzer {
     explicit slface_analyzer(const slface::AnalyzerOptions& options) : analyzer(options) {}
@@ -30,6 +36,39 @@ struct slface_analyzer {
 struct slface_track {
     explicit slface_track(slface::Track t) : track(std::move(t)) {}
     slface::Track track;
+};
+
+struct slface_head_pose {
+    std::unique_ptr<slface::HeadPoseEstimator> estimator;
+    std::string method;
+};
+
+struct slface_landmark_ensemble {
+    explicit slface_landmark_ensemble(slface::LandmarkMethod m) : ensemble(slface::LandmarkEnsembleOptions{m, slface::default_ensemble_table()}) {}
+    slface::LandmarkEnsemble ensemble;
+};
+
+struct slface_state_classifier {
+    explicit slface_state_classifier(slface::StateModelSet m) : models(std::move(m)) {}
+    slface::StateModelSet models;
+};
+
+// The frames of a stream that are final so far live in `partial`, which slface_stream_track
+// hands out; finish() completes it into the caller's track.
+struct slface_stream {
+    slface_stream(slface_analyzer& a, std::string media, double frames_per_second)
+        : analyzer(a), fps(frames_per_second), partial(slface::Track{}) {
+        partial.track.video.path = std::move(media);
+        partial.track.video.fps = fps;
+        stream = std::make_unique<slface::FrameStream>(
+            analyzer.analyzer, [this](const slface::FrameResult& f) { partial.track.frames.push_back(slface::track_frame(f)); });
+    }
+    slface_analyzer& analyzer;
+    double fps;
+    slface_track partial;
+    std::unique_ptr<slface::FrameStream> stream;
+    double last_time_ms = -std::numeric_limits<double>::infinity();
+    bool finished = false;
 };
 
 namespace {
@@ -113,6 +152,32 @@ int null_argument(const char* function, const char* argument) {
     return fail(SLFACE_E_INVALID_ARGUMENT, std::string(function) + ": " + argument + " is NULL");
 }
 
+int unknown_version(const char* fn, const char* what, unsigned int version, unsigned int known) {
+    return fail(SLFACE_E_VERSION, std::string(fn) + ": unknown " + what + " " + std::to_string(version) +
+                                      " (this library knows " + std::to_string(known) + ")");
+}
+
+// The options slface_analyzer_options and slface_analyzer_options2 share (the same fields);
+// throws Error(invalid_argument) for a bad value.
+template <class Options>
+void apply_common_options(const char* fn, const Options& opts, slface::AnalyzerOptions& options) {
+    const auto refuse = [fn](const std::string& what) {
+        throw slface::Error(slface::ErrorCode::invalid_argument, std::string(fn) + ": " + what);
+    };
+    if (opts.shape_predictor_path && *opts.shape_predictor_path) options.shape_predictor_path = opts.shape_predictor_path;
+    if (opts.models_dir && *opts.models_dir) options.models_dir = opts.models_dir;
+    if (opts.pose_method && *opts.pose_method) options.pose_method = opts.pose_method;
+    if (opts.smoothing != 0 && opts.smoothing != 1)
+        refuse("opts->smoothing must be 0 or 1, not " + std::to_string(opts.smoothing));
+    options.smoothing.enabled = opts.smoothing == 1;
+    if (opts.verify_interval < -1)
+        refuse("opts->verify_interval must be >= 0 or -1 (default), not " + std::to_string(opts.verify_interval));
+    if (opts.redetect_interval < -1)
+        refuse("opts->redetect_interval must be >= 0 or -1 (default), not " + std::to_string(opts.redetect_interval));
+    if (opts.verify_interval >= 0) options.tracker.verify_interval = opts.verify_interval;
+    if (opts.redetect_interval >= 0) options.tracker.redetect_interval = opts.redetect_interval;
+}
+
 slface_point to_c(const slface::Point2& p) { return {p.x, p.y}; }
 slface_box to_c(const slface::Box& b) { return {b.x, b.y, b.width, b.height}; }
 
@@ -141,6 +206,41 @@ int channels_of(int format) {
     case SLFACE_PIXEL_BGRA32: return 4;
     default: return 0;
     }
+}
+
+// The caller's pixels as the C++ API takes them: BGR (RGB, RGBA and BGRA converted; BGR24 wrapped
+// without a copy) or grey (wrapped). Throws Error(invalid_argument) naming what is wrong; the
+// messages are those slface_analyze_image has always given.
+cv::Mat image_of(const char* fn, const uint8_t* data, int width, int height, size_t stride, int format) {
+    const auto refuse = [fn](const std::string& what) { throw slface::Error(slface::ErrorCode::invalid_argument, std::string(fn) + ": " + what); };
+    if (width <= 0 || height <= 0)
+        refuse("width and height must be > 0, not " + std::to_string(width) + " x " + std::to_string(height));
+    const int channels = channels_of(format);
+    if (channels == 0)
+        refuse("unknown pixel format " + std::to_string(format) + " (an slface_pixel_format is 0.." +
+               std::to_string(int(SLFACE_PIXEL_BGRA32)) + ")");
+    // The library's pixel limit; below it width * height * channels fits easily in size_t.
+    slface::check_pixel_limit(fn, width, height, slface::ErrorCode::invalid_argument);
+    const size_t row_bytes = static_cast<size_t>(width) * static_cast<size_t>(channels);
+    if (stride < row_bytes)
+        refuse("stride " + std::to_string(stride) + " is smaller than width * " + std::to_string(channels) + " = " +
+               std::to_string(row_bytes) + " bytes");
+    // The rows span (height - 1) * stride + row_bytes bytes; that must be addressable.
+    const size_t rows_after_first = static_cast<size_t>(height) - 1;
+    if (rows_after_first > 0 && stride > (std::numeric_limits<size_t>::max() - row_bytes) / rows_after_first)
+        refuse("stride " + std::to_string(stride) + " x height " + std::to_string(height) +
+               " overflows the address space");
+
+    // A header over the caller's pixels (no copy); the library only reads it.
+    const cv::Mat wrapped(height, width, CV_8UC(channels), const_cast<uint8_t*>(data), stride);
+    cv::Mat image;
+    switch (format) {
+    case SLFACE_PIXEL_RGB24: cv::cvtColor(wrapped, image, cv::COLOR_RGB2BGR); break;
+    case SLFACE_PIXEL_RGBA32: cv::cvtColor(wrapped, image, cv::COLOR_RGBA2BGR); break;
+    case SLFACE_PIXEL_BGRA32: cv::cvtColor(wrapped, image, cv::COLOR_BGRA2BGR); break;
+    default: image = wrapped; break;  // GRAY8, BGR24 (checked above)
+    }
+    return image;
 }
 
 }  // namespace
@@ -208,24 +308,55 @@ int slface_analyzer_create(slface_analyzer** out, const slface_analyzer_options*
                 return fail(SLFACE_E_VERSION, std::string(fn) + ": unknown opts->version " +
                                                   std::to_string(opts->version) + " (this library knows 1.." +
                                                   std::to_string(SLFACE_ANALYZER_OPTIONS_VERSION) + ")");
-            if (opts->shape_predictor_path && *opts->shape_predictor_path)
-                options.shape_predictor_path = opts->shape_predictor_path;
-            if (opts->models_dir && *opts->models_dir) options.models_dir = opts->models_dir;
-            if (opts->pose_method && *opts->pose_method) options.pose_method = opts->pose_method;
-            if (opts->smoothing != 0 && opts->smoothing != 1)
-                return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": opts->smoothing must be 0 or 1, not " +
-                                                           std::to_string(opts->smoothing));
-            options.smoothing.enabled = opts->smoothing == 1;
-            if (opts->verify_interval < -1)
-                return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) +
-                                                           ": opts->verify_interval must be >= 0 or -1 (default), not " +
-                                                           std::to_string(opts->verify_interval));
-            if (opts->redetect_interval < -1)
-                return fail(SLFACE_E_INVALID_ARGUMENT,
-                            std::string(fn) + ": opts->redetect_interval must be >= 0 or -1 (default), not " +
-                                std::to_string(opts->redetect_interval));
-            if (opts->verify_interval >= 0) options.tracker.verify_interval = opts->verify_interval;
-            if (opts->redetect_interval >= 0) options.tracker.redetect_interval = opts->redetect_interval;
+            apply_common_options(fn, *opts, options);
+        }
+        auto analyzer = std::make_unique<slface_analyzer>(options);
+        *out = analyzer.release();
+        return SLFACE_OK;
+    });
+}
+
+int slface_analyzer_options2_init(slface_analyzer_options2* opts, unsigned int version) {
+    static const char* const fn = "slface_analyzer_options2_init";
+    return guarded(fn, [&]() -> int {
+        if (!opts) return null_argument(fn, "opts");
+        if (version != SLFACE_ANALYZER_OPTIONS2_VERSION) return unknown_version(fn, "options version", version, 1);
+        const slface_analyzer_options2 defaults = SLFACE_ANALYZER_OPTIONS2_INIT;
+        *opts = defaults;
+        return SLFACE_OK;
+    });
+}
+
+int slface_analyzer_create2(slface_analyzer** out, const slface_analyzer_options2* opts) {
+    static const char* const fn = "slface_analyzer_create2";
+    return guarded(fn, [&]() -> int {
+        if (!out) return null_argument(fn, "out");
+        slface::AnalyzerOptions options;
+        if (opts) {
+            if (opts->version != SLFACE_ANALYZER_OPTIONS2_VERSION)
+                return unknown_version(fn, "opts->version", opts->version, SLFACE_ANALYZER_OPTIONS2_VERSION);
+            apply_common_options(fn, *opts, options);
+            if (opts->landmark_method && *opts->landmark_method) {
+                options.landmark_method = opts->landmark_method;
+                slface::parse_landmark_method(options.landmark_method);  // names the three choices
+            }
+            if (opts->state_models && *opts->state_models) options.state_models = opts->state_models;
+            if (opts->median_window != -1) {
+                if (opts->median_window < 0 || (opts->median_window > 1 && opts->median_window % 2 == 0))
+                    return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) +
+                                                               ": opts->median_window must be odd, 0 (none) or -1 "
+                                                               "(default), not " +
+                                                               std::to_string(opts->median_window));
+                options.median_window = opts->median_window;
+            }
+            if (opts->smoothing_cutoff != 0.0) {
+                if (!(opts->smoothing_cutoff > 0.0 && opts->smoothing_cutoff < 0.5))
+                    return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) +
+                                                               ": opts->smoothing_cutoff must be in (0, 0.5) or 0 "
+                                                               "(default), not " +
+                                                               std::to_string(opts->smoothing_cutoff));
+                options.smoothing.cutoff = opts->smoothing_cutoff;
+            }
         }
         auto analyzer = std::make_unique<slface_analyzer>(options);
         *out = analyzer.release();
@@ -246,37 +377,7 @@ int slface_analyze_image(slface_analyzer* analyzer, const uint8_t* data, int wid
         if (!data) return null_argument(fn, "data");
         if (!faces) return null_argument(fn, "faces");
         if (!count) return null_argument(fn, "count");
-        if (width <= 0 || height <= 0)
-            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": width and height must be > 0, not " +
-                                                       std::to_string(width) + " x " + std::to_string(height));
-        const int channels = channels_of(format);
-        if (channels == 0)
-            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": unknown pixel format " + std::to_string(format) +
-                                                       " (an slface_pixel_format is 0.." +
-                                                       std::to_string(int(SLFACE_PIXEL_BGRA32)) + ")");
-        // The library's pixel limit; below it width * height * channels fits easily in size_t.
-        slface::check_pixel_limit(fn, width, height, slface::ErrorCode::invalid_argument);
-        const size_t row_bytes = static_cast<size_t>(width) * static_cast<size_t>(channels);
-        if (stride < row_bytes)
-            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": stride " + std::to_string(stride) +
-                                                       " is smaller than width * " + std::to_string(channels) +
-                                                       " = " + std::to_string(row_bytes) + " bytes");
-        // The rows span (height - 1) * stride + row_bytes bytes; that must be addressable.
-        const size_t rows_after_first = static_cast<size_t>(height) - 1;
-        if (rows_after_first > 0 && stride > (std::numeric_limits<size_t>::max() - row_bytes) / rows_after_first)
-            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": stride " + std::to_string(stride) + " x height " +
-                                                       std::to_string(height) + " overflows the address space");
-
-        // A header over the caller's pixels (no copy); the analyzer only reads it.
-        const cv::Mat wrapped(height, width, CV_8UC(channels), const_cast<uint8_t*>(data), stride);
-        cv::Mat image;
-        switch (format) {
-        case SLFACE_PIXEL_RGB24: cv::cvtColor(wrapped, image, cv::COLOR_RGB2BGR); break;
-        case SLFACE_PIXEL_RGBA32: cv::cvtColor(wrapped, image, cv::COLOR_RGBA2BGR); break;
-        case SLFACE_PIXEL_BGRA32: cv::cvtColor(wrapped, image, cv::COLOR_BGRA2BGR); break;
-        default: image = wrapped; break;  // GRAY8, BGR24 (checked above)
-        }
-
+        const cv::Mat image = image_of(fn, data, width, height, stride, format);
         const std::vector<slface::FaceObservation> found = analyzer->analyzer.analyze_image(image);
         std::vector<slface_face> converted;
         converted.reserve(found.size());
@@ -465,6 +566,467 @@ const char* slface_track_state_name(const slface_track* track, int element, int 
     if (state == -1) return "unknown";
     if (state < 0 || state >= slface::state_count(e, *labels)) return nullptr;
     return slface::state_name(e, *labels, state);
+}
+
+}  // extern "C"
+
+// ================================================================= added in 0.2 (see the header)
+
+namespace {
+
+void refuse(const char* fn, const std::string& what) {
+    throw slface::Error(slface::ErrorCode::invalid_argument, std::string(fn) + ": " + what);
+}
+
+// `count` points, each finite (a NaN would reach OpenCV's solvers as garbage).
+void check_points(const char* fn, const char* name, const slface_point* points, int count) {
+    for (int i = 0; i < count; ++i)
+        if (!std::isfinite(points[i].x) || !std::isfinite(points[i].y))
+            refuse(fn, std::string(name) + "[" + std::to_string(i) + "] is not a finite point");
+}
+
+// The FaceLandmarks of 68 points, with the base and extended points derived from them (as the
+// landmark detector hands them to the pipeline).
+slface::FaceLandmarks landmarks_of(const char* fn, const slface_point* shape) {
+    check_points(fn, "shape", shape, SLFACE_SHAPE_POINT_COUNT);
+    slface::FaceLandmarks lm;
+    for (int i = 0; i < SLFACE_SHAPE_POINT_COUNT; ++i) lm.shape[std::size_t(i)] = {shape[i].x, shape[i].y};
+    lm.derive_from_shape();
+    return lm;
+}
+
+std::string text_or(const char* text, const char* fallback) { return text && *text ? text : fallback; }
+
+// min(capacity, facial_feature_count) values of `f`, NaN where unmeasured.
+void write_features(const slface::FacialFeatures* f, double* values, size_t capacity, size_t* count) {
+    const size_t n = std::min(capacity, size_t(slface::facial_feature_count));
+    for (size_t i = 0; i < n; ++i)
+        values[i] = f && f->measured[i] ? f->value[i] : std::numeric_limits<double>::quiet_NaN();
+    if (count) *count = n;
+}
+
+const slface::TrackFrame& frame_at(const char* fn, const slface_track& track, size_t i) {
+    const auto& frames = track.track.frames;
+    if (i >= frames.size())
+        refuse(fn, "frame " + std::to_string(i) + " is past the track's " + std::to_string(frames.size()) + " frames");
+    return frames[i];
+}
+
+void check_median_window(const char* fn, int window) {
+    if (window < -1 || (window > 1 && window % 2 == 0))
+        refuse(fn, "median_window must be odd, 0 (none) or -1 (default), not " + std::to_string(window));
+}
+
+}  // namespace
+
+extern "C" {
+
+// ---------------------------------------------------------------------------------- head pose
+
+int slface_head_pose_create(slface_head_pose** out, const char* method, const char* model_path,
+                            const char* models_dir) {
+    static const char* const fn = "slface_head_pose_create";
+    return guarded(fn, [&]() -> int {
+        if (!out) return null_argument(fn, "out");
+        auto pose = std::make_unique<slface_head_pose>();
+        pose->method = text_or(method, "pnp");
+        if (pose->method != "pnp" && pose->method != "svr")
+            return fail(SLFACE_E_INVALID_ARGUMENT,
+                        std::string(fn) + ": unknown head-pose method '" + pose->method + "' (expected: pnp, svr)");
+        if (model_path && *model_path) {
+            if (pose->method == "pnp")
+                pose->estimator = std::make_unique<slface::PnpHeadPose>(model_path);
+            else
+                pose->estimator = std::make_unique<slface::SvrHeadPose>(model_path);
+        } else {
+            pose->estimator = slface::make_head_pose_estimator(pose->method, text_or(models_dir, ""));
+        }
+        *out = pose.release();
+        return SLFACE_OK;
+    });
+}
+
+void slface_head_pose_destroy(slface_head_pose* pose) { delete pose; }
+
+const char* slface_head_pose_method(const slface_head_pose* pose) { return pose ? pose->method.c_str() : nullptr; }
+
+int slface_head_pose_estimate(const slface_head_pose* pose, const uint8_t* data, int width, int height, size_t stride,
+                              int format, const slface_point* shape, const slface_box* box, double* yaw, double* pitch,
+                              double* roll) {
+    static const char* const fn = "slface_head_pose_estimate";
+    return guarded(fn, [&]() -> int {
+        if (!pose) return null_argument(fn, "pose");
+        if (!data) return null_argument(fn, "data");
+        if (!shape) return null_argument(fn, "shape");
+        if (!yaw) return null_argument(fn, "yaw");
+        if (!pitch) return null_argument(fn, "pitch");
+        if (!roll) return null_argument(fn, "roll");
+        const cv::Mat image = image_of(fn, data, width, height, stride, format);
+        const slface::FaceLandmarks lm = landmarks_of(fn, shape);
+        slface::Box b = lm.shape_bounds();
+        if (box) {
+            if (!std::isfinite(box->x) || !std::isfinite(box->y) || !(box->width > 0) || !(box->height > 0) ||
+                !std::isfinite(box->width) || !std::isfinite(box->height))
+                return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": box must be finite with width and height > 0");
+            b = {box->x, box->y, box->width, box->height};
+        }
+        const slface::HeadPose p = pose->estimator->estimate(image, lm, b);
+        *yaw = p.yaw;
+        *pitch = p.pitch;
+        *roll = p.roll;
+        return SLFACE_OK;
+    });
+}
+
+// --------------------------------------------------------------------------- landmark ensemble
+
+int slface_landmark_ensemble_create(slface_landmark_ensemble** out, const char* method) {
+    static const char* const fn = "slface_landmark_ensemble_create";
+    return guarded(fn, [&]() -> int {
+        if (!out) return null_argument(fn, "out");
+        const slface::LandmarkMethod m = slface::parse_landmark_method(text_or(method, "ensemble"));
+        *out = std::make_unique<slface_landmark_ensemble>(m).release();
+        return SLFACE_OK;
+    });
+}
+
+void slface_landmark_ensemble_destroy(slface_landmark_ensemble* ensemble) { delete ensemble; }
+
+const char* slface_landmark_ensemble_method(const slface_landmark_ensemble* ensemble) {
+    return ensemble ? slface::landmark_method_name(ensemble->ensemble.options().method) : nullptr;
+}
+
+int slface_landmark_ensemble_locate(const slface_landmark_ensemble* ensemble, const uint8_t* data, int width,
+                                    int height, size_t stride, int format, const slface_point* shape,
+                                    slface_point* extended, int* source) {
+    static const char* const fn = "slface_landmark_ensemble_locate";
+    return guarded(fn, [&]() -> int {
+        if (!ensemble) return null_argument(fn, "ensemble");
+        if (!data) return null_argument(fn, "data");
+        if (!shape) return null_argument(fn, "shape");
+        if (!extended) return null_argument(fn, "extended");
+        const cv::Mat image = image_of(fn, data, width, height, stride, format);
+        const slface::EnsembleLandmarks r = ensemble->ensemble.locate(image, landmarks_of(fn, shape));
+        for (int i = 0; i < SLFACE_EXTENDED_POINT_COUNT; ++i) {
+            extended[i] = to_c(r.points[std::size_t(i)]);
+            if (source) source[i] = static_cast<int>(r.source[std::size_t(i)]);
+        }
+        return SLFACE_OK;
+    });
+}
+
+// ----------------------------------------------------------------------------------- features
+
+size_t slface_feature_count(void) { return size_t(slface::facial_feature_count); }
+
+const char* slface_feature_name(size_t i) {
+    return i < size_t(slface::facial_feature_count) ? slface::feature_name(int(i)) : nullptr;
+}
+
+int slface_facial_features(const slface_point* extended, const slface_point* shape, double* values, size_t capacity,
+                           size_t* count) {
+    static const char* const fn = "slface_facial_features";
+    return guarded(fn, [&]() -> int {
+        if (!extended) return null_argument(fn, "extended");
+        if (!values && capacity > 0) return null_argument(fn, "values");
+        slface::FaceLandmarks lm;  // extended as given; shape only when given (not derived)
+        for (int i = 0; i < SLFACE_EXTENDED_POINT_COUNT; ++i) lm.extended[std::size_t(i)] = {extended[i].x, extended[i].y};
+        slface::FacialFeatures f;
+        if (shape) {
+            for (int i = 0; i < SLFACE_SHAPE_POINT_COUNT; ++i) lm.shape[std::size_t(i)] = {shape[i].x, shape[i].y};
+            f = slface::compute_facial_features(lm);
+        } else {
+            f = slface::compute_facial_features(lm.extended);
+        }
+        write_features(&f, values, capacity, count);
+        return SLFACE_OK;
+    });
+}
+
+// ----------------------------------------------------------------------------- state classifier
+
+int slface_state_classifier_load(slface_state_classifier** out, const char* path) {
+    static const char* const fn = "slface_state_classifier_load";
+    return guarded(fn, [&]() -> int {
+        if (!out) return null_argument(fn, "out");
+        const std::string file = path && *path ? std::string(path) : slface::default_models_dir() + "/states.txt";
+        *out = std::make_unique<slface_state_classifier>(slface::StateModelSet::load(file)).release();
+        return SLFACE_OK;
+    });
+}
+
+void slface_state_classifier_destroy(slface_state_classifier* classifier) { delete classifier; }
+
+int slface_state_classifier_has_element(const slface_state_classifier* classifier, int element) {
+    if (!classifier || element < 0 || element >= SLFACE_ELEMENT_COUNT) return 0;
+    return classifier->models.get(slface::FacialElement(element)) ? 1 : 0;
+}
+
+const char* slface_state_classifier_state_name(const slface_state_classifier* classifier, int element, int state) {
+    if (!slface_state_classifier_has_element(classifier, element)) return nullptr;
+    const auto e = slface::FacialElement(element);
+    const slface::LabelSet labels = classifier->models.get(e)->labels();
+    if (state == -1) return "unknown";
+    if (state < 0 || state >= slface::state_count(e, labels)) return nullptr;
+    return slface::state_name(e, labels, state);
+}
+
+int slface_state_classifier_classify(const slface_state_classifier* classifier, const double* features, size_t frames,
+                                     size_t columns, size_t row_stride, const uint8_t* has_face, int median_window,
+                                     slface_state_prediction* out) {
+    static const char* const fn = "slface_state_classifier_classify";
+    return guarded(fn, [&]() -> int {
+        if (!classifier) return null_argument(fn, "classifier");
+        if (frames > 0 && !features) return null_argument(fn, "features");
+        if (frames > 0 && !out) return null_argument(fn, "out");
+        if (columns < 1 || columns > size_t(slface::facial_feature_count))
+            refuse(fn, "columns must be 1.." + std::to_string(slface::facial_feature_count) + ", not " +
+                           std::to_string(columns));
+        if (row_stride < columns)
+            refuse(fn, "row_stride " + std::to_string(row_stride) + " is smaller than columns " + std::to_string(columns));
+        check_median_window(fn, median_window);
+        // The frames as a track (the library's whole-video step takes one): features where a
+        // face is, NaN as unmeasured.
+        slface::Track track;
+        track.frames.resize(frames);
+        for (size_t r = 0; r < frames; ++r) {
+            track.frames[r].index = std::int64_t(r);
+            if (has_face && !has_face[r]) continue;
+            slface::FacialFeatures f;
+            const double* row = features + r * row_stride;
+            for (size_t c = 0; c < columns; ++c) {
+                f.measured[c] = std::isfinite(row[c]);
+                f.value[c] = f.measured[c] ? row[c] : 0.0;
+            }
+            track.frames[r].features = f;
+        }
+        slface::estimate_states(track, classifier->models, median_window == -1 ? 5 : median_window);
+        for (size_t r = 0; r < frames; ++r)
+            for (int e = 0; e < SLFACE_ELEMENT_COUNT; ++e) {
+                const slface::StatePrediction& p = track.frames[r].states[std::size_t(e)];
+                out[r * SLFACE_ELEMENT_COUNT + size_t(e)] = {p.known() ? p.state : -1, p.known() ? p.confidence : 0.0};
+            }
+        return SLFACE_OK;
+    });
+}
+
+// ------------------------------------------------------------------------------------- stream
+
+int slface_stream_create(slface_analyzer* analyzer, const char* media_path, double fps, slface_stream** out) {
+    static const char* const fn = "slface_stream_create";
+    return guarded(fn, [&]() -> int {
+        if (!analyzer) return null_argument(fn, "analyzer");
+        if (!out) return null_argument(fn, "out");
+        if (!std::isfinite(fps) || fps < 0)
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": fps must be finite and >= 0, not " + std::to_string(fps));
+        *out = std::make_unique<slface_stream>(*analyzer, text_or(media_path, ""), fps).release();
+        return SLFACE_OK;
+    });
+}
+
+void slface_stream_destroy(slface_stream* stream) { delete stream; }
+
+int slface_stream_push(slface_stream* stream, const uint8_t* data, int width, int height, size_t stride, int format,
+                       double time_ms) {
+    static const char* const fn = "slface_stream_push";
+    return guarded(fn, [&]() -> int {
+        if (!stream) return null_argument(fn, "stream");
+        if (!data) return null_argument(fn, "data");
+        if (stream->finished) return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": the stream is finished");
+        if (!std::isfinite(time_ms) || !(time_ms > stream->last_time_ms))
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": time_ms " + std::to_string(time_ms) +
+                                                       " is not finite and after the previous frame's " +
+                                                       std::to_string(stream->last_time_ms));
+        const cv::Mat image = image_of(fn, data, width, height, stride, format);
+        if (stream->stream->frames() == 0) {
+            stream->partial.track.video.width = width;
+            stream->partial.track.video.height = height;
+        }
+        stream->stream->push(image, time_ms);
+        stream->last_time_ms = time_ms;
+        return SLFACE_OK;
+    });
+}
+
+int slface_stream_latency(const slface_stream* stream) {
+    if (!stream) return -1;
+    return int(slface::zero_phase_kernel(stream->analyzer.analyzer.options().smoothing).size() / 2);
+}
+
+const slface_track* slface_stream_track(const slface_stream* stream) { return stream ? &stream->partial : nullptr; }
+
+int slface_stream_finish(slface_stream* stream, slface_track** out) {
+    static const char* const fn = "slface_stream_finish";
+    return guarded(fn, [&]() -> int {
+        if (!stream) return null_argument(fn, "stream");
+        if (!out) return null_argument(fn, "out");
+        if (stream->finished) return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": the stream is finished");
+        if (stream->stream->frames() == 0)
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": no frame was pushed");
+        stream->stream->finish();  // the last frames into `partial`
+        slface::Track track = stream->partial.track;
+        track.video.frame_count = std::int64_t(track.frames.size());
+        const double step = stream->fps > 0 ? 1000.0 / stream->fps : 40.0;
+        track.duration_ms = track.frames.back().time_ms + step;
+        const slface::VideoAnalyzer& analyzer = stream->analyzer.analyzer;
+        if (analyzer.state_models()) slface::estimate_states(track, *analyzer.state_models(), analyzer.options().median_window);
+        auto result = std::make_unique<slface_track>(std::move(track));
+        stream->finished = true;
+        *out = result.release();
+        return SLFACE_OK;
+    });
+}
+
+// ------------------------------------------------------------------------- points and features
+
+int slface_track_points(const slface_track* track, size_t i, slface_point* shape, slface_point* extended, int* source,
+                        int* has_face) {
+    static const char* const fn = "slface_track_points";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        const slface::TrackFrame& f = frame_at(fn, *track, i);
+        // TODO(main "Track carries all analysis"): the 68 points and the sources from the Track.
+        if (shape)
+            for (int k = 0; k < SLFACE_SHAPE_POINT_COUNT; ++k) shape[k] = {0.0f, 0.0f};
+        for (int k = 0; k < SLFACE_EXTENDED_POINT_COUNT; ++k) {
+            if (extended) extended[k] = f.extended ? to_c((*f.extended)[std::size_t(k)]) : slface_point{0.0f, 0.0f};
+            if (source) source[k] = SLFACE_SOURCE_DLIB;
+        }
+        if (has_face) *has_face = f.box ? 1 : 0;
+        return SLFACE_OK;
+    });
+}
+
+int slface_track_features(const slface_track* track, size_t i, double* values, size_t capacity, size_t* count) {
+    static const char* const fn = "slface_track_features";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!values && capacity > 0) return null_argument(fn, "values");
+        const slface::TrackFrame& f = frame_at(fn, *track, i);
+        write_features(f.features ? &*f.features : nullptr, values, capacity, count);
+        return SLFACE_OK;
+    });
+}
+
+}  // extern "C"
+
+// ------------------------------------------------------------------------------ the EAF, v2
+
+namespace {
+
+// The outputs of one slface_track_write_eaf2 call, as `slface annotate` names them.
+struct EafOutputs {
+    std::string eaf, series, tsconf;
+    bool in_place = false;  // merging into eaf itself
+};
+
+slface::TrackDocumentOptions document_options(const char* fn, const slface_eaf_options2& o) {
+    const struct {
+        const char* name;
+        double value;
+    } checks[] = {{"opts->yaw_threshold_deg", o.yaw_threshold_deg},
+                  {"opts->pitch_threshold_deg", o.pitch_threshold_deg},
+                  {"opts->roll_threshold_deg", o.roll_threshold_deg},
+                  {"opts->hysteresis_deg", o.hysteresis_deg},
+                  {"opts->min_duration_ms", o.min_duration_ms}};
+    for (const auto& c : checks)
+        if (!(c.value >= 0.0) || !std::isfinite(c.value))
+            refuse(fn, std::string(c.name) + " must be a finite number >= 0, not " + std::to_string(c.value));
+    slface::TrackDocumentOptions document;
+    document.head_pose.yaw = {o.yaw_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    document.head_pose.pitch = {o.pitch_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    document.head_pose.roll = {o.roll_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    return document;
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    return fs::weakly_canonical(fs::absolute(a), ec) == fs::weakly_canonical(fs::absolute(b), ec);
+}
+
+// Every refusal before anything is written: an existing output without overwrite, a merge the
+// existing file would refuse.
+void check_outputs(const char* fn, const EafOutputs& out, const slface_eaf_options2& o, const slface::EafDocument& doc,
+                   const slface::MergeOptions& merge) {
+    std::vector<std::string> paths;
+    if (!out.in_place) paths.push_back(out.eaf);
+    if (o.time_series) paths.insert(paths.end(), {out.series, out.tsconf});
+    std::error_code ec;
+    if (!o.overwrite)
+        for (const auto& p : paths)
+            if (std::filesystem::exists(p, ec))
+                throw slface::Error(slface::ErrorCode::exists,
+                                    std::string(fn) + ": " + p + " exists (set opts->overwrite to replace it)");
+    if (o.merge_into && *o.merge_into) {
+        std::vector<std::string> ids;
+        for (const auto& t : doc.tiers) ids.push_back(t.id);
+        slface::check_merge(o.merge_into, ids, merge);
+    }
+}
+
+}  // namespace
+
+extern "C" {
+
+int slface_eaf_options2_init(slface_eaf_options2* opts, unsigned int version) {
+    static const char* const fn = "slface_eaf_options2_init";
+    return guarded(fn, [&]() -> int {
+        if (!opts) return null_argument(fn, "opts");
+        if (version != SLFACE_EAF_OPTIONS2_VERSION) return unknown_version(fn, "options version", version, 1);
+        // The C++ defaults are the reference; SLFACE_EAF_OPTIONS2_INIT repeats them (tests compare).
+        const slface::HeadPoseTierOptions defaults;
+        slface_eaf_options2 r = SLFACE_EAF_OPTIONS2_INIT;
+        r.yaw_threshold_deg = defaults.yaw.threshold_deg;
+        r.pitch_threshold_deg = defaults.pitch.threshold_deg;
+        r.roll_threshold_deg = defaults.roll.threshold_deg;
+        r.hysteresis_deg = defaults.yaw.hysteresis_deg;
+        r.min_duration_ms = defaults.yaw.min_duration_ms;
+        *opts = r;
+        return SLFACE_OK;
+    });
+}
+
+int slface_track_write_eaf2(const slface_track* track, const char* eaf_path, const slface_eaf_options2* opts) {
+    static const char* const fn = "slface_track_write_eaf2";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!eaf_path) return null_argument(fn, "eaf_path");
+        if (!*eaf_path) return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": eaf_path is empty");
+        slface_eaf_options2 o = SLFACE_EAF_OPTIONS2_INIT;
+        if (opts) {
+            if (opts->version != SLFACE_EAF_OPTIONS2_VERSION)
+                return unknown_version(fn, "opts->version", opts->version, SLFACE_EAF_OPTIONS2_VERSION);
+            o = *opts;
+        }
+        const bool merging = o.merge_into && *o.merge_into;
+        slface::EafDocument doc = slface::track_document(track->track, document_options(fn, o));
+        EafOutputs out;
+        out.eaf = eaf_path;
+        out.tsconf = slface::tsconf_path_for(out.eaf);
+        out.series = out.tsconf.substr(0, out.tsconf.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv";
+        out.in_place = merging && same_file(o.merge_into, out.eaf);
+        slface::MergeOptions merge;
+        merge.on_clash = o.replace_ours ? slface::TierClash::replace_ours : slface::TierClash::refuse;
+        merge.overwrite = o.overwrite != 0;
+        check_outputs(fn, out, o, doc, merge);
+
+        if (o.time_series)
+            doc.linked_files = slface::write_time_series_files(slface::track_time_series(track->track), out.eaf, true);
+        try {
+            if (merging)
+                slface::merge_eaf(o.merge_into, doc, out.eaf, merge);
+            else
+                slface::write_eaf(doc, out.eaf, o.overwrite != 0);
+        } catch (...) {
+            if (o.time_series) {  // no half export: the pair goes with the .eaf that failed
+                std::remove(out.series.c_str());
+                std::remove(out.tsconf.c_str());
+            }
+            throw;
+        }
+        return SLFACE_OK;
+    });
 }
 
 }  // extern "C"

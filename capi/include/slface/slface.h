@@ -12,14 +12,21 @@
  *  - Objects are opaque handles made by slface_x_create()/returned by an analysis and freed by
  *    slface_x_destroy(), which accepts NULL.
  *  - Option structs start with `unsigned int version`; initialise them with the ..._INIT macro
- *    or the ..._options_init() function. Fields are only ever appended, so a caller compiled
- *    against an older header keeps working.
+ *    or the ..._options_init() function. The ABI only grows: a struct, function or value of
+ *    this header never changes once released. Options that grow come as a new struct with a
+ *    new name and new functions taking it (slface_analyzer_options2 and
+ *    slface_analyzer_create2 beside slface_analyzer_options and slface_analyzer_create); the
+ *    old ones keep their layout and accept exactly the versions they accepted, so a program
+ *    built against an older header keeps working, even one that checks that a "future"
+ *    version is refused.
  *  - Strings are NUL-terminated UTF-8; paths are UTF-8 (passed as bytes to the OS on POSIX).
  *    Counts and indices are size_t. Angles are degrees, coordinates are image pixels with x to
  *    the right and y downwards.
  *  - Thread safety: an slface_analyzer is used by one thread at a time (create one per thread);
  *    slface_track objects are immutable and may be read from several threads at once.
- *    slface_last_error() is per thread.
+ *    slface_head_pose, slface_landmark_ensemble and slface_state_classifier objects are
+ *    immutable after creation: several threads may use one at once. An slface_stream is used
+ *    by one thread at a time, together with its analyzer. slface_last_error() is per thread.
  */
 #ifndef SLFACE_SLFACE_H
 #define SLFACE_SLFACE_H
@@ -406,6 +413,398 @@ SLFACE_C_API int slface_eaf_options_init(slface_eaf_options *opts, unsigned int 
  * (cannot write, e.g. the folder is missing), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_track_write_eaf(const slface_track *track, const char *eaf_path,
                                         const slface_eaf_options *opts);
+
+/* ========================================================================================== */
+/* Added in 0.2: the components on their own, the analyzer's grown options, streaming, the    */
+/* points and features of a track, and the complete ELAN export.                              */
+
+/* ------------------------------------------------------------------------------------------ */
+/* The analyzer's options, version 2                                                          */
+
+#define SLFACE_ANALYZER_OPTIONS2_VERSION 1
+
+/* Options of slface_analyzer_create2(): those of slface_analyzer_options, then the choices of
+ * the landmark method, the state models and the smoothing. */
+typedef struct slface_analyzer_options2 {
+    unsigned int version;             /* SLFACE_ANALYZER_OPTIONS2_VERSION */
+    const char *shape_predictor_path; /* as in slface_analyzer_options */
+    const char *models_dir;           /* as in slface_analyzer_options */
+    const char *pose_method;          /* "pnp" or "svr"; NULL or "" = "pnp" */
+    int smoothing;                    /* 1 = low-pass filter the angle tracks (default), 0 = off */
+    int verify_interval;              /* as in slface_analyzer_options; -1 = default */
+    int redetect_interval;            /* as in slface_analyzer_options; -1 = default */
+    /* Where the 22 extended points come from: "ensemble" (per group of points, the method the
+     * library's table picks), "lem" or "dlib"; NULL or "" = "ensemble". */
+    const char *landmark_method;
+    /* The facial-state models file (as slface train-states writes it); NULL or "" = the
+     * states.txt of the models folder when it exists (else no states); "none" = no states. A
+     * file given here that is missing is SLFACE_E_IO at creation. */
+    const char *state_models;
+    /* Frames of the states' median filter: an odd number >= 1 (1 = none), 0 = none, -1 =
+     * default (5). */
+    int median_window;
+    /* The low-pass filter's cut-off in cycles per frame, 0 < c < 0.5; 0 = default (0.2). */
+    double smoothing_cutoff;
+} slface_analyzer_options2;
+
+#define SLFACE_ANALYZER_OPTIONS2_INIT \
+    { SLFACE_ANALYZER_OPTIONS2_VERSION, NULL, NULL, NULL, 1, -1, -1, NULL, NULL, -1, 0.0 }
+
+/* Fills *opts with the defaults, as SLFACE_ANALYZER_OPTIONS2_INIT does.
+ *   opts     [out] must not be NULL. Untouched on failure.
+ *   version  [in]  SLFACE_ANALYZER_OPTIONS2_VERSION (1).
+ * Returns SLFACE_OK, SLFACE_E_INVALID_ARGUMENT (opts NULL) or SLFACE_E_VERSION. */
+SLFACE_C_API int slface_analyzer_options2_init(slface_analyzer_options2 *opts, unsigned int version);
+
+/* slface_analyzer_create with the options of version 2.
+ *   out   [out] receives the new analyzer (free with slface_analyzer_destroy); must not be NULL.
+ *               Untouched on failure.
+ *   opts  [in]  read during the call only; NULL = all defaults (as slface_analyzer_create).
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL, an unknown pose or landmark method, a
+ * bad smoothing, interval, median window or cut-off), SLFACE_E_VERSION, SLFACE_E_IO (the
+ * state_models file is missing), SLFACE_E_MODEL (a model is missing or malformed),
+ * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_analyzer_create2(slface_analyzer **out, const slface_analyzer_options2 *opts);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Pixels                                                                                     */
+
+/* The functions below that take an image take it as slface_analyze_image does: `data`, read
+ * during the call only; `width`, `height` > 0 and at most SLFACE_MAX_IMAGE_PIXELS together;
+ * `stride` >= width * bytes per pixel; `format` an slface_pixel_format value as an int. RGB
+ * and RGBA images are converted to BGR, BGRA to BGR, GRAY8 is used as grey. Bad values are
+ * SLFACE_E_INVALID_ARGUMENT with the message slface_analyze_image gives. */
+
+/* ------------------------------------------------------------------------------------------ */
+/* Head pose on its own                                                                       */
+
+/* A head-pose estimator (wraps slface::HeadPoseEstimator): yaw and pitch by the chosen method,
+ * roll from the eye line. Immutable: several threads may use one at once. */
+typedef struct slface_head_pose slface_head_pose;
+
+/* Makes an estimator.
+ *   out         [out] receives it (free with slface_head_pose_destroy); must not be NULL.
+ *                     Untouched on failure.
+ *   method      [in]  "pnp" (cv::solvePnP against a 3D mean face) or "svr" (the paper's
+ *                     regressions); NULL or "" = "pnp".
+ *   model_path  [in]  the method's model file (pnp: a mean face, models/mean_face_68.txt;
+ *                     svr: a "slface svr head pose v1" file); NULL or "" = the one in
+ *                     models_dir.
+ *   models_dir  [in]  the folder of libslface's models; NULL or "" = as slface_analyzer_options
+ *                     says (the analyzer of the same models_dir and pose_method estimates the
+ *                     same angles).
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL, an unknown method), SLFACE_E_MODEL
+ * (the model is missing or malformed), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_head_pose_create(slface_head_pose **out, const char *method, const char *model_path,
+                                         const char *models_dir);
+
+/* Frees an estimator. NULL is ignored. */
+SLFACE_C_API void slface_head_pose_destroy(slface_head_pose *pose);
+
+/* The method's name ("pnp", "svr"); NULL for NULL. Valid as long as the estimator. */
+SLFACE_C_API const char *slface_head_pose_method(const slface_head_pose *pose);
+
+/* The pose of one face, from its image and its 68 points (e.g. slface_face.shape, or points of
+ * another landmark detector in dlib's order). Angles as in slface_face.
+ *   pose      [in]  must not be NULL.
+ *   data, width, height, stride, format  [in] the image the points were placed on (see
+ *                   "Pixels"; svr looks at the skin colour, pnp only at the image's size).
+ *   shape     [in]  SLFACE_SHAPE_POINT_COUNT points; must not be NULL.
+ *   box       [in]  the face box (svr uses it); NULL = the bounding box of `shape`. Give the
+ *                   box the points were found in (slface_face.box, slface_frame.box) to get
+ *                   the angles of the analyzer.
+ *   yaw, pitch, roll  [out] degrees; must not be NULL. Untouched on failure.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT, SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_head_pose_estimate(const slface_head_pose *pose, const uint8_t *data, int width,
+                                           int height, size_t stride, int format, const slface_point *shape,
+                                           const slface_box *box, double *yaw, double *pitch, double *roll);
+
+/* ------------------------------------------------------------------------------------------ */
+/* The landmark ensemble on its own                                                           */
+
+/* Locates the 22 extended points (wraps slface::LandmarkEnsemble). Holds no model; immutable:
+ * several threads may use one at once. */
+typedef struct slface_landmark_ensemble slface_landmark_ensemble;
+
+/* Who supplied one of the 22 points. Values are pinned (those of slface::PointSource). */
+typedef enum slface_point_source {
+    SLFACE_SOURCE_DLIB = 0, /* FaceLandmarks::derive_from_shape on dlib's 68 points */
+    SLFACE_SOURCE_LEM = 1   /* the pixel-based Landmark Ensemble Method */
+} slface_point_source;
+
+/* Makes an ensemble.
+ *   out     [out] receives it (free with slface_landmark_ensemble_destroy); must not be NULL.
+ *                 Untouched on failure.
+ *   method  [in]  "ensemble" (per group of points, the method the library's table picks),
+ *                 "lem" (LEM wherever it measures a group, dlib's points elsewhere) or "dlib";
+ *                 NULL or "" = "ensemble", the analyzer's default.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL, an unknown method), SLFACE_E_NOMEM,
+ * SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_landmark_ensemble_create(slface_landmark_ensemble **out, const char *method);
+
+/* Frees an ensemble. NULL is ignored. */
+SLFACE_C_API void slface_landmark_ensemble_destroy(slface_landmark_ensemble *ensemble);
+
+/* The method's name ("ensemble", "lem", "dlib"); NULL for NULL. Static storage. */
+SLFACE_C_API const char *slface_landmark_ensemble_method(const slface_landmark_ensemble *ensemble);
+
+/* The 22 extended points of one face (order: enum slface_extended_point), from its image and
+ * its 68 points. The LEM stages look at the regions the 68 points outline (no face box is
+ * needed); the mouth stage needs colour, so on a GRAY8 image LEM never measures the mouth.
+ *   ensemble  [in]  must not be NULL.
+ *   data, width, height, stride, format  [in] the image the points were placed on ("Pixels").
+ *   shape     [in]  SLFACE_SHAPE_POINT_COUNT points in dlib's order; must not be NULL.
+ *   extended  [out] SLFACE_EXTENDED_POINT_COUNT points, every one filled (a point LEM could
+ *                   not measure holds dlib's); must not be NULL.
+ *   source    [out] SLFACE_EXTENDED_POINT_COUNT slface_point_source values as int; may be NULL.
+ * Both untouched on failure. The analyzer's slface_face.extended of a face equals this for
+ * the same image and slface_face.shape, with the analyzer's landmark method.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT, SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_landmark_ensemble_locate(const slface_landmark_ensemble *ensemble, const uint8_t *data,
+                                                 int width, int height, size_t stride, int format,
+                                                 const slface_point *shape, slface_point *extended, int *source);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Facial features                                                                            */
+
+/* The number of geometric features (Luzardo et al. equations 9-20 and the inner-lip gap) this
+ * header knows; slface_feature_count() is the running library's, which may be larger (features
+ * are only appended: an index keeps its meaning). */
+#define SLFACE_FEATURE_COUNT 19
+
+/* The running library's number of features (>= SLFACE_FEATURE_COUNT of the header it was built
+ * with). */
+SLFACE_C_API size_t slface_feature_count(void);
+
+/* The short stable name of feature `i` ("B0", "B1_0", ..., "E_1", "Mw", "M1".."M4", "Mi"; see
+ * slface::FeatureIndex in <slface/features/features.hpp> for what each measures), or NULL when
+ * i >= slface_feature_count(). Static storage. */
+SLFACE_C_API const char *slface_feature_name(size_t i);
+
+/* The features of one face from its 22 extended points and, optionally, its 68 points (the
+ * inner-lip gap "Mi" needs dlib's inner lip; without `shape` it is unmeasured). The analyzer
+ * computes a frame's features exactly so, from the frame's 22 points and 68 points.
+ *   extended  [in]  SLFACE_EXTENDED_POINT_COUNT points; must not be NULL.
+ *   shape     [in]  SLFACE_SHAPE_POINT_COUNT points, or NULL.
+ *   values    [out] receives min(capacity, slface_feature_count()) values, NaN where a feature
+ *                   is unmeasured (its inputs missing or degenerate: a zero mouth height, eye
+ *                   corners on top of each other...). Must not be NULL when capacity > 0.
+ *   capacity  [in]  the length of `values` (e.g. SLFACE_FEATURE_COUNT).
+ *   count     [out] the number of values written; may be NULL.
+ * Both untouched on failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_facial_features(const slface_point *extended, const slface_point *shape, double *values,
+                                        size_t capacity, size_t *count);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Facial states on their own                                                                 */
+
+/* The facial-state models of a whole face (wraps the library's state classifier): the
+ * per-video baseline, each element's PCA and classifier, the median filter. Immutable: several
+ * threads may classify with one at once. */
+typedef struct slface_state_classifier slface_state_classifier;
+
+/* One frame's estimate for one element. */
+typedef struct slface_state_prediction {
+    int state;         /* the state's index in its label set, or -1 when unknown (no face, the
+                          element not measured, or no model for it) */
+    double confidence; /* in [0, 1]; 0 when unknown */
+} slface_state_prediction;
+
+/* Loads a models file.
+ *   out   [out] receives the classifier (free with slface_state_classifier_destroy); must not
+ *               be NULL. Untouched on failure.
+ *   path  [in]  a models file (as slface train-states writes it); NULL or "" = the states.txt
+ *               of the models folder ($SLFACE_MODELS_DIR, else the installed models), the file
+ *               an analyzer with default options uses.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL), SLFACE_E_IO (the file is missing),
+ * SLFACE_E_MODEL (malformed), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_state_classifier_load(slface_state_classifier **out, const char *path);
+
+/* Frees a classifier. NULL is ignored. */
+SLFACE_C_API void slface_state_classifier_destroy(slface_state_classifier *classifier);
+
+/* Whether the classifier has a model for `element` (an slface_element): 1 or 0 (0 for NULL or
+ * an element out of range). */
+SLFACE_C_API int slface_state_classifier_has_element(const slface_state_classifier *classifier, int element);
+
+/* The name of state `state` of `element` ("raised", "closed", ...; "unknown" for -1), or NULL
+ * when the classifier has no model for the element or `state` is out of range. Static storage.
+ * The names of a track made with the same models are the same (slface_track_state_name). */
+SLFACE_C_API const char *slface_state_classifier_state_name(const slface_state_classifier *classifier, int element,
+                                                            int state);
+
+/* The states of one video's frames from their features, as the analyzer estimates them: the
+ * baseline over the frames with a face, each element's model, the median filter over
+ * `median_window` frames.
+ *   classifier     [in]  must not be NULL.
+ *   features       [in]  frames rows of `columns` values (row r at features + r * row_stride):
+ *                        feature i of frame r in column i (slface_feature_name), NaN where
+ *                        unmeasured. May be NULL when frames is 0.
+ *   frames         [in]  the number of frames, in time order.
+ *   columns        [in]  1 .. slface_feature_count(); features past `columns` are unmeasured.
+ *   row_stride     [in]  doubles from one row's start to the next's, >= columns.
+ *   has_face       [in]  frames values, 0 for a frame without a face (its features are not
+ *                        read, it is left out of the baseline and stays unknown), else 1; NULL
+ *                        = every frame has a face.
+ *   median_window  [in]  an odd number >= 1 (1 = no filter), 0 = none, -1 = the analyzer's
+ *                        default (5).
+ *   out            [out] frames * SLFACE_ELEMENT_COUNT predictions: out[r * SLFACE_ELEMENT_COUNT
+ *                        + element]. Must not be NULL when frames > 0. Untouched on failure.
+ * The rows of slface_track_features of a track, with has_face from slface_track_frame, give
+ * that track's states (slface_track_state) when the models and the median window are the
+ * analyzer's.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL, columns or row_stride out of range, a
+ * bad median window), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_state_classifier_classify(const slface_state_classifier *classifier, const double *features,
+                                                  size_t frames, size_t columns, size_t row_stride,
+                                                  const uint8_t *has_face, int median_window,
+                                                  slface_state_prediction *out);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Streaming                                                                                  */
+
+/* One video analysed frame by frame, from frames the caller decodes (a camera, a player,
+ * another decoder): the analyzer's pipeline exactly as slface_analyze_video runs it (wraps
+ * slface::FrameStream). Used by one thread at a time, with its analyzer, which must outlive it
+ * and runs one stream at a time. */
+typedef struct slface_stream slface_stream;
+
+/* Starts a stream.
+ *   analyzer    [in]  must not be NULL.
+ *   media_path  [in]  the video the frames come from, for the EAF's media link
+ *                     (slface_track_write_eaf links the .eaf to it); NULL or "" = none.
+ *   fps         [in]  the nominal frame rate (the container's; slface_track_video_info gives it
+ *                     back); it sets the end of the last frame (last time + 1000 / fps). 0 =
+ *                     unknown: the last frame then lasts 40 ms, as in slface_analyze_video.
+ *                     Must be finite and >= 0.
+ *   out         [out] receives the stream (free with slface_stream_destroy); must not be
+ *                     NULL. Untouched on failure.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT, SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_stream_create(slface_analyzer *analyzer, const char *media_path, double fps,
+                                      slface_stream **out);
+
+/* Frees a stream (and the frames it holds). NULL is ignored. */
+SLFACE_C_API void slface_stream_destroy(slface_stream *stream);
+
+/* Analyses the next frame.
+ *   stream     [in] must not be NULL, not finished.
+ *   data, width, height, stride, format  [in] the frame ("Pixels"). Every frame of one stream
+ *                   should have the same size.
+ *   time_ms    [in] when the frame is shown, in ms from the start of the video; finite and
+ *                   greater than the previous frame's. For the results of slface_analyze_video
+ *                   give the times its decoder gives: the frame's presentation time stamp
+ *                   minus the stream's start time, in ms (OpenCV's CAP_PROP_POS_MSEC).
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (a bad image or time, a finished stream),
+ * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. A failed push adds no frame. */
+SLFACE_C_API int slface_stream_push(slface_stream *stream, const uint8_t *data, int width, int height,
+                                    size_t stride, int format, double time_ms);
+
+/* Latency: the frames a pushed frame waits before its results are final, because the
+ * smoothing of the angles looks ahead: the filter's half width, 5 frames with the default
+ * smoothing (order 5: 11 taps), 0 with smoothing off. Frame i is final once frame i + latency
+ * has been pushed, or at slface_stream_finish. (-1 for NULL.) */
+SLFACE_C_API int slface_stream_latency(const slface_stream *stream);
+
+/* The frames whose results are final so far, in order: a track of frames 0 ..
+ * slface_track_frame_count - 1 with boxes, poses (smoothed too), points and features, and no
+ * states yet (slface_track_state gives -1; states need the whole video). Owned by the stream:
+ * valid until the next slface_stream_push, slface_stream_finish or slface_stream_destroy; read
+ * it with the slface_track_... functions, never destroy it. NULL for NULL. */
+SLFACE_C_API const slface_track *slface_stream_track(const slface_stream *stream);
+
+/* Ends the stream: the last frames become final, then the whole-video steps run (the states
+ * with the analyzer's models, the head movements, the blinks), and the result is the track
+ * slface_analyze_video makes of the same frames.
+ *   stream  [in]  must not be NULL, not finished, with at least one frame pushed.
+ *   out     [out] receives the track, owned by the caller (free with slface_track_destroy);
+ *                 must not be NULL. Untouched on failure.
+ * After success the stream is finished: it takes no more frames. Returns SLFACE_OK;
+ * SLFACE_E_INVALID_ARGUMENT (NULL, no frame, finished), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_stream_finish(slface_stream *stream, slface_track **out);
+
+/* ------------------------------------------------------------------------------------------ */
+/* The points and features of a track                                                         */
+
+/* The landmarks of frame `i`. Each out-pointer may be NULL when that value is not wanted.
+ *   track     [in]  must not be NULL.
+ *   i         [in]  0 .. slface_track_frame_count(track) - 1.
+ *   shape     [out] SLFACE_SHAPE_POINT_COUNT points: dlib's 68.
+ *   extended  [out] SLFACE_EXTENDED_POINT_COUNT points: the 22 of the analyzer's landmark method.
+ *   source    [out] SLFACE_EXTENDED_POINT_COUNT slface_point_source values as int.
+ *   has_face  [out] 1 when the frame has a face (and so points), else 0.
+ * Without a face the points are all zero and the sources SLFACE_SOURCE_DLIB. All untouched on
+ * failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_points(const slface_track *track, size_t i, slface_point *shape, slface_point *extended,
+                                     int *source, int *has_face);
+
+/* The geometric features of frame `i`, before the per-video baseline, as
+ * slface_facial_features computes them from the frame's points (NaN where unmeasured; all NaN
+ * without a face).
+ *   track     [in]  must not be NULL.
+ *   i         [in]  0 .. slface_track_frame_count(track) - 1.
+ *   values    [out] min(capacity, slface_feature_count()) values; must not be NULL when
+ *                   capacity > 0.
+ *   capacity  [in]  the length of `values`.
+ *   count     [out] the number written; may be NULL.
+ * Both untouched on failure. Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_features(const slface_track *track, size_t i, double *values, size_t capacity,
+                                       size_t *count);
+
+/* ------------------------------------------------------------------------------------------ */
+/* The complete ELAN export                                                                   */
+
+#define SLFACE_EAF_OPTIONS2_VERSION 1
+
+/* Options of slface_track_write_eaf2(): those of slface_eaf_options, the hysteresis, the
+ * linked time series and merging into an existing file, as `slface annotate` does them. */
+typedef struct slface_eaf_options2 {
+    unsigned int version;       /* SLFACE_EAF_OPTIONS2_VERSION */
+    /* 1 = replace existing output files (the .eaf, or the merge's output when it is another
+     * file than merge_into, and the time-series pair); 0 = fail with SLFACE_E_EXISTS. */
+    int overwrite;
+    double yaw_threshold_deg;   /* |yaw| below this is "frontal" (default 10) */
+    double pitch_threshold_deg; /* |pitch| below this is "level" (default 10) */
+    double roll_threshold_deg;  /* |roll| below this is "upright" (default 8) */
+    double hysteresis_deg;      /* a label changes only this far past a threshold (default 2) */
+    double min_duration_ms;     /* shorter runs merge into their neighbours (default 200) */
+    /* 1 = also write <name>_timeseries.csv (the smoothed angles and the features ELAN's
+     * time-series viewer shows) and <name>_tsconf.xml beside <name>.eaf, linked from it, as
+     * `slface annotate` does (default); 0 = the .eaf alone. */
+    int time_series;
+    /* NULL or "" = write a new document. Else an existing .eaf: the tiers are added to a copy
+     * of it, keeping everything it has, written to eaf_path (slface::merge_eaf). eaf_path may
+     * be the same file: merged in place, the original kept as <file>.bak (or .bak.1, ...). */
+    const char *merge_into;
+    /* With merge_into: 1 = replace tiers an earlier libslface run wrote and nobody edited since;
+     * 0 = a tier name the file already has is SLFACE_E_EXISTS (default). */
+    int replace_ours;
+} slface_eaf_options2;
+
+#define SLFACE_EAF_OPTIONS2_INIT \
+    { SLFACE_EAF_OPTIONS2_VERSION, 0, 10.0, 10.0, 8.0, 2.0, 200.0, 1, NULL, 0 }
+
+/* Fills *opts with the defaults, as SLFACE_EAF_OPTIONS2_INIT does.
+ *   opts     [out] must not be NULL. Untouched on failure.
+ *   version  [in]  SLFACE_EAF_OPTIONS2_VERSION (1).
+ * Returns SLFACE_OK, SLFACE_E_INVALID_ARGUMENT or SLFACE_E_VERSION. */
+SLFACE_C_API int slface_eaf_options2_init(slface_eaf_options2 *opts, unsigned int version);
+
+/* Writes the track as ELAN tiers, as `slface annotate VIDEO -o eaf_path` does with the same
+ * options: HeadYaw, HeadPitch, HeadRoll, HeadMovement, the facial-state tiers when the track
+ * has states, and Blink, with the time-series pair linked (time_series), into a new file or
+ * merged into merge_into. Every check comes before anything is written (an existing output
+ * without overwrite, a merge the file would refuse); the files are written atomically, the
+ * time series first: when the .eaf then fails, the time-series files written are removed.
+ *   track     [in] must not be NULL.
+ *   eaf_path  [in] the output file (UTF-8); its folder must exist. Must not be NULL.
+ *   opts      [in] read during the call only; NULL = defaults.
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL, negative or non-finite thresholds,
+ * hysteresis or duration), SLFACE_E_VERSION, SLFACE_E_EXISTS (an output exists and overwrite
+ * is 0; a tier of the merge_into file clashes), SLFACE_E_IO (cannot read or write, e.g. the
+ * folder or the merge_into file is missing), SLFACE_E_DECODE (merge_into is not an EAF file),
+ * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+SLFACE_C_API int slface_track_write_eaf2(const slface_track *track, const char *eaf_path,
+                                         const slface_eaf_options2 *opts);
 
 #ifdef __cplusplus
 } /* extern "C" */
