@@ -812,14 +812,20 @@ int slface_state_classifier_classify(const slface_state_classifier* classifier, 
 
 // ------------------------------------------------------------------------------------- stream
 
-int slface_stream_create(slface_analyzer* analyzer, const char* media_path, double fps, slface_stream** out) {
+int slface_stream_create(slface_analyzer* analyzer, const char* media_path, double fps, int64_t container_frames,
+                         slface_stream** out) {
     static const char* const fn = "slface_stream_create";
     return guarded(fn, [&]() -> int {
         if (!analyzer) return null_argument(fn, "analyzer");
         if (!out) return null_argument(fn, "out");
         if (!std::isfinite(fps) || fps < 0)
             return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": fps must be finite and >= 0, not " + std::to_string(fps));
-        *out = std::make_unique<slface_stream>(*analyzer, text_or(media_path, ""), fps).release();
+        if (container_frames < 0)
+            return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": container_frames must be >= 0, not " +
+                                                       std::to_string(container_frames));
+        auto stream = std::make_unique<slface_stream>(*analyzer, text_or(media_path, ""), fps);
+        stream->partial.track.video.container_frames = container_frames;
+        *out = stream.release();
         return SLFACE_OK;
     });
 }
@@ -866,6 +872,9 @@ int slface_stream_finish(slface_stream* stream, slface_track** out) {
         stream->stream->finish();  // the last frames into `partial`
         slface::Track track = stream->partial.track;
         track.video.frame_count = std::int64_t(track.frames.size());
+        const std::int64_t container = track.video.container_frames;  // as VideoReader flags a short file
+        track.video.ended_early =
+            container > 0 && container - track.video.frame_count > slface::ended_early_tolerance(container);
         const double step = stream->fps > 0 ? 1000.0 / stream->fps : 40.0;
         track.duration_ms = track.frames.back().time_ms + step;
         const slface::VideoAnalyzer& analyzer = stream->analyzer.analyzer;

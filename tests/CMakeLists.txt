@@ -114,3 +114,69 @@ target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
 
 # The layers: no file includes a header of a higher layer, and the checker catches one that does.
 add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})
+
+# ---- issue 10: the C ABI grows (capi/). A strict C99 program, as test_capi_c.
+function(slface_strict_c target)
+  target_link_libraries(${target} PRIVATE slface::slface_c)
+  target_compile_options(${target} PRIVATE -std=c99 -Wall -Wextra -pedantic -Werror)
+  set_target_properties(${target} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+endfunction()
+
+# The unchanged v1 test compiled against the v1 header (tests/capi_v1), linked with today's
+# library; its own fixtures' paths and scratch folder, so that it can run beside capi_c.
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/capi_v1)  # the test makes only its scratch/ inside
+add_executable(test_capi_v1 capi.test.c capi_v1/check_v1_header.c)
+target_include_directories(test_capi_v1 BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/capi_v1)
+slface_strict_c(test_capi_v1)
+target_compile_definitions(test_capi_v1 PRIVATE
+  SLFACE_TEST_MEDIA_DIR="${SLFACE_MEDIA_DIR}"
+  SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}/capi_v1")
+add_test(NAME capi_v1 COMMAND test_capi_v1)
+set_tests_properties(capi_v1 PROPERTIES FIXTURES_REQUIRED capi_media ENVIRONMENT
+  "SLFACE_TEST_ASTRONAUT_PPM=${CMAKE_CURRENT_BINARY_DIR}/fixtures/astronaut.ppm;SLFACE_TEST_CLIP=${CMAKE_CURRENT_BINARY_DIR}/fixtures/franck_100.mp4")
+add_test(NAME capi_v1_frozen COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/capi_v1/check_frozen.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(capi_v1_frozen PROPERTIES SKIP_RETURN_CODE 77)
+add_test(NAME capi_symbols COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/capi_symbols.py ${PROJECT_SOURCE_DIR} $<TARGET_FILE:slface_c>)
+
+# Each component alone on photos and on cap13_edit2.mp4 frames gives the pipeline's numbers.
+foreach(photo audrey SeanConnery cage obama4_crop franck_01829 joconde)
+  add_test(NAME capi_fixture_photo_${photo}
+    COMMAND slface_to_ppm ${SLFACE_MEDIA_DIR}/${photo}.jpg ${CMAKE_CURRENT_BINARY_DIR}/fixtures/photos/${photo}.ppm)
+  set_tests_properties(capi_fixture_photo_${photo} PROPERTIES FIXTURES_SETUP capi_components_media)
+endforeach()
+add_test(NAME capi_fixture_cap13_frames
+  COMMAND slface_to_ppm --frames ${SLFACE_MEDIA_DIR}/cap13_edit2.mp4 ${CMAKE_CURRENT_BINARY_DIR}/fixtures/cap13_60.ppm 60)
+set_tests_properties(capi_fixture_cap13_frames PROPERTIES FIXTURES_SETUP capi_components_media)
+add_executable(test_capi_components capi_components.test.c)
+slface_strict_c(test_capi_components)
+target_link_libraries(test_capi_components PRIVATE m)
+target_compile_definitions(test_capi_components PRIVATE SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+add_test(NAME capi_components COMMAND test_capi_components)
+set_tests_properties(capi_components PROPERTIES FIXTURES_REQUIRED capi_components_media)
+
+# A C program that decodes franck.mp4 itself (FFmpeg's libraries through pkg-config) and
+# streams every frame gets what `slface annotate` writes.
+add_executable(slface_eaf_compare tools/eaf_compare.cpp)
+target_link_libraries(slface_eaf_compare PRIVATE slface_io)
+slface_warnings(slface_eaf_compare)
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(SLFACE_LIBAV IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+endif()
+if(SLFACE_LIBAV_FOUND)
+  add_executable(test_capi_stream capi_stream.test.c)
+  slface_strict_c(test_capi_stream)
+  target_link_libraries(test_capi_stream PRIVATE PkgConfig::SLFACE_LIBAV m)
+  add_test(NAME capi_fixture_franck_frames
+    COMMAND slface_to_ppm --frames ${SLFACE_MEDIA_DIR}/franck.mp4 ${CMAKE_CURRENT_BINARY_DIR}/fixtures/franck_48.ppm 48)
+  set_tests_properties(capi_fixture_franck_frames PROPERTIES FIXTURES_SETUP capi_stream_media)
+  add_test(NAME capi_stream_franck
+    COMMAND ${CMAKE_COMMAND} -DSLFACE=$<TARGET_FILE:slface_cli> -DSTREAM=$<TARGET_FILE:test_capi_stream>
+      -DCOMPARE=$<TARGET_FILE:slface_eaf_compare> -DVIDEO=${SLFACE_MEDIA_DIR}/franck.mp4
+      -DFRAMES=${CMAKE_CURRENT_BINARY_DIR}/fixtures/franck_48.ppm -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/scratch/capi_stream
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/capi_stream_compare.cmake)
+  set_tests_properties(capi_stream_franck PROPERTIES FIXTURES_REQUIRED capi_stream_media TIMEOUT 900)
+  add_dependencies(test_capi_stream slface_cli slface_eaf_compare slface_to_ppm)
+else()
+  message(STATUS "libavformat, libavcodec, libswscale or libavutil not found (pkg-config): no test capi_stream_franck")
+endif()

@@ -5,6 +5,12 @@
 //   slface_to_ppm --clip VIDEO OUT FRAMES      copy the first FRAMES frames of VIDEO to OUT
 //                                              (MPEG-4 Part 2 in .mp4, MJPEG in .avi) at the
 //                                              same size and frame rate
+//   slface_to_ppm --frames VIDEO OUT.ppm FRAMES  the first FRAMES frames of VIDEO as OpenCV decodes
+//                                              them (cv::VideoCapture, CAP_FFMPEG), one binary
+//                                              PPM image after the other in OUT.ppm (netpbm's
+//                                              multi-image form), and OUT.ppm.times: the frame
+//                                              rate on the first line, then each frame's time in
+//                                              ms as slface::VideoReader takes it
 //
 // Exit 0 on success, 1 with a message on stderr otherwise. Outputs are written to a temporary
 // name and renamed, so a failed run leaves nothing half-written; OUT's folder is created.
@@ -96,14 +102,58 @@ int clip(const std::string& in, const std::string& out, int frames) {
     return 0;
 }
 
+// The frames as slface::VideoReader reads them: CAP_PROP_POS_MSEC while it ascends, else the
+// previous time + 1000 / fps.
+int frames(const std::string& in, const std::string& out, int count) {
+    cv::VideoCapture capture(in, cv::CAP_FFMPEG);
+    if (!capture.isOpened()) {
+        std::cerr << "slface_to_ppm: cannot open video " << in << "\n";
+        return 1;
+    }
+    const double fps = capture.get(cv::CAP_PROP_FPS);
+    const double step = fps > 0 ? 1000.0 / fps : 40.0;
+    const std::string tmp = temporary_name(out), tmp_times = temporary_name(out + ".times");
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    std::FILE* t = std::fopen(tmp_times.c_str(), "w");
+    bool ok = f && t;
+    if (t) std::fprintf(t, "%.17g\n", fps);
+    cv::Mat frame, rgb;
+    double last = -1.0;
+    int written = 0;
+    while (ok && written < count && capture.read(frame)) {
+        const double pos = capture.get(cv::CAP_PROP_POS_MSEC);
+        last = (pos >= 0 && pos > last) ? pos : (last < 0 ? 0.0 : last + step);
+        cv::cvtColor(frame, rgb, cv::COLOR_BGR2RGB);
+        std::fprintf(f, "P6\n%d %d\n255\n", rgb.cols, rgb.rows);
+        const size_t row = static_cast<size_t>(rgb.cols) * 3;
+        for (int y = 0; y < rgb.rows && ok; ++y) ok = std::fwrite(rgb.ptr(y), 1, row, f) == row;
+        std::fprintf(t, "%.17g\n", last);
+        ++written;
+    }
+    if (f) ok = (std::fclose(f) == 0) && ok;
+    if (t) ok = (std::fclose(t) == 0) && ok;
+    if (!ok || written < count) {
+        std::remove(tmp.c_str());
+        std::remove(tmp_times.c_str());
+        std::cerr << "slface_to_ppm: " << (ok ? in + " has only " + std::to_string(written) + " frames" : "cannot write " + tmp)
+                  << "\n";
+        return 1;
+    }
+    fs::rename(tmp, out);
+    fs::rename(tmp_times, out + ".times");
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     try {
         if (argc == 3) return to_ppm(argv[1], argv[2]);
         if (argc == 5 && std::string(argv[1]) == "--clip") return clip(argv[2], argv[3], std::stoi(argv[4]));
+        if (argc == 5 && std::string(argv[1]) == "--frames") return frames(argv[2], argv[3], std::stoi(argv[4]));
         std::cerr << "usage: slface_to_ppm IMAGE OUT.ppm|OUT.pgm\n"
-                     "       slface_to_ppm --clip VIDEO OUT.mp4|OUT.avi FRAMES\n";
+                     "       slface_to_ppm --clip VIDEO OUT.mp4|OUT.avi FRAMES\n"
+                     "       slface_to_ppm --frames VIDEO OUT.ppm FRAMES\n";
         return 1;
     } catch (const std::exception& e) {
         std::cerr << "slface_to_ppm: " << e.what() << "\n";

@@ -677,11 +677,16 @@ typedef struct slface_stream slface_stream;
  *                     back); it sets the end of the last frame (last time + 1000 / fps). 0 =
  *                     unknown: the last frame then lasts 40 ms, as in slface_analyze_video.
  *                     Must be finite and >= 0.
+ *   container_frames [in] the container's frame count when known (OpenCV's
+ *                     CAP_PROP_FRAME_COUNT: the stream's nb_frames, else its duration times
+ *                     fps), else 0. Kept as slface_track_decode_info's container_frames (and
+ *                     written to the EAF header): a stream that ends more than 5% (at least 3
+ *                     frames) short of it is flagged ended_early. Must be >= 0.
  *   out         [out] receives the stream (free with slface_stream_destroy); must not be
  *                     NULL. Untouched on failure.
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT, SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_stream_create(slface_analyzer *analyzer, const char *media_path, double fps,
-                                      slface_stream **out);
+                                      int64_t container_frames, slface_stream **out);
 
 /* Frees a stream (and the frames it holds). NULL is ignored. */
 SLFACE_C_API void slface_stream_destroy(slface_stream *stream);
