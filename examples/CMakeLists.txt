@@ -4,3 +4,7 @@ target_link_libraries(example_annotate_video PRIVATE slface::slface)
 add_executable(example_headpose_image headpose_image.c)
 target_link_libraries(example_headpose_image PRIVATE slface::slface_c)
 set_target_properties(example_headpose_image PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+
+add_executable(example_face_components face_components.c)
+target_link_libraries(example_face_components PRIVATE slface::slface_c m)
+set_target_properties(example_face_components PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)

@@ -180,3 +180,9 @@ if(SLFACE_LIBAV_FOUND)
 else()
   message(STATUS "libavformat, libavcodec, libswscale or libavutil not found (pkg-config): no test capi_stream_franck")
 endif()
+if(TARGET example_face_components)
+  add_test(NAME capi_example_face_components
+    COMMAND example_face_components ${CMAKE_CURRENT_BINARY_DIR}/fixtures/photos/audrey.ppm)
+  set_tests_properties(capi_example_face_components PROPERTIES FIXTURES_REQUIRED capi_components_media
+    PASS_REGULAR_EXPRESSION "svr_yaw_pitch_roll [-0-9.]+ [-0-9.]+ [-0-9.]+.*\nMi [-0-9.]+")
+endif()
