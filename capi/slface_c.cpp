@@ -25,7 +25,7 @@
 #include "slface/io/eaf.hpp"
 #include "slface/io/track_eaf.hpp"
 #include "slface/pipeline/analyzer.hpp"
-#include "slface/states/states.hpp"
+#include "slface/states/state_classifier.hpp"
 
 struct slface_analyzer {
     explicit slface_analyzer(const slface::AnalyzerOptions& options) : analyzer(options) {}
@@ -49,8 +49,8 @@ struct slface_landmark_ensemble {
 };
 
 struct slface_state_classifier {
-    explicit slface_state_classifier(slface::StateModelSet m) : models(std::move(m)) {}
-    slface::StateModelSet models;
+    explicit slface_state_classifier(slface::StateClassifier c) : classifier(std::move(c)) {}
+    slface::StateClassifier classifier;
 };
 
 // The frames of a stream that are final so far live in `partial`, which slface_stream_track
@@ -750,7 +750,7 @@ int slface_state_classifier_load(slface_state_classifier** out, const char* path
     return guarded(fn, [&]() -> int {
         if (!out) return null_argument(fn, "out");
         const std::string file = path && *path ? std::string(path) : slface::default_models_dir() + "/states.txt";
-        *out = std::make_unique<slface_state_classifier>(slface::StateModelSet::load(file)).release();
+        *out = std::make_unique<slface_state_classifier>(slface::StateClassifier::load(file)).release();
         return SLFACE_OK;
     });
 }
@@ -759,13 +759,13 @@ void slface_state_classifier_destroy(slface_state_classifier* classifier) { dele
 
 int slface_state_classifier_has_element(const slface_state_classifier* classifier, int element) {
     if (!classifier || element < 0 || element >= SLFACE_ELEMENT_COUNT) return 0;
-    return classifier->models.get(slface::FacialElement(element)) ? 1 : 0;
+    return classifier->classifier.labels()[std::size_t(element)] ? 1 : 0;
 }
 
 const char* slface_state_classifier_state_name(const slface_state_classifier* classifier, int element, int state) {
     if (!slface_state_classifier_has_element(classifier, element)) return nullptr;
     const auto e = slface::FacialElement(element);
-    const slface::LabelSet labels = classifier->models.get(e)->labels();
+    const slface::LabelSet labels = *classifier->classifier.labels()[std::size_t(element)];
     if (state == -1) return "unknown";
     if (state < 0 || state >= slface::state_count(e, labels)) return nullptr;
     return slface::state_name(e, labels, state);
@@ -785,12 +785,9 @@ int slface_state_classifier_classify(const slface_state_classifier* classifier, 
         if (row_stride < columns)
             refuse(fn, "row_stride " + std::to_string(row_stride) + " is smaller than columns " + std::to_string(columns));
         check_median_window(fn, median_window);
-        // The frames as a track (the library's whole-video step takes one): features where a
-        // face is, NaN as unmeasured.
-        slface::Track track;
-        track.frames.resize(frames);
+        // One video's frames: features where a face is (NaN as unmeasured), nullopt elsewhere.
+        std::vector<std::optional<slface::FacialFeatures>> video(frames);
         for (size_t r = 0; r < frames; ++r) {
-            track.frames[r].index = std::int64_t(r);
             if (has_face && !has_face[r]) continue;
             slface::FacialFeatures f;
             const double* row = features + r * row_stride;
@@ -798,12 +795,13 @@ int slface_state_classifier_classify(const slface_state_classifier* classifier, 
                 f.measured[c] = std::isfinite(row[c]);
                 f.value[c] = f.measured[c] ? row[c] : 0.0;
             }
-            track.frames[r].features = f;
+            video[r] = f;
         }
-        slface::estimate_states(track, classifier->models, median_window == -1 ? 5 : median_window);
+        const std::vector<slface::FrameStates> states = classifier->classifier.classify(
+            video, median_window == -1 ? std::nullopt : std::optional<int>(median_window));
         for (size_t r = 0; r < frames; ++r)
             for (int e = 0; e < SLFACE_ELEMENT_COUNT; ++e) {
-                const slface::StatePrediction& p = track.frames[r].states[std::size_t(e)];
+                const slface::StatePrediction& p = states[r][std::size_t(e)];
                 out[r * SLFACE_ELEMENT_COUNT + size_t(e)] = {p.known() ? p.state : -1, p.known() ? p.confidence : 0.0};
             }
         return SLFACE_OK;

@@ -598,9 +598,9 @@ SLFACE_C_API int slface_facial_features(const slface_point *extended, const slfa
 /* ------------------------------------------------------------------------------------------ */
 /* Facial states on their own                                                                 */
 
-/* The facial-state models of a whole face (wraps the library's state classifier): the
- * per-video baseline, each element's PCA and classifier, the median filter. Immutable: several
- * threads may classify with one at once. */
+/* The facial-state models of a whole face (wraps slface::StateClassifier): the per-video
+ * baseline, each element's PCA and classifier, the median filter. Immutable: several threads
+ * may classify with one at once. */
 typedef struct slface_state_classifier slface_state_classifier;
 
 /* One frame's estimate for one element. */
@@ -646,13 +646,13 @@ SLFACE_C_API const char *slface_state_classifier_state_name(const slface_state_c
  *   has_face       [in]  frames values, 0 for a frame without a face (its features are not
  *                        read, it is left out of the baseline and stays unknown), else 1; NULL
  *                        = every frame has a face.
- *   median_window  [in]  an odd number >= 1 (1 = no filter), 0 = none, -1 = the analyzer's
- *                        default (5).
+ *   median_window  [in]  an odd number >= 1 (1 = no filter), 0 = none, -1 = the classifier's
+ *                        own (the models file's median window; 5 for a file without one).
  *   out            [out] frames * SLFACE_ELEMENT_COUNT predictions: out[r * SLFACE_ELEMENT_COUNT
  *                        + element]. Must not be NULL when frames > 0. Untouched on failure.
  * The rows of slface_track_features of a track, with has_face from slface_track_frame, give
  * that track's states (slface_track_state) when the models and the median window are the
- * analyzer's.
+ * analyzer's (slface_analyzer_options2.median_window, 5 by default).
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL, columns or row_stride out of range, a
  * bad median window), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_state_classifier_classify(const slface_state_classifier *classifier, const double *features,
