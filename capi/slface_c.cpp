@@ -3,6 +3,7 @@
 // are written only once nothing can fail any more.
 #include "slface/slface.h"
 
+#include <optional>
 #include <cmath>
 #include <cstring>
 #include <cstdio>
@@ -178,6 +179,44 @@ void apply_common_options(const char* fn, const Options& opts, slface::AnalyzerO
     if (opts.redetect_interval >= 0) options.tracker.redetect_interval = opts.redetect_interval;
 }
 
+// The whole-video analysis of slface_analyzer_options2 (as `slface annotate` maps its options:
+// the hysteresis is that of the direction tiers). Throws Error(invalid_argument) naming a bad value.
+slface::TrackAnalysisOptions analysis_options(const char* fn, const slface_analyzer_options2& o) {
+    const struct {
+        const char* name;
+        double value;
+    } checks[] = {{"yaw_threshold_deg", o.yaw_threshold_deg},   {"pitch_threshold_deg", o.pitch_threshold_deg},
+                  {"roll_threshold_deg", o.roll_threshold_deg}, {"hysteresis_deg", o.hysteresis_deg},
+                  {"min_duration_ms", o.min_duration_ms},       {"nod_swing_deg", o.nod_swing_deg},
+                  {"shake_swing_deg", o.shake_swing_deg},       {"tilt_threshold_deg", o.tilt_threshold_deg},
+                  {"turn_threshold_deg", o.turn_threshold_deg}, {"min_hold_ms", o.min_hold_ms},
+                  {"min_blink_ms", o.min_blink_ms},             {"max_blink_ms", o.max_blink_ms}};
+    for (const auto& c : checks)
+        if (!(c.value >= 0.0) || !std::isfinite(c.value))
+            throw slface::Error(slface::ErrorCode::invalid_argument, std::string(fn) + ": opts->" + c.name +
+                                                                         " must be a finite number >= 0, not " +
+                                                                         std::to_string(c.value));
+    if (o.min_swings < 1)
+        throw slface::Error(slface::ErrorCode::invalid_argument,
+                            std::string(fn) + ": opts->min_swings must be >= 1, not " + std::to_string(o.min_swings));
+    if (o.min_blink_ms > o.max_blink_ms)
+        throw slface::Error(slface::ErrorCode::invalid_argument,
+                            std::string(fn) + ": opts->min_blink_ms must not exceed opts->max_blink_ms");
+    slface::TrackAnalysisOptions a;
+    a.directions[std::size_t(slface::Angle::yaw)] = {o.yaw_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    a.directions[std::size_t(slface::Angle::pitch)] = {o.pitch_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    a.directions[std::size_t(slface::Angle::roll)] = {o.roll_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
+    a.head_events.nod_swing_deg = o.nod_swing_deg;
+    a.head_events.shake_swing_deg = o.shake_swing_deg;
+    a.head_events.min_swings = o.min_swings;
+    a.head_events.tilt_deg = o.tilt_threshold_deg;
+    a.head_events.turn_deg = o.turn_threshold_deg;
+    a.head_events.min_hold_ms = o.min_hold_ms;
+    a.blinks.min_blink_ms = o.min_blink_ms;
+    a.blinks.max_blink_ms = o.max_blink_ms;
+    return a;
+}
+
 slface_point to_c(const slface::Point2& p) { return {p.x, p.y}; }
 slface_box to_c(const slface::Box& b) { return {b.x, b.y, b.width, b.height}; }
 
@@ -321,8 +360,24 @@ int slface_analyzer_options2_init(slface_analyzer_options2* opts, unsigned int v
     return guarded(fn, [&]() -> int {
         if (!opts) return null_argument(fn, "opts");
         if (version != SLFACE_ANALYZER_OPTIONS2_VERSION) return unknown_version(fn, "options version", version, 1);
-        const slface_analyzer_options2 defaults = SLFACE_ANALYZER_OPTIONS2_INIT;
-        *opts = defaults;
+        // The C++ defaults are the reference; SLFACE_ANALYZER_OPTIONS2_INIT repeats them (tests compare).
+        slface_analyzer_options2 r = SLFACE_ANALYZER_OPTIONS2_INIT;
+        const slface::TrackAnalysisOptions a;
+        const auto& yaw = a.directions[std::size_t(slface::Angle::yaw)];
+        r.yaw_threshold_deg = yaw.threshold_deg;
+        r.pitch_threshold_deg = a.directions[std::size_t(slface::Angle::pitch)].threshold_deg;
+        r.roll_threshold_deg = a.directions[std::size_t(slface::Angle::roll)].threshold_deg;
+        r.hysteresis_deg = yaw.hysteresis_deg;
+        r.min_duration_ms = yaw.min_duration_ms;
+        r.nod_swing_deg = a.head_events.nod_swing_deg;
+        r.shake_swing_deg = a.head_events.shake_swing_deg;
+        r.min_swings = a.head_events.min_swings;
+        r.tilt_threshold_deg = a.head_events.tilt_deg;
+        r.turn_threshold_deg = a.head_events.turn_deg;
+        r.min_hold_ms = a.head_events.min_hold_ms;
+        r.min_blink_ms = a.blinks.min_blink_ms;
+        r.max_blink_ms = a.blinks.max_blink_ms;
+        *opts = r;
         return SLFACE_OK;
     });
 }
@@ -357,6 +412,7 @@ int slface_analyzer_create2(slface_analyzer** out, const slface_analyzer_options
                                                                std::to_string(opts->smoothing_cutoff));
                 options.smoothing.cutoff = opts->smoothing_cutoff;
             }
+            options.analysis = analysis_options(fn, *opts);
         }
         auto analyzer = std::make_unique<slface_analyzer>(options);
         *out = analyzer.release();
@@ -486,15 +542,15 @@ int slface_eaf_options_init(slface_eaf_options* opts, unsigned int version) {
                                               " (this library knows 1.." +
                                               std::to_string(SLFACE_EAF_OPTIONS_VERSION) + ")");
         // The C++ defaults are the reference; SLFACE_EAF_OPTIONS_INIT repeats them (tests compare).
-        const slface::HeadPoseTierOptions defaults;
+        const slface::TrackAnalysisOptions defaults;
         slface_eaf_options r;
         std::memset(&r, 0, sizeof r);
         r.version = version;
         r.overwrite = 0;
-        r.yaw_threshold_deg = defaults.yaw.threshold_deg;
-        r.pitch_threshold_deg = defaults.pitch.threshold_deg;
-        r.roll_threshold_deg = defaults.roll.threshold_deg;
-        r.min_duration_ms = defaults.yaw.min_duration_ms;
+        r.yaw_threshold_deg = defaults.directions[std::size_t(slface::Angle::yaw)].threshold_deg;
+        r.pitch_threshold_deg = defaults.directions[std::size_t(slface::Angle::pitch)].threshold_deg;
+        r.roll_threshold_deg = defaults.directions[std::size_t(slface::Angle::roll)].threshold_deg;
+        r.min_duration_ms = defaults.directions[std::size_t(slface::Angle::yaw)].min_duration_ms;
         *opts = r;
         return SLFACE_OK;
     });
@@ -506,7 +562,8 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
         if (!track) return null_argument(fn, "track");
         if (!eaf_path) return null_argument(fn, "eaf_path");
         if (!*eaf_path) return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": eaf_path is empty");
-        slface::HeadPoseTierOptions tiers;
+        slface::TrackAnalysisOptions analysis = track->track.analysis;
+        auto& tiers = analysis.directions;
         bool overwrite = false;
         if (opts) {
             if (opts->version < 1 || opts->version > SLFACE_EAF_OPTIONS_VERSION)
@@ -526,16 +583,23 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
                                                                " must be a finite number >= 0, not " +
                                                                std::to_string(c.value));
             overwrite = opts->overwrite != 0;
-            tiers.yaw.threshold_deg = opts->yaw_threshold_deg;
-            tiers.pitch.threshold_deg = opts->pitch_threshold_deg;
-            tiers.roll.threshold_deg = opts->roll_threshold_deg;
-            tiers.yaw.min_duration_ms = opts->min_duration_ms;
-            tiers.pitch.min_duration_ms = opts->min_duration_ms;
-            tiers.roll.min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::yaw)].threshold_deg = opts->yaw_threshold_deg;
+            tiers[std::size_t(slface::Angle::pitch)].threshold_deg = opts->pitch_threshold_deg;
+            tiers[std::size_t(slface::Angle::roll)].threshold_deg = opts->roll_threshold_deg;
+            tiers[std::size_t(slface::Angle::yaw)].min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::pitch)].min_duration_ms = opts->min_duration_ms;
+            tiers[std::size_t(slface::Angle::roll)].min_duration_ms = opts->min_duration_ms;
         }
-        slface::TrackDocumentOptions document;
-        document.head_pose = tiers;
-        const slface::EafDocument doc = slface::track_document(track->track, document);
+        // The head-pose thresholds are analysis options: other values than the track's mean
+        // the direction segments of a copy analysed with them (the pipeline's analyze_track).
+        const slface::Track* source = &track->track;
+        std::optional<slface::Track> reanalysed;
+        if (analysis.directions != track->track.analysis.directions) {
+            reanalysed = track->track;
+            slface::analyze_track(*reanalysed, analysis);
+            source = &*reanalysed;
+        }
+        const slface::EafDocument doc = slface::track_document(*source, slface::TrackDocumentOptions{});
         slface::write_eaf(doc, eaf_path, overwrite);
         return SLFACE_OK;
     });
@@ -868,15 +932,11 @@ int slface_stream_finish(slface_stream* stream, slface_track** out) {
         if (stream->stream->frames() == 0)
             return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": no frame was pushed");
         stream->stream->finish();  // the last frames into `partial`
-        slface::Track track = stream->partial.track;
-        track.video.frame_count = std::int64_t(track.frames.size());
-        const std::int64_t container = track.video.container_frames;  // as VideoReader flags a short file
-        track.video.ended_early =
-            container > 0 && container - track.video.frame_count > slface::ended_early_tolerance(container);
-        const double step = stream->fps > 0 ? 1000.0 / stream->fps : 40.0;
-        track.duration_ms = track.frames.back().time_ms + step;
-        const slface::VideoAnalyzer& analyzer = stream->analyzer.analyzer;
-        if (analyzer.state_models()) slface::estimate_states(track, *analyzer.state_models(), analyzer.options().median_window);
+        slface::VideoInfo video = stream->partial.track.video;
+        video.frame_count = std::int64_t(stream->partial.track.frames.size());
+        const std::int64_t container = video.container_frames;  // as VideoReader flags a short file
+        video.ended_early = container > 0 && container - video.frame_count > slface::ended_early_tolerance(container);
+        slface::Track track = stream->analyzer.analyzer.finish_track(video, stream->partial.track.frames);
         auto result = std::make_unique<slface_track>(std::move(track));
         stream->finished = true;
         *out = result.release();
@@ -892,12 +952,12 @@ int slface_track_points(const slface_track* track, size_t i, slface_point* shape
     return guarded(fn, [&]() -> int {
         if (!track) return null_argument(fn, "track");
         const slface::TrackFrame& f = frame_at(fn, *track, i);
-        // TODO(main "Track carries all analysis"): the 68 points and the sources from the Track.
         if (shape)
-            for (int k = 0; k < SLFACE_SHAPE_POINT_COUNT; ++k) shape[k] = {0.0f, 0.0f};
+            for (int k = 0; k < SLFACE_SHAPE_POINT_COUNT; ++k)
+                shape[k] = f.shape ? to_c((*f.shape)[std::size_t(k)]) : slface_point{0.0f, 0.0f};
         for (int k = 0; k < SLFACE_EXTENDED_POINT_COUNT; ++k) {
             if (extended) extended[k] = f.extended ? to_c((*f.extended)[std::size_t(k)]) : slface_point{0.0f, 0.0f};
-            if (source) source[k] = SLFACE_SOURCE_DLIB;
+            if (source) source[k] = f.extended ? static_cast<int>(f.point_source[std::size_t(k)]) : SLFACE_SOURCE_DLIB;
         }
         if (has_face) *has_face = f.box ? 1 : 0;
         return SLFACE_OK;
@@ -926,25 +986,6 @@ struct EafOutputs {
     std::string eaf, series, tsconf;
     bool in_place = false;  // merging into eaf itself
 };
-
-slface::TrackDocumentOptions document_options(const char* fn, const slface_eaf_options2& o) {
-    const struct {
-        const char* name;
-        double value;
-    } checks[] = {{"opts->yaw_threshold_deg", o.yaw_threshold_deg},
-                  {"opts->pitch_threshold_deg", o.pitch_threshold_deg},
-                  {"opts->roll_threshold_deg", o.roll_threshold_deg},
-                  {"opts->hysteresis_deg", o.hysteresis_deg},
-                  {"opts->min_duration_ms", o.min_duration_ms}};
-    for (const auto& c : checks)
-        if (!(c.value >= 0.0) || !std::isfinite(c.value))
-            refuse(fn, std::string(c.name) + " must be a finite number >= 0, not " + std::to_string(c.value));
-    slface::TrackDocumentOptions document;
-    document.head_pose.yaw = {o.yaw_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
-    document.head_pose.pitch = {o.pitch_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
-    document.head_pose.roll = {o.roll_threshold_deg, o.hysteresis_deg, o.min_duration_ms};
-    return document;
-}
 
 bool same_file(const std::string& a, const std::string& b) {
     namespace fs = std::filesystem;
@@ -981,14 +1022,7 @@ int slface_eaf_options2_init(slface_eaf_options2* opts, unsigned int version) {
     return guarded(fn, [&]() -> int {
         if (!opts) return null_argument(fn, "opts");
         if (version != SLFACE_EAF_OPTIONS2_VERSION) return unknown_version(fn, "options version", version, 1);
-        // The C++ defaults are the reference; SLFACE_EAF_OPTIONS2_INIT repeats them (tests compare).
-        const slface::HeadPoseTierOptions defaults;
-        slface_eaf_options2 r = SLFACE_EAF_OPTIONS2_INIT;
-        r.yaw_threshold_deg = defaults.yaw.threshold_deg;
-        r.pitch_threshold_deg = defaults.pitch.threshold_deg;
-        r.roll_threshold_deg = defaults.roll.threshold_deg;
-        r.hysteresis_deg = defaults.yaw.hysteresis_deg;
-        r.min_duration_ms = defaults.yaw.min_duration_ms;
+        const slface_eaf_options2 r = SLFACE_EAF_OPTIONS2_INIT;
         *opts = r;
         return SLFACE_OK;
     });
@@ -1007,7 +1041,7 @@ int slface_track_write_eaf2(const slface_track* track, const char* eaf_path, con
             o = *opts;
         }
         const bool merging = o.merge_into && *o.merge_into;
-        slface::EafDocument doc = slface::track_document(track->track, document_options(fn, o));
+        slface::EafDocument doc = slface::track_document(track->track, slface::TrackDocumentOptions{});
         EafOutputs out;
         out.eaf = eaf_path;
         out.tsconf = slface::tsconf_path_for(out.eaf);

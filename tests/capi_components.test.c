@@ -190,10 +190,19 @@ static void test_errors(void) {
     memset(&from_init, 0x5A, sizeof from_init);
     CHECK_STATUS(slface_analyzer_options2_init(&from_init, SLFACE_ANALYZER_OPTIONS2_VERSION), SLFACE_OK,
                  "analyzer_options2_init");
-    CHECK(memcmp(&from_init.version, &opts.version, sizeof opts.version) == 0 && from_init.landmark_method == NULL &&
-              from_init.state_models == NULL && from_init.median_window == -1 && from_init.smoothing == 1 &&
-              from_init.smoothing_cutoff == 0.0,
+    CHECK(from_init.version == opts.version && from_init.shape_predictor_path == NULL && from_init.models_dir == NULL &&
+              from_init.pose_method == NULL && from_init.landmark_method == NULL && from_init.state_models == NULL &&
+              from_init.median_window == -1 && from_init.smoothing == 1 && from_init.verify_interval == -1 &&
+              from_init.redetect_interval == -1 && from_init.smoothing_cutoff == 0.0,
           "analyzer_options2_init gives what SLFACE_ANALYZER_OPTIONS2_INIT gives");
+    CHECK(from_init.yaw_threshold_deg == opts.yaw_threshold_deg && from_init.pitch_threshold_deg == opts.pitch_threshold_deg &&
+              from_init.roll_threshold_deg == opts.roll_threshold_deg && from_init.hysteresis_deg == opts.hysteresis_deg &&
+              from_init.min_duration_ms == opts.min_duration_ms && from_init.nod_swing_deg == opts.nod_swing_deg &&
+              from_init.shake_swing_deg == opts.shake_swing_deg && from_init.min_swings == opts.min_swings &&
+              from_init.tilt_threshold_deg == opts.tilt_threshold_deg &&
+              from_init.turn_threshold_deg == opts.turn_threshold_deg && from_init.min_hold_ms == opts.min_hold_ms &&
+              from_init.min_blink_ms == opts.min_blink_ms && from_init.max_blink_ms == opts.max_blink_ms,
+          "analyzer_options2_init's analysis defaults (the C++ ones) are SLFACE_ANALYZER_OPTIONS2_INIT's");
     CHECK_STATUS(slface_analyzer_options2_init(&from_init, 2), SLFACE_E_VERSION, "analyzer_options2_init(version 2)");
     opts.landmark_method = "clmtrackr";
     CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT,
@@ -208,6 +217,18 @@ static void test_errors(void) {
     CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT,
                  "analyzer_create2(smoothing_cutoff 0.7)");
     opts.smoothing_cutoff = 0.0;
+    opts.min_swings = 0;
+    CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create2(min_swings 0)");
+    CHECK_NAMES("min_swings", "analyzer_create2(min_swings 0)");
+    opts.min_swings = 2;
+    opts.min_blink_ms = 600;
+    CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT,
+                 "analyzer_create2(min_blink_ms > max_blink_ms)");
+    opts.min_blink_ms = 50;
+    opts.hysteresis_deg = -1;
+    CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create2(hysteresis -1)");
+    CHECK_NAMES("hysteresis_deg", "analyzer_create2(hysteresis -1)");
+    opts.hysteresis_deg = 2;
     opts.state_models = "/nonexistent/states.txt";
     CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_E_IO, "analyzer_create2(missing state models)");
     opts.state_models = NULL;
@@ -216,12 +237,9 @@ static void test_errors(void) {
     CHECK(analyzer == (slface_analyzer *)&passed, "failed analyzer_create2 calls leave *out untouched");
 
     CHECK_STATUS(slface_eaf_options2_init(&eaf_from_init, SLFACE_EAF_OPTIONS2_VERSION), SLFACE_OK, "eaf_options2_init");
-    CHECK(eaf_from_init.yaw_threshold_deg == eaf.yaw_threshold_deg &&
-              eaf_from_init.pitch_threshold_deg == eaf.pitch_threshold_deg &&
-              eaf_from_init.roll_threshold_deg == eaf.roll_threshold_deg &&
-              eaf_from_init.hysteresis_deg == eaf.hysteresis_deg && eaf_from_init.min_duration_ms == eaf.min_duration_ms &&
-              eaf_from_init.time_series == 1 && eaf_from_init.merge_into == NULL && eaf_from_init.overwrite == 0,
-          "eaf_options2_init (the C++ defaults) gives what SLFACE_EAF_OPTIONS2_INIT gives");
+    CHECK(eaf_from_init.version == eaf.version && eaf_from_init.time_series == 1 && eaf.time_series == 1 &&
+              eaf_from_init.merge_into == NULL && eaf_from_init.overwrite == 0 && eaf_from_init.replace_ours == 0,
+          "eaf_options2_init gives what SLFACE_EAF_OPTIONS2_INIT gives");
     CHECK_STATUS(slface_eaf_options2_init(NULL, 1), SLFACE_E_INVALID_ARGUMENT, "eaf_options2_init(NULL)");
 
     CHECK_STATUS(slface_stream_create(NULL, NULL, 25.0, 0, NULL), SLFACE_E_INVALID_ARGUMENT, "stream_create(NULL)");
@@ -522,6 +540,8 @@ static void test_eaf2(const slface_track *track, const char *scratch) {
     snprintf(other, sizeof other, "%s/other.eaf", scratch);
     snprintf(bak, sizeof bak, "%s/other.eaf.bak", scratch);
     CHECK_STATUS(slface_track_write_eaf2(track, eaf, NULL), SLFACE_OK, "track_write_eaf2(defaults)");
+    CHECK(file_contains(eaf, "<ANNOTATION_VALUE>frontal</ANNOTATION_VALUE>"),
+          "with the default yaw threshold, HeadYaw has frontal runs");
     CHECK(file_exists(series) && file_exists(tsconf), "the time-series CSV and its _tsconf.xml are beside the .eaf");
     CHECK(file_contains(eaf, "LINKED_FILE_DESCRIPTOR") && file_contains(eaf, "cap13_timeseries.csv") &&
               file_contains(eaf, "Eyebrows") && file_contains(eaf, "HeadMovement"),
@@ -532,10 +552,6 @@ static void test_eaf2(const slface_track *track, const char *scratch) {
                  "track_write_eaf2(the .eaf gone but its time series there)");
     CHECK(!file_exists(eaf), "a refused export writes nothing");
     opts.overwrite = 1;
-    opts.hysteresis_deg = -1;
-    CHECK_STATUS(slface_track_write_eaf2(track, eaf, &opts), SLFACE_E_INVALID_ARGUMENT, "track_write_eaf2(hysteresis -1)");
-    CHECK_NAMES("hysteresis", "track_write_eaf2(hysteresis -1)");
-    opts.hysteresis_deg = 2;
     CHECK_STATUS(slface_track_write_eaf2(track, eaf, &opts), SLFACE_OK, "track_write_eaf2(overwrite 1)");
     remove(series);
     remove(tsconf);
@@ -574,6 +590,41 @@ static void test_eaf2(const slface_track *track, const char *scratch) {
     remove(other);
 }
 
+/* The analyzer's analysis options make the track's tiers: with a yaw threshold of 0 (and no
+ * hysteresis or minimum duration) no frame is frontal. */
+static void test_analysis_options(const struct image *frames, const double *times, const char *scratch) {
+    slface_analyzer_options2 opts = SLFACE_ANALYZER_OPTIONS2_INIT;
+    slface_analyzer *analyzer = NULL;
+    slface_stream *stream = NULL;
+    slface_track *track = NULL;
+    char eaf[1024];
+    int i, ok = 1;
+
+    opts.yaw_threshold_deg = 0.0;
+    opts.hysteresis_deg = 0.0;
+    opts.min_duration_ms = 0.0;
+    CHECK_STATUS(slface_analyzer_create2(&analyzer, &opts), SLFACE_OK, "analyzer_create2(yaw threshold 0)");
+    if (!analyzer || slface_stream_create(analyzer, NULL, 25.0, 0, &stream) != SLFACE_OK) ok = 0;
+    for (i = 0; ok && i < VIDEO_FRAMES; ++i)
+        ok = slface_stream_push(stream, frames[i].rgb, frames[i].width, frames[i].height,
+                                (size_t)frames[i].width * 3, SLFACE_PIXEL_RGB24, times[i]) == SLFACE_OK;
+    ok = ok && slface_stream_finish(stream, &track) == SLFACE_OK;
+    snprintf(eaf, sizeof eaf, "%s/threshold0.eaf", scratch);
+    ok = ok && slface_track_write_eaf2(track, eaf, NULL) == SLFACE_OK;
+    CHECK(ok, "the frames streamed and exported with yaw threshold 0");
+    CHECK(ok && file_contains(eaf, "HeadYaw") && !file_contains(eaf, "<ANNOTATION_VALUE>frontal</ANNOTATION_VALUE>"),
+          "with yaw threshold 0, HeadYaw has no frontal run");
+    snprintf(eaf, sizeof eaf, "%s/threshold0_timeseries.csv", scratch);
+    remove(eaf);
+    snprintf(eaf, sizeof eaf, "%s/threshold0_tsconf.xml", scratch);
+    remove(eaf);
+    snprintf(eaf, sizeof eaf, "%s/threshold0.eaf", scratch);
+    remove(eaf);
+    slface_track_destroy(track);
+    slface_stream_destroy(stream);
+    slface_analyzer_destroy(analyzer);
+}
+
 int main(void) {
     const char *scratch = SLFACE_TEST_BINARY_DIR "/scratch/capi_components";
     static struct image frames[VIDEO_FRAMES];
@@ -594,6 +645,7 @@ int main(void) {
         check_track_frames(track, frames, VIDEO_FRAMES);
         check_track_states(track, VIDEO_FRAMES);
         test_eaf2(track, scratch);
+        test_analysis_options(frames, times, scratch);
         {
             size_t count = 777;
             double values[2];
