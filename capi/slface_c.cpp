@@ -70,6 +70,8 @@ struct slface_stream {
     std::unique_ptr<slface::FrameStream> stream;
     double last_time_ms = -std::numeric_limits<double>::infinity();
     bool finished = false;
+    // The frames a result waits for: the smoothing's half width, as FrameStream holds them back.
+    int latency = int(slface::zero_phase_kernel(analyzer.analyzer.options().smoothing).size() / 2);
 };
 
 namespace {
@@ -918,7 +920,7 @@ int slface_stream_push(slface_stream* stream, const uint8_t* data, int width, in
 
 int slface_stream_latency(const slface_stream* stream) {
     if (!stream) return -1;
-    return int(slface::zero_phase_kernel(stream->analyzer.analyzer.options().smoothing).size() / 2);
+    return stream->latency;
 }
 
 const slface_track* slface_stream_track(const slface_stream* stream) { return stream ? &stream->partial : nullptr; }
