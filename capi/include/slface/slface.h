@@ -487,9 +487,8 @@ SLFACE_C_API int slface_analyzer_options2_init(slface_analyzer_options2 *opts, u
  *   opts  [in]  read during the call only; NULL = all defaults (as slface_analyzer_create).
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL, an unknown pose or landmark method, a
  * bad smoothing, interval, median window, cut-off or analysis value, naming it),
- * SLFACE_E_VERSION, SLFACE_E_IO (the
- * state_models file is missing), SLFACE_E_MODEL (a model is missing or malformed),
- * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+ * SLFACE_E_VERSION, SLFACE_E_IO (the state_models file is missing), SLFACE_E_MODEL (a model is
+ * missing or malformed), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_analyzer_create2(slface_analyzer **out, const slface_analyzer_options2 *opts);
 
 /* ------------------------------------------------------------------------------------------ */
