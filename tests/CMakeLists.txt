@@ -116,6 +116,8 @@ target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
 add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})
 slface_catch_test(track_exports)
 add_dependencies(test_track_exports slface_cli)
+slface_catch_test(state_classifier)
+target_include_directories(test_state_classifier PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # ---- issue 10: the C ABI grows (capi/). A strict C99 program, as test_capi_c.
 function(slface_strict_c target)
