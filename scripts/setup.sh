@@ -13,6 +13,7 @@ cd "$here"
 packages=(
   build-essential cmake pkg-config
   libopencv-dev           # video decoding, image processing, solvePnP
+  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev  # the C ABI test that decodes video itself (capi_stream_franck)
   libdlib-dev libdlib-data  # HOG face detector, 68-point shape predictor
   libsvm-dev libeigen3-dev  # regression and classification (head pose SVR, states)
   libpugixml-dev          # ELAN .eaf files
