@@ -1,0 +1,67 @@
+"""libslface from Python: head pose, landmarks, facial features and states of a signer's face in
+images and video, and ELAN .eaf tiers. A ctypes binding of the C ABI (libslface_c) with numpy
+arrays in and out.
+
+    import slface
+    with slface.Analyzer() as analyzer:
+        faces = analyzer.analyze_image(rgb)         # numpy uint8 H x W x 3, any strides
+        faces.pose                                  # N x 3: yaw, pitch, roll (degrees)
+        with analyzer.analyze_video("signer.mp4") as track:
+            track.pose, track.states.codes          # N x 3, N x 4
+            track.write_eaf("signer.eaf")
+
+The library libslface_c is found from $SLFACE_C_LIBRARY, else through the dynamic loader (see
+slface._lib and python/README.md). Failures of the library raise slface.Error subclasses
+carrying the C status code and slface_last_error()'s message; bad arguments that the binding
+checks itself raise TypeError / ValueError naming them.
+"""
+
+from ._cdefs import (  # noqa: F401
+    OK, E_INVALID_ARGUMENT, E_IO, E_DECODE, E_MODEL, E_EXISTS, E_CANCELLED, E_VERSION, E_NOMEM,
+    E_INTERNAL, PIXEL_GRAY8, PIXEL_RGB24, PIXEL_BGR24, PIXEL_RGBA32, PIXEL_BGRA32,
+    SHAPE_POINT_COUNT, BASE_POINT_COUNT, EXTENDED_POINT_COUNT)
+from ._lib import last_error, lib, status_name  # noqa: F401
+from .analyzer import Analyzer, Faces  # noqa: F401
+from .errors import (  # noqa: F401
+    Error, InvalidArgumentError, IoError, DecodeError, ModelError, ExistsError, CancelledError,
+    VersionError, NoMemoryError, InternalError, LibraryNotFoundError)
+from .pnm import read_pnm, read_pnm_stream, write_pnm  # noqa: F401
+from .track import ANGLES, ELEMENTS, DecodeInfo, States, Track, VideoInfo  # noqa: F401
+
+__version__ = "0.1.0"
+
+
+def version():
+    """The running libslface_c's version ("MAJOR.MINOR.PATCH")."""
+    return lib.slface_version().decode("ascii")
+
+
+def version_number():
+    """The running libslface_c's MAJOR * 10000 + MINOR * 100 + PATCH."""
+    return lib.slface_version_number()
+
+
+def library_path():
+    """The libslface_c this package loaded (a path, or the name the loader resolved)."""
+    return lib.path
+
+
+def annotate(video, eaf=None, overwrite=False, progress=None, analyzer=None, **eaf_options):
+    """Analyses a video file into a Track (the pipeline with the default models, or `analyzer`),
+    and writes it as `eaf` when given (write_eaf's options: overwrite, thresholds, ...).
+    The caller owns the Track: close it or use it in a `with` block."""
+    own = analyzer is None
+    if own:
+        analyzer = Analyzer()
+    try:
+        track = analyzer.analyze_video(video, progress)
+    finally:
+        if own:
+            analyzer.close()
+    if eaf is not None:
+        try:
+            track.write_eaf(eaf, overwrite=overwrite, **eaf_options)
+        except BaseException:
+            track.close()
+            raise
+    return track

@@ -1,0 +1,125 @@
+"""The pipeline (slface_analyzer): faces in still images, and whole videos into Tracks."""
+
+import ctypes
+
+import numpy as np
+
+from . import _cdefs as d
+from ._arrays import image_pixels
+from ._handle import Handle
+from ._lib import check, lib, path_arg, text_arg
+from .track import Track
+
+
+class Faces:
+    """Every face of a still image, largest first, as arrays (N faces; copies that outlive the
+    analyzer). boxes: float32 N x 4 (x, y, width, height); scores: float64 N (the detector's
+    confidence); pose: float64 N x 3 (yaw, pitch, roll, degrees, unfiltered); shape: float32
+    N x 68 x 2 (dlib's points); base: N x 8 x 2; extended: N x 22 x 2 (the paper's points), in
+    the orders of <slface/slface.h>."""
+
+    def __init__(self, faces, count):
+        self.boxes = np.zeros((count, 4), np.float32)
+        self.scores = np.zeros(count, np.float64)
+        self.pose = np.zeros((count, 3), np.float64)
+        self.shape = np.zeros((count, d.SHAPE_POINT_COUNT, 2), np.float32)
+        self.base = np.zeros((count, d.BASE_POINT_COUNT, 2), np.float32)
+        self.extended = np.zeros((count, d.EXTENDED_POINT_COUNT, 2), np.float32)
+        for i in range(count):
+            f = faces[i]
+            self.boxes[i] = (f.box.x, f.box.y, f.box.width, f.box.height)
+            self.scores[i] = f.score
+            self.pose[i] = (f.yaw, f.pitch, f.roll)
+            for name in ("shape", "base", "extended"):
+                getattr(self, name)[i] = _points(getattr(f, name))
+
+    def __len__(self):
+        return len(self.boxes)
+
+    def __repr__(self):
+        return "Faces(%d: %s)" % (len(self), ", ".join(
+            "box=(%.0f, %.0f, %.0f, %.0f) yaw=%.1f pitch=%.1f roll=%.1f" % (tuple(b) + tuple(p))
+            for b, p in zip(self.boxes, self.pose)))
+
+
+def _points(c_array):
+    """A ctypes array of slface_point as a float32 n x 2 numpy array (a copy)."""
+    raw = ctypes.string_at(ctypes.addressof(c_array), ctypes.sizeof(c_array))
+    return np.frombuffer(raw, np.float32).reshape(-1, 2)
+
+
+def _progress_callback(progress, raised):
+    """A C progress callback calling progress(done, total); True or an exception cancels."""
+    if progress is None:
+        return d.PROGRESS_FN()
+
+    def trampoline(done, total, _user):
+        try:
+            return 1 if progress(done, total) else 0
+        except BaseException as e:  # noqa: B036 -- re-raised after the C call returns
+            raised.append(e)
+            return 1
+
+    return d.PROGRESS_FN(trampoline)
+
+
+class Analyzer(Handle):
+    """The pipeline (face tracker, landmarks, head pose, smoothing, states) with its models
+    loaded: about a second and 100 MB, so make one and reuse it. Not thread-safe: one per
+    thread. Use as a context manager or call close().
+
+    Options (None = the library's default): shape_predictor_path (dlib's 68-point model),
+    models_dir (libslface's models), pose_method ("pnp" or "svr"), smoothing (bool),
+    verify_interval, redetect_interval (frames, 0 = never)."""
+
+    _destroy_name = "slface_analyzer_destroy"
+    _what = "analyzer"
+
+    def __init__(self, shape_predictor_path=None, models_dir=None, pose_method=None, smoothing=True,
+                 verify_interval=None, redetect_interval=None):
+        super().__init__()
+        opts = d.AnalyzerOptions()
+        check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
+        if shape_predictor_path is not None:
+            opts.shape_predictor_path = path_arg(shape_predictor_path, "shape_predictor_path")
+        if models_dir is not None:
+            opts.models_dir = path_arg(models_dir, "models_dir")
+        opts.pose_method = text_arg(pose_method, "pose_method")
+        opts.smoothing = 1 if smoothing else 0
+        if verify_interval is not None:
+            opts.verify_interval = int(verify_interval)
+        if redetect_interval is not None:
+            opts.redetect_interval = int(redetect_interval)
+        handle = ctypes.c_void_p()
+        check(lib.slface_analyzer_create(ctypes.byref(handle), ctypes.byref(opts)))
+        self._handle = handle
+
+    def analyze_image(self, image, format=None):
+        """Every face in `image`, largest first, as Faces.
+
+        image: a numpy uint8 array, height x width (grey) or height x width x 3 / 4, any strides
+        (crops pass without a copy); format: "gray", "rgb", "bgr" (OpenCV's order), "rgba",
+        "bgra" or slface.PIXEL_*; None = gray, rgb or rgba by the channel count."""
+        px = image_pixels(image, format)
+        faces = ctypes.POINTER(d.Face)()
+        count = ctypes.c_size_t()
+        check(lib.slface_analyze_image(self._live(), px.pointer, px.width, px.height, px.stride, px.format,
+                                       ctypes.byref(faces), ctypes.byref(count)))
+        return Faces(faces, count.value)
+
+    def analyze_video(self, path, progress=None):
+        """Decodes the video at `path`, runs the pipeline on every frame, and returns its Track.
+
+        progress(frames_done, frames_total) is called every few frames (frames_total 0 when
+        unknown); returning True cancels (CancelledError); an exception raised in it cancels and
+        is re-raised."""
+        raised = []
+        callback = _progress_callback(progress, raised)
+        handle = ctypes.c_void_p()
+        status = lib.slface_analyze_video(self._live(), path_arg(path), callback, None, ctypes.byref(handle))
+        if raised:
+            if handle:
+                lib.slface_track_destroy(handle)
+            raise raised[0]
+        check(status)
+        return Track(handle)
