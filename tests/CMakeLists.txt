@@ -67,11 +67,14 @@ target_compile_definitions(test_capi_c PRIVATE
   SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_test(NAME capi_c COMMAND test_capi_c)
 
-# The C ABI from Python through ctypes (the example module and its test).
+# The C ABI from Python through the slface package (python/), installed into a venv in the build
+# tree by the python_venv test (at the end of this file).
 find_program(SLFACE_PYTHON NAMES python3 REQUIRED)
+set(SLFACE_PYTHON_VENV ${CMAKE_CURRENT_BINARY_DIR}/python_venv)
 add_test(NAME capi_python
-  COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/capi_python_test.py)
-set_tests_properties(capi_c capi_python PROPERTIES FIXTURES_REQUIRED capi_media)
+  COMMAND ${SLFACE_PYTHON_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/capi_python_test.py)
+set_tests_properties(capi_c PROPERTIES FIXTURES_REQUIRED capi_media)
+set_tests_properties(capi_python PROPERTIES FIXTURES_REQUIRED "capi_media;python_venv")
 # Under SLFACE_SANITIZE the (uninstrumented) interpreter needs the ASan runtime first in its
 # library list; leak checking is off for it alone, since LeakSanitizer cannot tell CPython's
 # deliberate leaks at exit from ours (capi_c checks the same C ABI for leaks).
@@ -80,7 +83,7 @@ if(SLFACE_SANITIZE)
   set(capi_python_sanitize ";LD_PRELOAD=${SLFACE_ASAN_RUNTIME};LSAN_OPTIONS=detect_leaks=0")
 endif()
 set_tests_properties(capi_python PROPERTIES ENVIRONMENT
-  "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};PYTHONPATH=${PROJECT_SOURCE_DIR}/examples/python;SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch${capi_python_sanitize}")
+  "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch${capi_python_sanitize}")
 
 # A small consumer built against the installed package (find_package and pkg-config).
 add_test(NAME install_consumer
@@ -114,3 +117,30 @@ target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
 
 # The layers: no file includes a header of a higher layer, and the checker catches one that does.
 add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})
+
+# The Python package (python/): pip-installed offline into a fresh venv with the system's
+# site-packages (python_venv, as python/README.md says), then tested on real photos and video
+# against this build's libslface_c (python_package; capi_python above uses the same venv). The
+# interpreter is Debian's python3 (numpy, setuptools, wheel, venv), found first at /usr/bin.
+if(NOT SLFACE_PACKAGE_PYTHON)
+  set(SLFACE_PACKAGE_PYTHON ${SLFACE_PYTHON})
+  foreach(candidate /usr/bin/python3 ${SLFACE_PYTHON})
+    execute_process(COMMAND ${candidate} -c "import numpy, setuptools, wheel, venv"
+      RESULT_VARIABLE _slface_py_rc OUTPUT_QUIET ERROR_QUIET)
+    if(_slface_py_rc EQUAL 0)
+      set(SLFACE_PACKAGE_PYTHON ${candidate})
+      break()
+    endif()
+  endforeach()
+endif()
+add_executable(slface_video_frames tools/video_frames.cpp)
+target_link_libraries(slface_video_frames PRIVATE slface_core opencv_imgproc)
+slface_warnings(slface_video_frames)
+add_test(NAME python_venv
+  COMMAND ${SLFACE_PACKAGE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_venv.py ${PROJECT_SOURCE_DIR}/python ${SLFACE_PYTHON_VENV})
+set_tests_properties(python_venv PROPERTIES FIXTURES_SETUP python_venv TIMEOUT 300)
+add_test(NAME python_package
+  COMMAND ${SLFACE_PYTHON_VENV}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/python_package_test.py)
+set_tests_properties(python_package PROPERTIES FIXTURES_REQUIRED "capi_media;python_venv" TIMEOUT 1200)
+set_tests_properties(python_venv python_package PROPERTIES ENVIRONMENT
+  "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch;SLFACE_TEST_TO_PPM=$<TARGET_FILE:slface_to_ppm>;SLFACE_TEST_VIDEO_FRAMES=$<TARGET_FILE:slface_video_frames>;SLFACE_EXAMPLES_DIR=${PROJECT_SOURCE_DIR}/examples/python${capi_python_sanitize}")

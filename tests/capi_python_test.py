@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""The C ABI from Python through the ctypes binding examples/python/slface.py (stdlib only).
+"""The C ABI from Python through the slface package (python/), as installed into a venv by
+tests/python_venv.py: the raw C functions on slface.lib and the package's wrappers of them.
 
 Environment (set by tests/CMakeLists.txt):
   SLFACE_C_LIBRARY      the libslface_c to load
-  PYTHONPATH            examples/python (the binding)
   SLFACE_MEDIA_DIR      the sample media (franck.mp4)
   SLFACE_TEST_SCRATCH   a folder for outputs (created, and emptied of what the test makes)
   SLFACE_TEST_ASTRONAUT_PPM, SLFACE_TEST_CLIP  the fixtures made by tests/tools/to_ppm.cpp;
@@ -16,10 +16,12 @@ import shutil
 import sys
 import unittest
 
+import numpy as np
+
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(HERE), "examples", "python"))
 import slface  # noqa: E402
+from slface import _cdefs as cdefs  # noqa: E402  (the C structs, for the raw calls)
 
 SCRATCH_ROOT = os.environ.get("SLFACE_TEST_SCRATCH") or os.path.join(os.getcwd(), "scratch")
 SCRATCH = os.path.join(SCRATCH_ROOT, "capi_python")
@@ -49,11 +51,13 @@ class Base(unittest.TestCase):
         os.makedirs(SCRATCH, exist_ok=True)
 
     def assertFails(self, code, fn, *args, mentions=None, **kwargs):
-        """fn(*args) raises slface.Error with `code` and a message (naming `mentions`)."""
+        """fn(*args) raises the slface.Error subclass of `code`, with a message (naming `mentions`)."""
         with self.assertRaises(slface.Error) as caught:
             fn(*args, **kwargs)
         e = caught.exception
         self.assertEqual(e.code, code, "got %s: %s" % (e.name, e.message))
+        self.assertEqual(type(e).code, code, "the class of the status: %s" % type(e).__name__)
+        self.assertEqual(e.name, slface.status_name(code))
         self.assertTrue(e.message, "the error has a message")
         if mentions:
             self.assertIn(mentions, e.message)
@@ -89,82 +93,93 @@ class ImageTest(Base):
     @classmethod
     def setUpClass(cls):
         super().setUpClass()
-        cls.data, cls.width, cls.height, cls.format = slface.load_pnm(require(ASTRONAUT, "astronaut PPM fixture"))
+        cls.image = slface.read_pnm(require(ASTRONAUT, "astronaut PPM fixture"))
+        cls.height, cls.width = cls.image.shape[:2]
 
     def test_astronaut(self):
-        self.assertEqual(self.format, slface.PIXEL_RGB24)
-        faces = self.analyzer.analyze_image(self.data, self.width, self.height, self.format)
+        self.assertEqual(self.image.shape[2], 3)
+        faces = self.analyzer.analyze_image(self.image, "rgb")
         self.assertGreaterEqual(len(faces), 1)
-        face = faces[0]
-        x, y, w, h = face.box
-        self.assertTrue(0 <= x and 0 <= y and x + w <= self.width + 1 and y + h <= self.height + 1, face)
-        self.assertTrue(60 <= w <= 300 and 60 <= h <= 300, face)
-        self.assertLess(abs(face.yaw), 30, face)
-        self.assertLess(abs(face.roll), 20, face)
-        self.assertEqual(len(face.shape), 68)
-        self.assertEqual(len(face.base), 8)
-        self.assertEqual(len(face.extended), 22)
-        nose = face.base[7]
+        x, y, w, h = faces.boxes[0]
+        self.assertTrue(0 <= x and 0 <= y and x + w <= self.width + 1 and y + h <= self.height + 1, faces)
+        self.assertTrue(60 <= w <= 300 and 60 <= h <= 300, faces)
+        yaw, pitch, roll = faces.pose[0]
+        self.assertLess(abs(yaw), 30, faces)
+        self.assertLess(abs(roll), 20, faces)
+        self.assertEqual(faces.shape.shape[1:], (68, 2))
+        self.assertEqual(faces.base.shape[1:], (8, 2))
+        self.assertEqual(faces.extended.shape[1:], (22, 2))
+        nose = faces.base[0, 7]
         self.assertTrue(x <= nose[0] <= x + w and y <= nose[1] <= y + h, "the nose is in the box")
 
     def test_other_formats_agree(self):
-        rgb = self.analyzer.analyze_image(self.data, self.width, self.height, "rgb")[0]
-        bgr = bytearray(len(self.data))
-        bgr[0::3], bgr[1::3], bgr[2::3] = self.data[2::3], self.data[1::3], self.data[0::3]
-        grey = bytes(self.data[1::3])  # the green channel: close enough to luma for a detector
-        rgba = bytearray(self.width * self.height * 4)
-        rgba[0::4], rgba[1::4], rgba[2::4] = self.data[0::3], self.data[1::3], self.data[2::3]
+        rgb = self.analyzer.analyze_image(self.image, "rgb")
+        bgr = self.image[:, :, ::-1]
+        grey = self.image[:, :, 1]  # the green channel: close enough to luma for a detector
+        rgba = np.dstack([self.image, np.full(self.image.shape[:2], 255, np.uint8)])
         for name, data, fmt in (("bgr", bgr, slface.PIXEL_BGR24), ("gray", grey, "gray"),
                                 ("rgba", rgba, slface.PIXEL_RGBA32)):
             with self.subTest(format=name):
-                faces = self.analyzer.analyze_image(data, self.width, self.height, fmt)
+                faces = self.analyzer.analyze_image(data, fmt)
                 # The same face is among them (grey input may add a weak false detection).
-                same = [f for f in faces if abs(f.box[0] - rgb.box[0]) < 12 and abs(f.box[2] - rgb.box[2]) < 16]
+                same = [i for i, b in enumerate(faces.boxes)
+                        if abs(b[0] - rgb.boxes[0, 0]) < 12 and abs(b[2] - rgb.boxes[0, 2]) < 16]
                 self.assertTrue(same, faces)
-                self.assertLess(abs(same[0].yaw - rgb.yaw), 8)
+                self.assertLess(abs(faces.pose[same[0], 0] - rgb.pose[0, 0]), 8)
 
     def test_blank_image_has_no_face(self):
-        self.assertEqual(self.analyzer.analyze_image(bytes(64 * 64), 64, 64, "gray"), [])
+        faces = self.analyzer.analyze_image(np.zeros((64, 64), np.uint8), "gray")
+        self.assertEqual(len(faces), 0)
+        self.assertEqual(faces.pose.shape, (0, 3))
+        self.assertEqual(faces.extended.shape, (0, 22, 2))
+
+
+class RawImageTest(Base):
+    """slface_analyze_image's own checks, with what the package never passes."""
+
+    def analyze(self, data, width, height, stride, fmt):
+        faces = ctypes.POINTER(cdefs.Face)()
+        count = ctypes.c_size_t(7)
+        status = slface.lib.slface_analyze_image(self.analyzer._live(), data, width, height, stride, fmt,
+                                                 ctypes.byref(faces), ctypes.byref(count))
+        if status == slface.OK:
+            return count.value
+        self.assertEqual(count.value, 7, "*count untouched on failure")
+        return status
 
     def test_none_image(self):
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, None, 10, 10, "rgb",
-                         mentions="data")
+        self.assertRawFails(slface.E_INVALID_ARGUMENT, self.analyze(None, 10, 10, 30, slface.PIXEL_RGB24),
+                            mentions="data")
 
     def test_zero_sized_image(self):
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, self.data, 0, self.height,
-                         "rgb", mentions="width")
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, b"", 0, 0, "rgb")
+        self.assertRawFails(slface.E_INVALID_ARGUMENT, self.analyze(b"\0" * 30, 0, 10, 30, slface.PIXEL_RGB24),
+                            mentions="width")
+        self.assertRawFails(slface.E_INVALID_ARGUMENT, self.analyze(b"", 0, 0, 0, slface.PIXEL_RGB24))
 
     def test_small_stride(self):
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, self.data, self.width,
-                         self.height, "rgb", stride=self.width * 3 - 1, mentions="stride")
-
-    def test_short_buffer(self):
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, self.data[:1000], self.width,
-                         self.height, "rgb")
+        self.assertRawFails(slface.E_INVALID_ARGUMENT, self.analyze(b"\0" * 300, 10, 10, 29, slface.PIXEL_RGB24),
+                            mentions="stride")
 
     def test_unknown_format(self):
-        self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, self.data, self.width,
-                         self.height, 42)
         for fmt in (1000, -1):
-            self.assertFails(slface.E_INVALID_ARGUMENT, self.analyzer.analyze_image, self.data, self.width,
-                             self.height, fmt, mentions="unknown pixel format %d" % fmt)
+            self.assertRawFails(slface.E_INVALID_ARGUMENT, self.analyze(b"\0" * 300, 10, 10, 30, fmt),
+                                mentions="unknown pixel format %d" % fmt)
 
 
 class RawCallTest(Base):
     """The C functions themselves, with what the binding never passes."""
 
     def test_options_init_wrong_version(self):
-        opts = slface.AnalyzerOptions()
+        opts = cdefs.AnalyzerOptions()
         opts.version = 12345
         status = slface.lib.slface_analyzer_options_init(ctypes.byref(opts), 99)
         self.assertRawFails(slface.E_VERSION, status, mentions="99")
         self.assertEqual(opts.version, 12345, "opts untouched on failure")
-        eaf = slface.EafOptions()
+        eaf = cdefs.EafOptions()
         self.assertRawFails(slface.E_VERSION, slface.lib.slface_eaf_options_init(ctypes.byref(eaf), 0))
 
     def test_create_wrong_version(self):
-        opts = slface.AnalyzerOptions()
+        opts = cdefs.AnalyzerOptions()
         self.assertEqual(slface.lib.slface_analyzer_options_init(ctypes.byref(opts), 1), slface.OK)
         opts.version = 2 ** 31
         handle = ctypes.c_void_p(1234)
@@ -173,7 +188,7 @@ class RawCallTest(Base):
         self.assertEqual(handle.value, 1234, "*out untouched on failure")
 
     def test_null_handles(self):
-        faces = ctypes.POINTER(slface._Face)()
+        faces = ctypes.POINTER(cdefs.Face)()
         count = ctypes.c_size_t(7)
         status = slface.lib.slface_analyze_image(None, b"\0" * 12, 2, 2, 6, slface.PIXEL_RGB24,
                                                  ctypes.byref(faces), ctypes.byref(count))
@@ -181,7 +196,7 @@ class RawCallTest(Base):
         self.assertEqual(count.value, 7)
         self.assertRawFails(slface.E_INVALID_ARGUMENT,
                             slface.lib.slface_analyzer_create(None, None), mentions="out")
-        frame = slface._Frame()
+        frame = cdefs.Frame()
         self.assertRawFails(slface.E_INVALID_ARGUMENT, slface.lib.slface_track_frame(None, 0, ctypes.byref(frame)),
                             mentions="track")
         self.assertRawFails(slface.E_INVALID_ARGUMENT, slface.lib.slface_track_write_eaf(None, b"x.eaf", None))
@@ -191,7 +206,7 @@ class RawCallTest(Base):
 
     def test_sizes_over_the_pixel_limit(self):
         # The library refuses these from width and height alone: the 12-byte buffer is never read.
-        faces = ctypes.POINTER(slface._Face)()
+        faces = ctypes.POINTER(cdefs.Face)()
         count = ctypes.c_size_t(7)
         analyzer = self.analyzer
         for w, h, stride, fmt in ((20000, 20000, 60000, slface.PIXEL_RGB24),
@@ -218,8 +233,9 @@ class RawCallTest(Base):
         a = slface.Analyzer(pose_method="pnp")
         a.close()
         a.close()
-        with self.assertRaises(ValueError):
-            a.analyze_image(b"\0" * 12, 2, 2, "rgb")
+        with self.assertRaises(ValueError) as caught:
+            a.analyze_image(np.zeros((2, 2, 3), np.uint8), "rgb")
+        self.assertIn("analyzer is closed", str(caught.exception))
 
 
 class VideoTest(Base):
@@ -250,7 +266,8 @@ class VideoTest(Base):
             f.write(data[:len(data) // 10])
         try:
             with self.analyzer.analyze_video(cut) as track:
-                decoded, in_container, early = track.decode_info()
+                decoded, in_container, early = (track.decode.frames_decoded, track.decode.container_frames,
+                                                track.decode.ended_early)
                 self.assertEqual(decoded, len(track))
                 self.assertTrue(0 < decoded < in_container // 2, (decoded, in_container))
                 self.assertTrue(early)
@@ -287,32 +304,40 @@ class VideoTest(Base):
             self.assertTrue(98 <= len(track) <= 102, len(track))
             self.assertGreaterEqual(track.faces_found, len(track) * 8 // 10)
             self.assertTrue(calls)
-            width, height, fps, duration_ms = track.video_info()
-            self.assertTrue(width > 0 and height > 0 and 1 < fps < 121)
-            decoded, in_container, early = track.decode_info()
-            self.assertEqual(decoded, len(track))
-            self.assertTrue(abs(in_container - decoded) <= 3, (decoded, in_container))
-            self.assertFalse(early)
-            frames = list(track)
-            self.assertEqual([f.index for f in frames], list(range(len(track))))
-            self.assertTrue(all(b.time_ms > a.time_ms for a, b in zip(frames, frames[1:])))
-            for f in frames:
-                self.assertEqual(f.has_face, f.yaw is not None)
-            self.assertEqual(track[-1].index, len(track) - 1)
-            with self.assertRaises(IndexError):
-                track[len(track)]
+            video = track.video
+            self.assertTrue(video.width > 0 and video.height > 0 and 1 < video.fps < 121, video)
+            decode = track.decode
+            self.assertEqual(decode.frames_decoded, len(track))
+            self.assertTrue(abs(decode.container_frames - decode.frames_decoded) <= 3, decode)
+            self.assertFalse(decode.ended_early)
+            n = len(track)
+            np.testing.assert_array_equal(track.index, np.arange(n))
+            self.assertTrue(np.all(np.diff(track.time_ms) > 0))
+            self.assertEqual(track.pose.shape, (n, 3))
+            self.assertEqual(track.boxes.shape, (n, 4))
+            np.testing.assert_array_equal(~np.isnan(track.pose[:, 0]), track.has_face)
+            np.testing.assert_array_equal(~np.isnan(track.boxes[:, 0]), track.has_face)
+            self.assertEqual(int(track.has_face.sum()), track.faces_found)
+            with self.assertRaises(ValueError):
+                track.pose[0, 0] = 1.0  # read-only: the track is immutable
             # The facial states of the shipped models: named states where the face is.
-            for f in frames:
-                states = track.states(f.index)
-                self.assertEqual(set(states), set(track.ELEMENTS))
-                for name, (label, conf) in states.items():
-                    if f.has_face:
-                        self.assertIsNotNone(label, name)
-                        self.assertTrue(0.0 <= conf <= 1.0)
-                    else:
-                        self.assertIsNone(label)
-            with self.assertRaises(IndexError):
-                track.states(len(track))
+            states = track.states
+            self.assertEqual(states.codes.shape, (n, 4))
+            self.assertEqual(states.elements, slface.ELEMENTS)
+            known = states.codes >= 0
+            np.testing.assert_array_equal(known, np.repeat(track.has_face[:, None], 4, axis=1))
+            self.assertTrue(np.all((states.confidence >= 0) & (states.confidence <= 1)))
+            self.assertTrue(np.all(states.confidence[~known] == 0))
+            for e, element in enumerate(states.elements):
+                labels = states.labels[e]
+                self.assertTrue(labels, element)
+                self.assertTrue(np.all(states.codes[:, e] < len(labels)))
+                names = states.names(element)
+                for i in range(n):
+                    self.assertEqual(names[i], labels[states.codes[i, e]] if known[i, e] else "unknown")
+                self.assertEqual(slface.lib.slface_track_state_name(track._live(), e, -1), b"unknown")
+            first = int(np.argmax(track.has_face))
+            self.assertEqual(states.frame(first)["eye"], (states.names("eye")[first], states.confidence[first, 1]))
 
             eaf = os.path.join(SCRATCH, "clip.eaf")
             track.write_eaf(eaf)
@@ -347,6 +372,7 @@ class VideoTest(Base):
                              min_duration_ms=-1)
         with self.assertRaises(ValueError):
             len(track)  # closed by the with block
+        self.assertEqual(track.pose.shape[1], 3, "arrays read before close() stay valid")
 
 
 def tearDownModule():
@@ -356,5 +382,5 @@ def tearDownModule():
 
 
 if __name__ == "__main__":
-    print("libslface %s from %s" % (slface.version(), slface.lib._name), flush=True)
+    print("libslface %s from %s" % (slface.version(), slface.library_path()), flush=True)
     unittest.main(verbosity=2)

@@ -19,14 +19,16 @@ checks itself raise TypeError / ValueError naming them.
 from ._cdefs import (  # noqa: F401
     OK, E_INVALID_ARGUMENT, E_IO, E_DECODE, E_MODEL, E_EXISTS, E_CANCELLED, E_VERSION, E_NOMEM,
     E_INTERNAL, PIXEL_GRAY8, PIXEL_RGB24, PIXEL_BGR24, PIXEL_RGBA32, PIXEL_BGRA32,
-    SHAPE_POINT_COUNT, BASE_POINT_COUNT, EXTENDED_POINT_COUNT)
+    SHAPE_POINT_COUNT, BASE_POINT_COUNT, EXTENDED_POINT_COUNT, SOURCE_DLIB, SOURCE_LEM)
 from ._lib import last_error, lib, status_name  # noqa: F401
 from .analyzer import Analyzer, Faces  # noqa: F401
 from .errors import (  # noqa: F401
     Error, InvalidArgumentError, IoError, DecodeError, ModelError, ExistsError, CancelledError,
     VersionError, NoMemoryError, InternalError, LibraryNotFoundError)
 from .pnm import read_pnm, read_pnm_stream, write_pnm  # noqa: F401
-from .track import ANGLES, ELEMENTS, DecodeInfo, States, Track, VideoInfo  # noqa: F401
+from .track import ANGLES, ELEMENTS, DecodeInfo, Frames, States, Track, VideoInfo, feature_names  # noqa: F401
+from .components import FacialFeatures, HeadPose, LandmarkEnsemble, Landmarks, StateClassifier  # noqa: F401
+from .stream import Stream  # noqa: F401
 
 __version__ = "0.1.0"
 

@@ -98,3 +98,73 @@ SIGNATURES = {
     "slface_eaf_options_init": (c.c_int, [_p(EafOptions), c.c_uint]),
     "slface_track_write_eaf": (c.c_int, [_vp, c.c_char_p, _p(EafOptions)]),
 }
+
+# ------------------------------------------------------------------ added in 0.2 of the C ABI
+
+ANALYZER_OPTIONS2_VERSION = 1
+EAF_OPTIONS2_VERSION = 1
+FEATURE_COUNT = 19  # of the header this package follows; slface_feature_count() is the library's
+
+SOURCE_DLIB = 0
+SOURCE_LEM = 1
+
+
+class AnalyzerOptions2(c.Structure):
+    _fields_ = AnalyzerOptions._fields_ + [
+        ("landmark_method", c.c_char_p),
+        ("state_models", c.c_char_p),
+        ("median_window", c.c_int),
+        ("smoothing_cutoff", c.c_double)]
+
+
+class EafOptions2(c.Structure):
+    _fields_ = [("version", c.c_uint),
+                ("overwrite", c.c_int),
+                ("yaw_threshold_deg", c.c_double),
+                ("pitch_threshold_deg", c.c_double),
+                ("roll_threshold_deg", c.c_double),
+                ("hysteresis_deg", c.c_double),
+                ("min_duration_ms", c.c_double),
+                ("time_series", c.c_int),
+                ("merge_into", c.c_char_p),
+                ("replace_ours", c.c_int)]
+
+
+class StatePrediction(c.Structure):
+    _fields_ = [("state", c.c_int), ("confidence", c.c_double)]
+
+
+_image = [_vp, c.c_int, c.c_int, c.c_size_t, c.c_int]  # data, width, height, stride, format
+_dp = _p(c.c_double)
+
+SIGNATURES.update({
+    "slface_analyzer_options2_init": (c.c_int, [_p(AnalyzerOptions2), c.c_uint]),
+    "slface_analyzer_create2": (c.c_int, [_p(_vp), _p(AnalyzerOptions2)]),
+    "slface_head_pose_create": (c.c_int, [_p(_vp), c.c_char_p, c.c_char_p, c.c_char_p]),
+    "slface_head_pose_destroy": (None, [_vp]),
+    "slface_head_pose_method": (c.c_char_p, [_vp]),
+    "slface_head_pose_estimate": (c.c_int, [_vp] + _image + [_vp, _p(Box), _dp, _dp, _dp]),
+    "slface_landmark_ensemble_create": (c.c_int, [_p(_vp), c.c_char_p]),
+    "slface_landmark_ensemble_destroy": (None, [_vp]),
+    "slface_landmark_ensemble_method": (c.c_char_p, [_vp]),
+    "slface_landmark_ensemble_locate": (c.c_int, [_vp] + _image + [_vp, _vp, _vp]),
+    "slface_feature_count": (c.c_size_t, []),
+    "slface_feature_name": (c.c_char_p, [c.c_size_t]),
+    "slface_facial_features": (c.c_int, [_vp, _vp, _vp, c.c_size_t, _p(c.c_size_t)]),
+    "slface_state_classifier_load": (c.c_int, [_p(_vp), c.c_char_p]),
+    "slface_state_classifier_destroy": (None, [_vp]),
+    "slface_state_classifier_has_element": (c.c_int, [_vp, c.c_int]),
+    "slface_state_classifier_state_name": (c.c_char_p, [_vp, c.c_int, c.c_int]),
+    "slface_state_classifier_classify": (c.c_int, [_vp, _vp, c.c_size_t, c.c_size_t, c.c_size_t, _vp, c.c_int,
+                                                   _vp]),
+    "slface_stream_create": (c.c_int, [_vp, c.c_char_p, c.c_double, _p(_vp)]),
+    "slface_stream_destroy": (None, [_vp]),
+    "slface_stream_push": (c.c_int, [_vp] + _image + [c.c_double]),
+    "slface_stream_latency": (c.c_int, [_vp]),
+    "slface_stream_track": (_vp, [_vp]),
+    "slface_stream_finish": (c.c_int, [_vp, _p(_vp)]),
+    "slface_track_points": (c.c_int, [_vp, c.c_size_t, _vp, _vp, _vp, _p(c.c_int)]),
+    "slface_track_features": (c.c_int, [_vp, c.c_size_t, _vp, c.c_size_t, _p(c.c_size_t)]),
+    "slface_eaf_options2_init": (c.c_int, [_p(EafOptions2), c.c_uint]),
+    "slface_track_write_eaf2": (c.c_int, [_vp, c.c_char_p, _p(EafOptions2)]),
+})

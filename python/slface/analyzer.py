@@ -1,6 +1,7 @@
 """The pipeline (slface_analyzer): faces in still images, and whole videos into Tracks."""
 
 import ctypes
+import weakref
 
 import numpy as np
 
@@ -63,23 +64,47 @@ def _progress_callback(progress, raised):
     return d.PROGRESS_FN(trampoline)
 
 
+_OPTIONS2 = ("landmark_method", "state_models", "median_window", "smoothing_cutoff")
+
+
 class Analyzer(Handle):
     """The pipeline (face tracker, landmarks, head pose, smoothing, states) with its models
     loaded: about a second and 100 MB, so make one and reuse it. Not thread-safe: one per
-    thread. Use as a context manager or call close().
+    thread. Use as a context manager or call close() (which also closes its streams).
 
     Options (None = the library's default): shape_predictor_path (dlib's 68-point model),
     models_dir (libslface's models), pose_method ("pnp" or "svr"), smoothing (bool),
-    verify_interval, redetect_interval (frames, 0 = never)."""
+    verify_interval, redetect_interval (frames, 0 = never); from C ABI 0.2: landmark_method
+    ("ensemble", "lem" or "dlib"), state_models (a states file, "none" = no states),
+    median_window (the states' median filter, odd >= 1), smoothing_cutoff (the low-pass
+    filter's cut-off in cycles per frame, 0 < c < 0.5)."""
 
     _destroy_name = "slface_analyzer_destroy"
     _what = "analyzer"
 
     def __init__(self, shape_predictor_path=None, models_dir=None, pose_method=None, smoothing=True,
-                 verify_interval=None, redetect_interval=None):
+                 verify_interval=None, redetect_interval=None, landmark_method=None, state_models=None,
+                 median_window=None, smoothing_cutoff=None):
         super().__init__()
-        opts = d.AnalyzerOptions()
-        check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
+        self._streams = weakref.WeakSet()
+        if lib.has("slface_analyzer_create2"):
+            opts = d.AnalyzerOptions2()
+            check(lib.slface_analyzer_options2_init(ctypes.byref(opts), d.ANALYZER_OPTIONS2_VERSION))
+            opts.landmark_method = text_arg(landmark_method, "landmark_method")
+            opts.state_models = None if state_models is None else path_arg(state_models, "state_models")
+            if median_window is not None:
+                opts.median_window = int(median_window)
+            if smoothing_cutoff is not None:
+                opts.smoothing_cutoff = float(smoothing_cutoff)
+            create = lib.slface_analyzer_create2
+        else:
+            values = (landmark_method, state_models, median_window, smoothing_cutoff)
+            given = [name for name, value in zip(_OPTIONS2, values) if value is not None]
+            if given:
+                raise NotImplementedError("%s is older than 0.2: no %s" % (lib.path, ", ".join(given)))
+            opts = d.AnalyzerOptions()
+            check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
+            create = lib.slface_analyzer_create
         if shape_predictor_path is not None:
             opts.shape_predictor_path = path_arg(shape_predictor_path, "shape_predictor_path")
         if models_dir is not None:
@@ -91,8 +116,22 @@ class Analyzer(Handle):
         if redetect_interval is not None:
             opts.redetect_interval = int(redetect_interval)
         handle = ctypes.c_void_p()
-        check(lib.slface_analyzer_create(ctypes.byref(handle), ctypes.byref(opts)))
+        check(create(ctypes.byref(handle), ctypes.byref(opts)))
         self._handle = handle
+
+    def close(self):
+        for stream in list(getattr(self, "_streams", ())):
+            stream.close()
+        super().close()
+
+    def stream(self, media_path=None, fps=0.0):
+        """A Stream: this analyzer's pipeline fed frame by frame (see slface.Stream). media_path:
+        the video the frames come from, for the EAF's media link (None = none); fps: its
+        nominal frame rate (0 = unknown). One stream at a time per analyzer."""
+        from .stream import Stream
+        stream = Stream(self, media_path, fps)
+        self._streams.add(stream)
+        return stream
 
     def analyze_image(self, image, format=None):
         """Every face in `image`, largest first, as Faces.

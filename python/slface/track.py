@@ -41,6 +41,8 @@ class States:
     state names (() when the track has no states for it), so labels[e][codes[i, e]] is a name."""
 
     def __init__(self, codes, confidence, labels):
+        codes.flags.writeable = False
+        confidence.flags.writeable = False
         self.codes = codes
         self.confidence = confidence
         self.labels = labels
@@ -65,17 +67,124 @@ class States:
         return out
 
 
+def feature_names():
+    """The names of the facial features (columns of Track.features), in order ("B0", ..., "Mi";
+    see slface::FeatureIndex in <slface/features/features.hpp>)."""
+    names = []
+    for i in range(lib.slface_feature_count()):
+        names.append(lib.slface_feature_name(i).decode("ascii"))
+    return tuple(names)
+
+
+def _readonly(arrays):
+    for a in arrays.values():
+        a.flags.writeable = False
+    return arrays
+
+
+def _read_frames(handle, n):
+    frame = d.Frame()
+    index = np.zeros(n, np.int64)
+    time_ms = np.zeros(n, np.float64)
+    has_face = np.zeros(n, bool)
+    boxes = np.full((n, 4), np.nan, np.float32)
+    pose = np.full((n, 3), np.nan, np.float64)
+    smoothed = np.full((n, 3), np.nan, np.float64)
+    for i in range(n):
+        check(lib.slface_track_frame(handle, i, ctypes.byref(frame)))
+        index[i], time_ms[i], has_face[i] = frame.index, frame.time_ms, bool(frame.has_face)
+        if frame.has_face:
+            b = frame.box
+            boxes[i] = (b.x, b.y, b.width, b.height)
+        pose[i] = (frame.yaw, frame.pitch, frame.roll)
+        smoothed[i] = (frame.smoothed_yaw, frame.smoothed_pitch, frame.smoothed_roll)
+    return _readonly(dict(index=index, time_ms=time_ms, has_face=has_face, boxes=boxes, pose=pose,
+                          smoothed=smoothed))
+
+
+def _read_points(handle, n):
+    shape = np.full((n, d.SHAPE_POINT_COUNT, 2), np.nan, np.float32)
+    extended = np.full((n, d.EXTENDED_POINT_COUNT, 2), np.nan, np.float32)
+    sources = np.zeros((n, d.EXTENDED_POINT_COUNT), np.int32)
+    s, e = np.zeros((d.SHAPE_POINT_COUNT, 2), np.float32), np.zeros((d.EXTENDED_POINT_COUNT, 2), np.float32)
+    has = ctypes.c_int()
+    for i in range(n):
+        check(lib.slface_track_points(handle, i, s.ctypes.data, e.ctypes.data, sources[i].ctypes.data,
+                                      ctypes.byref(has)))
+        if has.value:
+            shape[i], extended[i] = s, e
+    return _readonly(dict(shape=shape, extended=extended, sources=sources))
+
+
+def _read_features(handle, n):
+    columns = lib.slface_feature_count()
+    features = np.full((n, columns), np.nan, np.float64)
+    count = ctypes.c_size_t()
+    for i in range(n):
+        check(lib.slface_track_features(handle, i, features[i].ctypes.data, columns, ctypes.byref(count)))
+    return _readonly(dict(features=features))
+
+
+_GROUPS = {"frames": _read_frames, "points": _read_points, "features": _read_features}
+_GROUP_OF = {"index": "frames", "time_ms": "frames", "has_face": "frames", "boxes": "frames", "pose": "frames",
+             "smoothed": "frames", "shape": "points", "extended": "points", "sources": "points",
+             "features": "features"}
+
+
+class Frames:
+    """A snapshot of per-frame arrays (what Stream.final() returns): the array attributes of
+    Track (index, time_ms, has_face, boxes, pose, smoothed, shape, extended, sources,
+    features), read at once."""
+
+    def __init__(self, handle):
+        n = lib.slface_track_frame_count(handle)
+        for group in _GROUPS.values():
+            self.__dict__.update(group(handle, n))
+        self.feature_names = feature_names()
+
+    def __len__(self):
+        return len(self.index)
+
+
+def _array(name):
+    def get(self):
+        group = _GROUP_OF[name]
+        if group not in self._cache:
+            self._cache[group] = _GROUPS[group](self._live(), len(self))
+        return self._cache[group][name]
+    return property(get)
+
+
+def state_labels(name_fn, handle):
+    """Per element, the tuple of state names name_fn(handle, element, state) gives until NULL."""
+    labels = []
+    for e in range(d.ELEMENT_COUNT):
+        names = []
+        while True:
+            name = name_fn(handle, e, len(names))
+            if name is None:
+                break
+            names.append(name.decode("utf-8"))
+        labels.append(tuple(names))
+    return tuple(labels)
+
+
 class Track(Handle):
     """A whole video's results, immutable, as made by Analyzer.analyze_video or Stream.finish.
     Use as a context manager or call close(); arrays read from it stay valid after close().
 
-    Arrays (read on first use, then cached), N = len(track):
+    Arrays (read-only; read on first use, then cached), N = len(track):
       index     int64 N: frame numbers in decoding order
       time_ms   float64 N: presentation times
       has_face  bool N
       boxes     float32 N x 4: (x, y, width, height), NaN where there is no face
       pose      float64 N x 3: (yaw, pitch, roll) unfiltered, degrees, NaN without a face
       smoothed  float64 N x 3: the low-pass filtered pose (equal to pose with smoothing off)
+      shape     float32 N x 68 x 2: dlib's points, NaN without a face
+      extended  float32 N x 22 x 2: the paper's points (the analyzer's landmark method)
+      sources   int32 N x 22: who placed each of the 22 (SOURCE_DLIB 0, SOURCE_LEM 1)
+      features  float64 N x F: the facial features before the baseline (names: feature_names),
+                NaN where unmeasured
       states    States: per-frame state codes, names and confidences
     """
 
@@ -94,36 +203,20 @@ class Track(Handle):
         """The number of frames in which the face was found."""
         return lib.slface_track_faces_found(self._live())
 
-    def _frames(self):
-        if "frames" not in self._cache:
-            n = len(self)
-            frame = d.Frame()
-            index = np.zeros(n, np.int64)
-            time_ms = np.zeros(n, np.float64)
-            has_face = np.zeros(n, bool)
-            boxes = np.full((n, 4), np.nan, np.float32)
-            pose = np.full((n, 3), np.nan, np.float64)
-            smoothed = np.full((n, 3), np.nan, np.float64)
-            for i in range(n):
-                check(lib.slface_track_frame(self._handle, i, ctypes.byref(frame)))
-                index[i], time_ms[i], has_face[i] = frame.index, frame.time_ms, bool(frame.has_face)
-                if frame.has_face:
-                    b = frame.box
-                    boxes[i] = (b.x, b.y, b.width, b.height)
-                pose[i] = (frame.yaw, frame.pitch, frame.roll)
-                smoothed[i] = (frame.smoothed_yaw, frame.smoothed_pitch, frame.smoothed_roll)
-            for a in (index, time_ms, has_face, boxes, pose, smoothed):
-                a.flags.writeable = False
-            self._cache["frames"] = dict(index=index, time_ms=time_ms, has_face=has_face, boxes=boxes,
-                                         pose=pose, smoothed=smoothed)
-        return self._cache["frames"]
+    index = _array("index")
+    time_ms = _array("time_ms")
+    has_face = _array("has_face")
+    boxes = _array("boxes")
+    pose = _array("pose")
+    smoothed = _array("smoothed")
+    shape = _array("shape")
+    extended = _array("extended")
+    sources = _array("sources")
+    features = _array("features")
 
-    index = property(lambda self: self._frames()["index"])
-    time_ms = property(lambda self: self._frames()["time_ms"])
-    has_face = property(lambda self: self._frames()["has_face"])
-    boxes = property(lambda self: self._frames()["boxes"])
-    pose = property(lambda self: self._frames()["pose"])
-    smoothed = property(lambda self: self._frames()["smoothed"])
+    @property
+    def feature_names(self):
+        return feature_names()
 
     @property
     def states(self):
@@ -140,18 +233,7 @@ class Track(Handle):
             for e in range(d.ELEMENT_COUNT):
                 check(lib.slface_track_state(self._handle, i, e, ctypes.byref(state), ctypes.byref(conf)))
                 codes[i, e], confidence[i, e] = state.value, conf.value
-        labels = []
-        for e in range(d.ELEMENT_COUNT):
-            names = []
-            while True:
-                name = lib.slface_track_state_name(self._handle, e, len(names))
-                if name is None:
-                    break
-                names.append(name.decode("utf-8"))
-            labels.append(tuple(names))
-        codes.flags.writeable = False
-        confidence.flags.writeable = False
-        return States(codes, confidence, tuple(labels))
+        return States(codes, confidence, state_labels(lib.slface_track_state_name, self._handle))
 
     @property
     def video(self):
@@ -169,17 +251,38 @@ class Track(Handle):
                                            ctypes.byref(early)))
         return DecodeInfo(decoded.value, in_container.value, bool(early.value))
 
-    def write_eaf(self, path, overwrite=False, yaw_threshold=None, pitch_threshold=None,
-                  roll_threshold=None, min_duration_ms=None):
-        """Writes the track as an ELAN .eaf linked to its video: HeadYaw, HeadPitch, HeadRoll,
-        HeadMovement, the facial-state tiers (when the track has states) and Blink. Atomic; an
-        existing file is refused (ExistsError) unless overwrite. None = the library's default
-        for that option (thresholds in degrees, min_duration_ms in milliseconds)."""
-        opts = d.EafOptions()
-        check(lib.slface_eaf_options_init(ctypes.byref(opts), d.EAF_OPTIONS_VERSION))
+    def write_eaf(self, path, overwrite=False, yaw_threshold=None, pitch_threshold=None, roll_threshold=None,
+                  hysteresis=None, min_duration_ms=None, time_series=True, merge_into=None, replace_ours=False):
+        """Writes the track as ELAN tiers, as `slface annotate VIDEO -o path` does: HeadYaw,
+        HeadPitch, HeadRoll, HeadMovement, the facial-state tiers (when the track has states)
+        and Blink, linked to the video.
+
+        overwrite: replace existing outputs (else ExistsError); yaw/pitch/roll_threshold,
+        hysteresis (degrees), min_duration_ms: the direction tiers' quantisation, None = the
+        library's default; time_series: also write <name>_timeseries.csv and <name>_tsconf.xml
+        beside the .eaf, linked from it; merge_into: an existing .eaf to add the tiers to (a
+        copy of it written to `path`; the same path merges in place, keeping <file>.bak);
+        replace_ours: with merge_into, replace tiers an earlier libslface run wrote and nobody
+        edited since. Atomic: on failure nothing is left behind and existing files are unchanged.
+        With a libslface_c older than 0.2 only the first six options exist (no time series)."""
+        if not lib.has("slface_track_write_eaf2"):
+            if hysteresis is not None or merge_into is not None or replace_ours:
+                raise NotImplementedError("%s is older than 0.2: write_eaf takes no hysteresis, merge_into or "
+                                          "replace_ours" % lib.path)
+            opts = d.EafOptions()
+            check(lib.slface_eaf_options_init(ctypes.byref(opts), d.EAF_OPTIONS_VERSION))
+            write = lib.slface_track_write_eaf
+        else:
+            opts = d.EafOptions2()
+            check(lib.slface_eaf_options2_init(ctypes.byref(opts), d.EAF_OPTIONS2_VERSION))
+            opts.time_series = 1 if time_series else 0
+            opts.merge_into = None if merge_into is None else path_arg(merge_into, "merge_into")
+            opts.replace_ours = 1 if replace_ours else 0
+            write = lib.slface_track_write_eaf2
         opts.overwrite = 1 if overwrite else 0
         for field, value in (("yaw_threshold_deg", yaw_threshold), ("pitch_threshold_deg", pitch_threshold),
-                             ("roll_threshold_deg", roll_threshold), ("min_duration_ms", min_duration_ms)):
+                             ("roll_threshold_deg", roll_threshold), ("hysteresis_deg", hysteresis),
+                             ("min_duration_ms", min_duration_ms)):
             if value is not None:
                 setattr(opts, field, float(value))
-        check(lib.slface_track_write_eaf(self._live(), path_arg(path), ctypes.byref(opts)))
+        check(write(self._live(), path_arg(path), ctypes.byref(opts)))
