@@ -1,17 +1,18 @@
 #!/usr/bin/env python3
-"""A video's head-pose tiers as an ELAN .eaf, through libslface's C ABI (ctypes).
+"""A video's ELAN tiers as an .eaf, with the slface package (pip install ./python).
 
     python3 annotate.py VIDEO OUT.eaf [--overwrite]
 
-Shows progress on stderr; Ctrl-C cancels cleanly. Never replaces an existing OUT.eaf unless
---overwrite is given. Exit 0 on success, 1 with a message on failure.
+Writes the head-pose, head-movement, facial-state and blink tiers (and, with libslface_c 0.2,
+the time series beside OUT.eaf), as `slface annotate` does. Shows progress on stderr; Ctrl-C
+cancels cleanly. Never replaces an existing OUT.eaf unless --overwrite is given. Exit 0 on
+success, 1 with a message on failure.
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import slface  # noqa: E402  (the binding beside this file)
+import slface
 
 
 def main(argv):
@@ -38,13 +39,11 @@ def main(argv):
         return False
 
     try:
-        with slface.Analyzer() as analyzer:
-            with analyzer.analyze_video(video, progress) as track:
-                sys.stderr.write("\n" if shown else "")
-                track.write_eaf(eaf, overwrite=overwrite)
-                width, height, fps, duration_ms = track.video_info()
-                print("%s: %d frames (%dx%d, %.2f fps, %.1f s), a face in %d; wrote %s" % (
-                    video, len(track), width, height, fps, duration_ms / 1000.0, track.faces_found, eaf))
+        with slface.annotate(video, eaf, overwrite=overwrite, progress=progress) as track:
+            sys.stderr.write("\n" if shown else "")
+            v = track.video
+            print("%s: %d frames (%dx%d, %.2f fps, %.1f s), a face in %d; wrote %s" % (
+                video, len(track), v.width, v.height, v.fps, v.duration_ms / 1000.0, track.faces_found, eaf))
     except KeyboardInterrupt:
         print("%sannotate.py: cancelled; nothing written" % ("\n" if shown else ""), file=sys.stderr)
         return 1

@@ -1,33 +1,33 @@
 #!/usr/bin/env python3
-"""Head pose of every face in still images, through libslface's C ABI (ctypes).
+"""Head pose of every face in still images, with the slface package (pip install ./python).
 
     python3 headpose.py IMAGE...
 
-Reads binary PPM (P6) and PGM (P5) with the standard library alone; other formats (PNG, JPEG,
-...) when Pillow is installed. Prints one CSV line per face: image,face,x,y,w,h,yaw,pitch,roll.
-Exit 0 even when an image has no face; 1 when an image cannot be read or analysed.
+Reads binary PPM (P6) and PGM (P5) with numpy alone; other formats (PNG, JPEG, ...) through
+OpenCV's Python bindings when they are installed (Debian: python3-opencv). Prints one CSV line
+per face: image,face,x,y,w,h,yaw,pitch,roll. Exit 0 even when an image has no face; 1 when an
+image cannot be read or analysed.
 """
 
-import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import slface  # noqa: E402  (the binding beside this file)
+import slface
 
 
 def load_image(path):
-    """(data, width, height, format) of an image file."""
+    """(pixels, format) of an image file."""
     with open(path, "rb") as f:
         magic = f.read(2)
     if magic in (b"P5", b"P6"):
-        return slface.load_pnm(path)
+        return slface.read_pnm(path), None  # RGB or grey
     try:
-        from PIL import Image
+        import cv2
     except ImportError:
-        raise ValueError("only binary PPM/PGM can be read without Pillow (python3-pil)")
-    with Image.open(path) as im:
-        im = im.convert("RGB")
-        return im.tobytes(), im.width, im.height, slface.PIXEL_RGB24
+        raise ValueError("only binary PPM/PGM can be read without OpenCV's Python bindings (python3-opencv)")
+    image = cv2.imread(path, cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError("not an image OpenCV can read")
+    return image, "bgr"
 
 
 def main(argv):
@@ -39,16 +39,14 @@ def main(argv):
     with slface.Analyzer() as analyzer:
         for path in argv[1:]:
             try:
-                data, width, height, fmt = load_image(path)
-                faces = analyzer.analyze_image(data, width, height, fmt)
+                image, fmt = load_image(path)
+                faces = analyzer.analyze_image(image, fmt)
             except (OSError, ValueError, slface.Error) as e:
                 print("headpose.py: %s: %s" % (path, e), file=sys.stderr)
                 status = 1
                 continue
-            for i, face in enumerate(faces):
-                x, y, w, h = face.box
-                print("%s,%d,%.0f,%.0f,%.0f,%.0f,%.2f,%.2f,%.2f" % (path, i, x, y, w, h,
-                                                                   face.yaw, face.pitch, face.roll))
+            for i, (box, pose) in enumerate(zip(faces.boxes, faces.pose)):
+                print("%s,%d,%.0f,%.0f,%.0f,%.0f,%.2f,%.2f,%.2f" % ((path, i) + tuple(box) + tuple(pose)))
     return status
 
 

@@ -51,11 +51,14 @@ class Stream(Handle):
                                      float(time_ms)))
         self._pushed += 1
 
-    def final(self):
-        """The frames final so far, as Frames (arrays as Track has them: boxes, pose, smoothed,
-        points, features; no states yet, since they need the whole video)."""
+    def final(self, start=0):
+        """The frames final so far from frame `start` on (the ones not yet read, say), as Frames:
+        arrays as Track has them (index, boxes, pose, smoothed, points, features; no states
+        yet, since they need the whole video)."""
+        if start < 0:
+            raise ValueError("start must be >= 0, not %d" % start)
         handle = lib.slface_stream_track(self._live())
-        return Frames(handle)
+        return Frames(handle, start)
 
     def finish(self):
         """Ends the stream (it takes no more frames) and returns the whole video's Track, with

@@ -82,7 +82,7 @@ def _readonly(arrays):
     return arrays
 
 
-def _read_frames(handle, n):
+def _read_frames(handle, start, n):
     frame = d.Frame()
     index = np.zeros(n, np.int64)
     time_ms = np.zeros(n, np.float64)
@@ -91,7 +91,7 @@ def _read_frames(handle, n):
     pose = np.full((n, 3), np.nan, np.float64)
     smoothed = np.full((n, 3), np.nan, np.float64)
     for i in range(n):
-        check(lib.slface_track_frame(handle, i, ctypes.byref(frame)))
+        check(lib.slface_track_frame(handle, start + i, ctypes.byref(frame)))
         index[i], time_ms[i], has_face[i] = frame.index, frame.time_ms, bool(frame.has_face)
         if frame.has_face:
             b = frame.box
@@ -102,26 +102,26 @@ def _read_frames(handle, n):
                           smoothed=smoothed))
 
 
-def _read_points(handle, n):
+def _read_points(handle, start, n):
     shape = np.full((n, d.SHAPE_POINT_COUNT, 2), np.nan, np.float32)
     extended = np.full((n, d.EXTENDED_POINT_COUNT, 2), np.nan, np.float32)
     sources = np.zeros((n, d.EXTENDED_POINT_COUNT), np.int32)
     s, e = np.zeros((d.SHAPE_POINT_COUNT, 2), np.float32), np.zeros((d.EXTENDED_POINT_COUNT, 2), np.float32)
     has = ctypes.c_int()
     for i in range(n):
-        check(lib.slface_track_points(handle, i, s.ctypes.data, e.ctypes.data, sources[i].ctypes.data,
+        check(lib.slface_track_points(handle, start + i, s.ctypes.data, e.ctypes.data, sources[i].ctypes.data,
                                       ctypes.byref(has)))
         if has.value:
             shape[i], extended[i] = s, e
     return _readonly(dict(shape=shape, extended=extended, sources=sources))
 
 
-def _read_features(handle, n):
+def _read_features(handle, start, n):
     columns = lib.slface_feature_count()
     features = np.full((n, columns), np.nan, np.float64)
     count = ctypes.c_size_t()
     for i in range(n):
-        check(lib.slface_track_features(handle, i, features[i].ctypes.data, columns, ctypes.byref(count)))
+        check(lib.slface_track_features(handle, start + i, features[i].ctypes.data, columns, ctypes.byref(count)))
     return _readonly(dict(features=features))
 
 
@@ -134,12 +134,12 @@ _GROUP_OF = {"index": "frames", "time_ms": "frames", "has_face": "frames", "boxe
 class Frames:
     """A snapshot of per-frame arrays (what Stream.final() returns): the array attributes of
     Track (index, time_ms, has_face, boxes, pose, smoothed, shape, extended, sources,
-    features), read at once."""
+    features) of the track's frames from `start` on, read at once."""
 
-    def __init__(self, handle):
-        n = lib.slface_track_frame_count(handle)
+    def __init__(self, handle, start=0):
+        n = max(lib.slface_track_frame_count(handle) - start, 0)
         for group in _GROUPS.values():
-            self.__dict__.update(group(handle, n))
+            self.__dict__.update(group(handle, start, n))
         self.feature_names = feature_names()
 
     def __len__(self):
@@ -150,7 +150,7 @@ def _array(name):
     def get(self):
         group = _GROUP_OF[name]
         if group not in self._cache:
-            self._cache[group] = _GROUPS[group](self._live(), len(self))
+            self._cache[group] = _GROUPS[group](self._live(), 0, len(self))
         return self._cache[group][name]
     return property(get)
 
