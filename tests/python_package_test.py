@@ -11,6 +11,7 @@ Environment (set by tests/CMakeLists.txt):
   SLFACE_TEST_TO_PPM        tests/tools/to_ppm.cpp (photos -> PPM)
   SLFACE_TEST_VIDEO_FRAMES  tests/tools/video_frames.cpp (a video's decoded frames as PPM)
   SLFACE_EXAMPLES_DIR       examples/python
+  SLFACE_SHARED_DIR         ../shared (the ELAN sample file; the merge test is skipped without it)
 """
 
 import os
@@ -30,6 +31,7 @@ MEDIA = os.environ.get("SLFACE_MEDIA_DIR", "")
 TO_PPM = os.environ.get("SLFACE_TEST_TO_PPM", "")
 VIDEO_FRAMES = os.environ.get("SLFACE_TEST_VIDEO_FRAMES", "")
 EXAMPLES = os.environ.get("SLFACE_EXAMPLES_DIR", "")
+SHARED = os.environ.get("SLFACE_SHARED_DIR", "")
 PHOTOS = ("franck_01829.jpg", "audrey.jpg", "cage.jpg", "obama4_crop.jpg", "joconde.jpg")
 VIDEO = "cap13_edit2.mp4"
 
@@ -296,6 +298,317 @@ class VideoTest(Base):
             self.track.write_eaf(12)
         self.assertIn("path must be a str, bytes or os.PathLike, not int", str(caught.exception))
 
+def cap13_stills(count=4, step=150):
+    """`count` frames of cap13_edit2.mp4, `step` apart, as RGB arrays."""
+    frames = []
+    for image, index, _ in video_frames(os.path.join(MEDIA, VIDEO), count * step):
+        if index % step == 0:
+            frames.append(image.copy())
+    return frames
+
+
+class ComponentsTest(Base):
+    """Each component alone gives the full pipeline's numbers for the same input: on photos and on
+    cap13_edit2 frames, analyze_image's pose and 22 points; on the whole video, the track's
+    features and states."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.images = [photo(name) for name in PHOTOS] + cap13_stills()
+        cls.results = [cls.analyzer.analyze_image(image) for image in cls.images]
+        cls.track = cls.analyzer.analyze_video(require(os.path.join(MEDIA, VIDEO), "sample video"))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
+
+    def each_face(self):
+        for image, faces in zip(self.images, self.results):
+            self.assertGreaterEqual(len(faces), 1)
+            for i in range(len(faces)):
+                yield image, faces, i
+
+    def test_head_pose_pnp_equals_the_pipeline(self):
+        with slface.HeadPose() as pose:
+            self.assertEqual(pose.method, "pnp")
+            for image, faces, i in self.each_face():
+                np.testing.assert_array_equal(pose.estimate(image, faces.shape[i], faces.boxes[i]), faces.pose[i])
+                # Any strides for the pixels and the points.
+                np.testing.assert_array_equal(pose.estimate(image[:, :, ::-1], faces.shape[i][::-1][::-1],
+                                                            faces.boxes[i], "bgr"), faces.pose[i])
+
+    def test_head_pose_svr_equals_the_svr_pipeline(self):
+        with slface.Analyzer(pose_method="svr") as analyzer, slface.HeadPose("svr") as pose:
+            self.assertEqual(pose.method, "svr")
+            for image in self.images[:3] + self.images[-2:]:
+                faces = analyzer.analyze_image(image)
+                for i in range(len(faces)):
+                    np.testing.assert_array_equal(pose.estimate(image, faces.shape[i], faces.boxes[i]), faces.pose[i])
+
+    def test_head_pose_refusals(self):
+        with self.assertRaises(slface.InvalidArgumentError) as caught:
+            slface.HeadPose("euler")
+        self.assertIn("unknown head-pose method 'euler'", caught.exception.message)
+        with self.assertRaises(slface.ModelError):
+            slface.HeadPose("pnp", model_path=os.path.join(SCRATCH, "no_mean_face.txt"))
+        image, faces = self.images[0], self.results[0]
+        with slface.HeadPose() as pose:
+            for bad, error, text in ((faces.shape[0][:67], ValueError, "shape must have shape (68, 2)"),
+                                     ("points", TypeError, "shape must be a 68 x 2 array"),
+                                     (np.full((68, 2), np.nan), ValueError, "NaN")):
+                with self.assertRaises(error) as caught:
+                    pose.estimate(image, bad)
+                self.assertIn(text, str(caught.exception))
+            with self.assertRaises(ValueError) as caught:
+                pose.estimate(image, faces.shape[0], box=(1, 2, 3))
+            self.assertIn("box must be (x, y, width, height)", str(caught.exception))
+        with self.assertRaises(ValueError) as caught:
+            pose.estimate(image, faces.shape[0])
+        self.assertIn("head-pose estimator is closed", str(caught.exception))
+
+    def test_landmark_ensemble_equals_the_pipeline(self):
+        with slface.LandmarkEnsemble() as ensemble:
+            self.assertEqual(ensemble.method, "ensemble")
+            for image, faces, i in self.each_face():
+                got = ensemble.locate(image, faces.shape[i])
+                np.testing.assert_array_equal(got.points, faces.extended[i])
+                self.assertEqual(got.sources.shape, (22,))
+                self.assertTrue(set(got.source_names) <= {"dlib", "lem"})
+
+    def test_landmark_methods_equal_the_pipeline_with_that_method(self):
+        for method in ("lem", "dlib"):
+            with self.subTest(method=method), slface.Analyzer(landmark_method=method) as analyzer, \
+                    slface.LandmarkEnsemble(method) as ensemble:
+                for image in self.images:
+                    faces = analyzer.analyze_image(image)
+                    for i in range(len(faces)):
+                        got = ensemble.locate(image, faces.shape[i])
+                        np.testing.assert_array_equal(got.points, faces.extended[i])
+                        if method == "dlib":
+                            self.assertEqual(set(got.source_names), {"dlib"})
+        with self.assertRaises(slface.InvalidArgumentError):
+            slface.LandmarkEnsemble("mediapipe")
+
+    def test_lem_places_points_on_real_faces(self):
+        with slface.LandmarkEnsemble("lem") as ensemble:
+            sources = np.concatenate([ensemble.locate(image, faces.shape[i]).sources
+                                      for image, faces, i in self.each_face()])
+        self.assertTrue(np.any(sources == slface.SOURCE_LEM), "LEM measured some group on %d faces" % len(sources))
+
+    def test_facial_features_equal_the_tracks(self):
+        t = self.track
+        features = slface.FacialFeatures()
+        self.assertEqual(features.names, t.feature_names)
+        self.assertEqual(len(features.names), t.features.shape[1])
+        face = np.flatnonzero(t.has_face)
+        shapes_known = bool(np.any(t.shape[face] != 0))  # the Track's 68 points (main's new Track)
+        mi = features.names.index("Mi")
+        columns = slice(None) if shapes_known else np.arange(len(features.names)) != mi
+        batch = features.compute(t.extended[face], t.shape[face] if shapes_known else None)
+        np.testing.assert_array_equal(batch[:, columns], t.features[face][:, columns])
+        for i in face[:50]:
+            one = features(t.extended[i], t.shape[i] if shapes_known else None)
+            np.testing.assert_array_equal(one[columns], t.features[i][columns])
+        if not shapes_known:
+            self.assertTrue(np.all(np.isnan(batch[:, mi])), "Mi needs the 68 points")
+        self.assertTrue(np.all(np.isnan(t.features[~t.has_face])))
+        with self.assertRaises(ValueError) as caught:
+            features(t.extended[face[0]][:21])
+        self.assertIn("extended must have shape (22, 2)", str(caught.exception))
+
+    def test_state_classifier_equals_the_tracks_states(self):
+        t = self.track
+        with slface.StateClassifier() as classifier:
+            self.assertEqual(classifier.labels, t.states.labels)
+            self.assertTrue(all(classifier.has_element(e) for e in slface.ELEMENTS))
+            got = classifier.classify(t.features, t.has_face)
+            np.testing.assert_array_equal(got.codes, t.states.codes)
+            np.testing.assert_array_equal(got.confidence, t.states.confidence)
+            self.assertEqual(list(got.names("eye")), list(t.states.names("eye")))
+            # Any layout of the feature matrix: a row stride is passed, other layouts copied.
+            wide = np.full((len(t), t.features.shape[1] + 5), 7.0)
+            wide[:, 2:2 + t.features.shape[1]] = t.features
+            for name, view in (("wider rows", wide[:, 2:2 + t.features.shape[1]]),
+                               ("fortran", np.asfortranarray(t.features)),
+                               ("reversed twice", t.features[::-1][::-1])):
+                with self.subTest(layout=name):
+                    np.testing.assert_array_equal(classifier.classify(view, t.has_face).codes, t.states.codes)
+            unfiltered = classifier.classify(t.features, t.has_face, median_window=1)
+            self.assertFalse(np.array_equal(unfiltered.codes, got.codes), "the median filter changes some frames")
+            self.assertEqual(len(classifier.classify(np.zeros((0, 19)))), 0)
+
+    def test_state_classifier_refusals(self):
+        with self.assertRaises(slface.IoError):
+            slface.StateClassifier(os.path.join(SCRATCH, "no_states.txt"))
+        bad = os.path.join(SCRATCH, "bad_states.txt")
+        with open(bad, "w") as f:
+            f.write("not a states file\n")
+        with self.assertRaises(slface.ModelError):
+            slface.StateClassifier(bad)
+        t = self.track
+        with slface.StateClassifier() as classifier:
+            for args, error, text in (((t.features[:, 0],), ValueError, "2-D"),
+                                      ((np.zeros((3, 40)),), ValueError, "40 columns"),
+                                      ((t.features, t.has_face[:-1]), ValueError, "one value per frame")):
+                with self.assertRaises(error) as caught:
+                    classifier.classify(*args)
+                self.assertIn(text, str(caught.exception))
+            with self.assertRaises(slface.InvalidArgumentError) as caught:
+                classifier.classify(t.features, median_window=4)
+            self.assertIn("median", caught.exception.message)
+
+
+class StreamTest(Base):
+    """cap13_edit2.mp4's frames pushed one by one give analyze_video's track and EAF."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.video = require(os.path.join(MEDIA, VIDEO), "sample video")
+        cls.track = cls.analyzer.analyze_video(cls.video)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
+
+    def push_all(self, stream, check_final=False):
+        """Pushes every frame, in varied layouts (contiguous RGB, a BGR view, a crop of a larger
+        buffer); with check_final, checks what is final after each push."""
+        final = 0
+        for image, index, time_ms in video_frames(self.video):
+            if index % 3 == 1:
+                stream.push(image[:, :, ::-1], time_ms, "bgr")
+            elif index % 3 == 2:
+                padded = np.zeros((image.shape[0] + 4, image.shape[1] + 6, 3), np.uint8)
+                padded[2:-2, 3:-3] = image
+                stream.push(padded[2:-2, 3:-3], time_ms)
+            else:
+                stream.push(image, time_ms)
+            if check_final:
+                frames = stream.final(final)
+                self.assertEqual(final + len(frames), max(index + 1 - stream.latency, 0))
+                if len(frames):
+                    np.testing.assert_array_equal(frames.index, np.arange(final, final + len(frames)))
+                    np.testing.assert_array_equal(frames.smoothed, self.track.smoothed[final:final + len(frames)])
+                    np.testing.assert_array_equal(frames.extended, self.track.extended[final:final + len(frames)])
+                final += len(frames)
+        return final
+
+    def test_stream_equals_analyze_video(self):
+        t = self.track
+        with self.analyzer.stream(self.video, t.video.fps) as stream:
+            self.assertEqual(stream.latency, 5)
+            final = self.push_all(stream, check_final=True)
+            self.assertEqual(final, len(t) - 5)
+            with stream.finish() as u:
+                self.assertEqual(len(u), len(t))
+                for name in ("index", "time_ms", "has_face", "boxes", "pose", "smoothed", "extended", "sources",
+                             "features"):
+                    np.testing.assert_array_equal(getattr(u, name), getattr(t, name), err_msg=name)
+                np.testing.assert_array_equal(u.states.codes, t.states.codes)
+                np.testing.assert_array_equal(u.states.confidence, t.states.confidence)
+                self.assertEqual(u.video, t.video)
+                self.assertEqual(self.eaf_text(u, "eaf_of_stream"), self.eaf_text(t, "eaf_of_file"))
+            with self.assertRaises(slface.InvalidArgumentError) as caught:
+                stream.push(np.zeros((300, 400, 3), np.uint8), 1e9)
+            self.assertIn("finished", caught.exception.message)
+
+    def eaf_text(self, track, folder):
+        """The .eaf of `track` as `slface annotate` writes it, without its random URN."""
+        os.makedirs(os.path.join(SCRATCH, folder), exist_ok=True)
+        path = os.path.join(SCRATCH, folder, "cap13.eaf")
+        track.write_eaf(path, overwrite=True)
+        with open(path, encoding="utf-8") as f:
+            lines = [line.replace("/" + folder + "/", "/FOLDER/") for line in f if 'NAME="URN"' not in line]
+        return "".join(lines)
+
+    def test_stream_refusals(self):
+        with self.assertRaises(ValueError) as caught:
+            self.analyzer.stream(fps=-1)
+        self.assertIn("fps must be a finite number >= 0", str(caught.exception))
+        with self.analyzer.stream() as stream:
+            with self.assertRaises(slface.InvalidArgumentError):
+                stream.finish()  # no frame
+            frame = np.zeros((30, 40, 3), np.uint8)
+            stream.push(frame, 0.0)
+            with self.assertRaises(slface.InvalidArgumentError) as caught:
+                stream.push(frame, 0.0)  # not after the previous frame
+            self.assertIn("time", caught.exception.message)
+            with self.assertRaises(TypeError) as caught:
+                stream.push(frame.astype(float), 40.0)
+            self.assertIn("frame has dtype float64", str(caught.exception))
+            self.assertEqual(stream.frames_pushed, 1)
+            with stream.finish() as track:
+                self.assertEqual(len(track), 1)
+                self.assertFalse(track.has_face[0])
+
+    def test_closing_the_analyzer_closes_its_stream(self):
+        analyzer = slface.Analyzer()
+        stream = analyzer.stream()
+        analyzer.close()
+        self.assertTrue(stream.closed)
+        with self.assertRaises(ValueError):
+            stream.push(np.zeros((30, 40, 3), np.uint8), 0.0)
+
+
+class WriteEafTest(Base):
+    """write_eaf's time series and merge (slface_track_write_eaf2)."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        clip = os.path.join(SCRATCH, "clip.mp4")
+        subprocess.run([require(TO_PPM, "slface_to_ppm"), "--clip", os.path.join(MEDIA, VIDEO), clip, "120"],
+                       check=True, stderr=subprocess.DEVNULL)
+        cls.track = cls.analyzer.analyze_video(clip)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
+
+    def test_time_series_and_merge(self):
+        folder = os.path.join(SCRATCH, "eaf2")
+        os.makedirs(folder, exist_ok=True)
+        eaf = os.path.join(folder, "clip.eaf")
+        self.track.write_eaf(eaf)
+        self.assertEqual(sorted(os.listdir(folder)), ["clip.eaf", "clip_timeseries.csv", "clip_tsconf.xml"])
+        with open(os.path.join(folder, "clip_timeseries.csv")) as f:
+            rows = f.read().strip().split("\n")
+        self.assertEqual(len(rows), 1 + len(self.track))
+        alone = os.path.join(folder, "alone.eaf")
+        self.track.write_eaf(alone, time_series=False, hysteresis=0.5)
+        self.assertFalse(os.path.exists(os.path.join(folder, "alone_timeseries.csv")))
+        with self.assertRaises(slface.ExistsError):
+            self.track.write_eaf(eaf)
+        # Merging into an existing file: our own tiers clash unless replace_ours.
+        merged = os.path.join(folder, "merged.eaf")
+        with self.assertRaises(slface.ExistsError):
+            self.track.write_eaf(merged, merge_into=alone)
+        self.track.write_eaf(merged, merge_into=alone, replace_ours=True, time_series=False)
+        with open(merged, encoding="utf-8") as f:
+            self.assertIn('TIER_ID="HeadYaw"', f.read())
+        with self.assertRaises(slface.IoError):
+            self.track.write_eaf(os.path.join(folder, "x.eaf"), merge_into=os.path.join(folder, "missing.eaf"))
+        with self.assertRaises(slface.InvalidArgumentError):
+            self.track.write_eaf(os.path.join(folder, "y.eaf"), hysteresis=-1)
+
+    def test_merge_into_a_linguists_file(self):
+        sample = os.path.join(SHARED, "elan", "elan-sample-3.0.eaf")
+        if not os.path.exists(sample):
+            self.skipTest("no %s (SLFACE_SHARED_DIR)" % sample)
+        folder = os.path.join(SCRATCH, "merge")
+        os.makedirs(folder, exist_ok=True)
+        out = os.path.join(folder, "merged.eaf")
+        self.track.write_eaf(out, merge_into=sample, time_series=False)
+        with open(sample, encoding="utf-8") as f:
+            theirs = f.read()
+        with open(out, encoding="utf-8") as f:
+            merged = f.read()
+        for tier in set(part.split('"')[0] for part in theirs.split('TIER_ID="')[1:]):
+            self.assertIn('TIER_ID="%s"' % tier, merged)
+        self.assertIn('TIER_ID="HeadYaw"', merged)
+
 
 class ExamplesTest(Base):
     def run_example(self, *args):
@@ -323,6 +636,22 @@ class ExamplesTest(Base):
         again = self.run_example("annotate.py", os.path.join(MEDIA, VIDEO), eaf)
         self.assertEqual(again.returncode, 1)
         self.assertIn("exists", again.stderr)
+
+    def test_stream_example_from_a_pipe(self):
+        eaf = os.path.join(SCRATCH, "streamed.eaf")
+        video = os.path.join(MEDIA, VIDEO)
+        frames = subprocess.Popen([require(VIDEO_FRAMES, "slface_video_frames"), video, "60"], stdout=subprocess.PIPE)
+        done = subprocess.run([sys.executable, os.path.join(EXAMPLES, "stream.py"), "-", eaf, "--fps", "25",
+                               "--media", video], stdin=frames.stdout, capture_output=True, text=True, timeout=600)
+        frames.stdout.close()
+        self.assertEqual(frames.wait(), 0)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        rows = done.stdout.strip().split("\n")
+        self.assertEqual(rows[0], "frame,time_ms,face,yaw,pitch,roll")
+        self.assertEqual([int(r.split(",")[0]) for r in rows[1:]], list(range(60)))
+        self.assertIn("60 frames", done.stderr)
+        with open(eaf, encoding="utf-8") as f:
+            self.assertIn(VIDEO, f.read())
 
 
 def tearDownModule():
