@@ -340,6 +340,7 @@ class VideoTest(Base):
             self.assertEqual(states.frame(first)["eye"], (states.names("eye")[first], states.confidence[first, 1]))
 
             eaf = os.path.join(SCRATCH, "clip.eaf")
+            written = [eaf, os.path.join(SCRATCH, "clip_timeseries.csv"), os.path.join(SCRATCH, "clip_tsconf.xml")]
             track.write_eaf(eaf)
             try:
                 with open(eaf, encoding="utf-8") as f:
@@ -347,10 +348,21 @@ class VideoTest(Base):
                 self.assertTrue(text.startswith("<?xml"))
                 self.assertIn("ANNOTATION_DOCUMENT", text)
                 self.assertIn("HeadYaw", text)
+                self.assertIn("clip_timeseries.csv", text, "the time series is linked")
+                self.assertTrue(all(os.path.exists(p) for p in written), written)
                 self.assertFails(slface.E_EXISTS, track.write_eaf, eaf)
                 track.write_eaf(eaf, overwrite=True, yaw_threshold=5.0)
             finally:
-                os.remove(eaf)
+                for path in written:
+                    if os.path.exists(path):
+                        os.remove(path)
+            # The v1 function: the .eaf alone.
+            opts = cdefs.EafOptions()
+            self.assertEqual(slface.lib.slface_eaf_options_init(ctypes.byref(opts), 1), slface.OK)
+            self.assertEqual(slface.lib.slface_track_write_eaf(track._live(), eaf.encode(), ctypes.byref(opts)),
+                             slface.OK)
+            self.assertEqual(sorted(os.listdir(SCRATCH)), ["clip.eaf"])
+            os.remove(eaf)
 
             existing = os.path.join(SCRATCH, "existing.eaf")
             with open(existing, "w") as f:

@@ -497,7 +497,7 @@ class StreamTest(Base):
 
     def test_stream_equals_analyze_video(self):
         t = self.track
-        with self.analyzer.stream(self.video, t.video.fps) as stream:
+        with self.analyzer.stream(self.video, t.video.fps, t.decode.container_frames) as stream:
             self.assertEqual(stream.latency, 5)
             final = self.push_all(stream, check_final=True)
             self.assertEqual(final, len(t) - 5)
@@ -509,6 +509,7 @@ class StreamTest(Base):
                 np.testing.assert_array_equal(u.states.codes, t.states.codes)
                 np.testing.assert_array_equal(u.states.confidence, t.states.confidence)
                 self.assertEqual(u.video, t.video)
+                self.assertEqual(u.decode, t.decode)
                 self.assertEqual(self.eaf_text(u, "eaf_of_stream"), self.eaf_text(t, "eaf_of_file"))
             with self.assertRaises(slface.InvalidArgumentError) as caught:
                 stream.push(np.zeros((300, 400, 3), np.uint8), 1e9)
@@ -527,6 +528,14 @@ class StreamTest(Base):
         with self.assertRaises(ValueError) as caught:
             self.analyzer.stream(fps=-1)
         self.assertIn("fps must be a finite number >= 0", str(caught.exception))
+        with self.assertRaises(ValueError) as caught:
+            self.analyzer.stream(container_frames=-3)
+        self.assertIn("container_frames must be an int >= 0", str(caught.exception))
+        with self.analyzer.stream(fps=25, container_frames=100) as stream:
+            for i in range(10):
+                stream.push(np.zeros((30, 40, 3), np.uint8), i * 40.0)
+            with stream.finish() as short:
+                self.assertEqual(short.decode, slface.DecodeInfo(10, 100, True))
         with self.analyzer.stream() as stream:
             with self.assertRaises(slface.InvalidArgumentError):
                 stream.finish()  # no frame

@@ -18,7 +18,7 @@ import slface
 
 
 def opencv_frames(path):
-    """(BGR frame, time_ms) of a video decoded by OpenCV, and its frame rate."""
+    """(BGR frame, time_ms) of a video decoded by OpenCV, its frame rate and frame count."""
     try:
         import cv2
     except ImportError:
@@ -28,6 +28,7 @@ def opencv_frames(path):
     if not capture.isOpened():
         raise SystemExit("stream.py: cannot open %s" % path)
     fps = capture.get(cv2.CAP_PROP_FPS) or 0.0
+    count = max(int(capture.get(cv2.CAP_PROP_FRAME_COUNT)), 0)
 
     def frames():
         while True:
@@ -35,14 +36,14 @@ def opencv_frames(path):
             if not ok:
                 return
             yield frame, capture.get(cv2.CAP_PROP_POS_MSEC)
-    return frames(), fps, "bgr"
+    return frames(), fps, count, "bgr"
 
 
 def stdin_frames(fps):
     def frames():
         for i, (image, comments) in enumerate(slface.read_pnm_stream(sys.stdin.buffer, "stdin")):
             yield image, float(comments["time_ms"]) if "time_ms" in comments else i * 1000.0 / fps
-    return frames(), fps, None
+    return frames(), fps, 0, None
 
 
 def print_frames(frames, start=0):
@@ -75,9 +76,10 @@ def parse(argv):
 
 def main(argv):
     video, eaf, fps, media, overwrite = parse(argv)
-    frames, fps, fmt = stdin_frames(fps) if video == "-" else opencv_frames(video)
+    frames, fps, count, fmt = stdin_frames(fps) if video == "-" else opencv_frames(video)
+    media = media or (None if video == "-" else video)
     try:
-        with slface.Analyzer() as analyzer, analyzer.stream(media or (None if video == "-" else video), fps) as stream:
+        with slface.Analyzer() as analyzer, analyzer.stream(media, fps, count) as stream:
             print("frame,time_ms,face,yaw,pitch,roll")
             printed = 0  # frames 0 .. printed - 1 are printed
             for image, time_ms in frames:

@@ -157,7 +157,7 @@ SIGNATURES.update({
     "slface_state_classifier_state_name": (c.c_char_p, [_vp, c.c_int, c.c_int]),
     "slface_state_classifier_classify": (c.c_int, [_vp, _vp, c.c_size_t, c.c_size_t, c.c_size_t, _vp, c.c_int,
                                                    _vp]),
-    "slface_stream_create": (c.c_int, [_vp, c.c_char_p, c.c_double, _p(_vp)]),
+    "slface_stream_create": (c.c_int, [_vp, c.c_char_p, c.c_double, c.c_int64, _p(_vp)]),
     "slface_stream_destroy": (None, [_vp]),
     "slface_stream_push": (c.c_int, [_vp] + _image + [c.c_double]),
     "slface_stream_latency": (c.c_int, [_vp]),

@@ -124,12 +124,14 @@ class Analyzer(Handle):
             stream.close()
         super().close()
 
-    def stream(self, media_path=None, fps=0.0):
+    def stream(self, media_path=None, fps=0.0, container_frames=0):
         """A Stream: this analyzer's pipeline fed frame by frame (see slface.Stream). media_path:
         the video the frames come from, for the EAF's media link (None = none); fps: its
-        nominal frame rate (0 = unknown). One stream at a time per analyzer."""
+        nominal frame rate (0 = unknown); container_frames: its frame count when known (0 =
+        unknown; a stream ending well short of it is flagged, as Track.decode tells). One
+        stream at a time per analyzer."""
         from .stream import Stream
-        stream = Stream(self, media_path, fps)
+        stream = Stream(self, media_path, fps, container_frames)
         self._streams.add(stream)
         return stream
 

@@ -19,14 +19,16 @@ class Stream(Handle):
     _destroy_name = "slface_stream_destroy"
     _what = "stream"
 
-    def __init__(self, analyzer, media_path=None, fps=0.0):
+    def __init__(self, analyzer, media_path=None, fps=0.0, container_frames=0):
         super().__init__()
         if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not math.isfinite(fps) or fps < 0:
             raise ValueError("fps must be a finite number >= 0 (0 = unknown), not %r" % (fps,))
+        if not isinstance(container_frames, int) or isinstance(container_frames, bool) or container_frames < 0:
+            raise ValueError("container_frames must be an int >= 0 (0 = unknown), not %r" % (container_frames,))
         self._analyzer = analyzer  # kept alive: the stream uses it
         handle = ctypes.c_void_p()
         check(lib.slface_stream_create(analyzer._live(), None if media_path is None else path_arg(media_path),
-                                       float(fps), ctypes.byref(handle)))
+                                       float(fps), container_frames, ctypes.byref(handle)))
         self._handle = handle
         self._pushed = 0
 
