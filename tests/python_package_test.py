@@ -84,6 +84,14 @@ class PackageTest(Base):
         self.assertFalse(os.path.abspath(slface.__file__).startswith(os.path.join(here, "python")),
                          "the installed package, not the source tree's")
 
+    def test_found_through_the_loader_by_soname(self):
+        env = dict(os.environ, LD_LIBRARY_PATH=os.path.dirname(os.environ["SLFACE_C_LIBRARY"]))
+        del env["SLFACE_C_LIBRARY"]
+        done = subprocess.run([sys.executable, "-c", "import slface; print(slface.library_path(), slface.version())"],
+                              env=env, capture_output=True, text=True)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertEqual(done.stdout.split(), ["libslface_c.so.0", slface.version()])
+
     def test_missing_library_is_a_clear_import_error(self):
         env = dict(os.environ, SLFACE_C_LIBRARY=os.path.join(SCRATCH, "no_such_libslface_c.so"))
         done = subprocess.run([sys.executable, "-c", "import slface"], env=env, capture_output=True, text=True)
@@ -617,6 +625,14 @@ class WriteEafTest(Base):
         for tier in set(part.split('"')[0] for part in theirs.split('TIER_ID="')[1:]):
             self.assertIn('TIER_ID="%s"' % tier, merged)
         self.assertIn('TIER_ID="HeadYaw"', merged)
+        # In place: the original is kept as .bak.
+        copy = os.path.join(folder, "theirs.eaf")
+        shutil.copyfile(sample, copy)
+        self.track.write_eaf(copy, merge_into=copy, time_series=False)
+        with open(copy + ".bak", encoding="utf-8") as f:
+            self.assertEqual(f.read(), theirs)
+        with open(copy, encoding="utf-8") as f:
+            self.assertIn('TIER_ID="HeadYaw"', f.read())
 
 
 class ExamplesTest(Base):

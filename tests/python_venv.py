@@ -58,7 +58,8 @@ def main(argv):
     shutil.copytree(package, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     python = os.path.join(venv, "bin", "python")
     env = {k: v for k, v in os.environ.items() if not k.startswith("PIP_")}
-    env.update(PIP_NO_CACHE_DIR="1", PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_INPUT="1")
+    # As on a fresh machine: no pip configuration file, no cache, no index.
+    env.update(PIP_CONFIG_FILE=os.devnull, PIP_NO_CACHE_DIR="1", PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_INPUT="1")
     run([python, "-m", "pip", "install", "--no-build-isolation", "--no-index", source], env=env, cwd=venv)
     where = run([python, "-c", "import slface, sys; print(slface.__file__); print(slface.library_path())"],
                 cwd=venv).split("\n")
