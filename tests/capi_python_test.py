@@ -297,6 +297,52 @@ class VideoTest(Base):
         with self.assertRaises(Stop):
             self.analyzer.analyze_video(video, progress)
 
+    def check_write_eaf(self, track):
+        """write_eaf: the .eaf and its time series, refusals, nothing left behind on failure."""
+        eaf = os.path.join(SCRATCH, "clip.eaf")
+        written = [eaf, os.path.join(SCRATCH, "clip_timeseries.csv"), os.path.join(SCRATCH, "clip_tsconf.xml")]
+        track.write_eaf(eaf)
+        try:
+            with open(eaf, encoding="utf-8") as f:
+                text = f.read()
+            self.assertTrue(text.startswith("<?xml"))
+            self.assertIn("ANNOTATION_DOCUMENT", text)
+            self.assertIn("HeadYaw", text)
+            self.assertIn("clip_timeseries.csv", text, "the time series is linked")
+            self.assertTrue(all(os.path.exists(p) for p in written), written)
+            self.assertFails(slface.E_EXISTS, track.write_eaf, eaf)
+            track.write_eaf(eaf, overwrite=True, yaw_threshold=5.0)
+        finally:
+            for path in written:
+                if os.path.exists(path):
+                    os.remove(path)
+        # The v1 function: the .eaf alone.
+        opts = cdefs.EafOptions()
+        self.assertEqual(slface.lib.slface_eaf_options_init(ctypes.byref(opts), 1), slface.OK)
+        self.assertEqual(slface.lib.slface_track_write_eaf(track._live(), eaf.encode(), ctypes.byref(opts)),
+                         slface.OK)
+        self.assertEqual(sorted(os.listdir(SCRATCH)), ["clip.eaf"])
+        os.remove(eaf)
+
+        existing = os.path.join(SCRATCH, "existing.eaf")
+        with open(existing, "w") as f:
+            f.write("precious annotations\n")
+        try:
+            listing = sorted(os.listdir(SCRATCH))
+            self.assertFails(slface.E_EXISTS, track.write_eaf, existing)
+            with open(existing) as f:
+                self.assertEqual(f.read(), "precious annotations\n")
+            self.assertEqual(sorted(os.listdir(SCRATCH)), listing, "no temporary file left")
+        finally:
+            os.remove(existing)
+
+        missing = os.path.join(SCRATCH, "no_such_folder", "out.eaf")
+        self.assertFails(slface.E_IO, track.write_eaf, missing)
+        self.assertFalse(os.path.exists(os.path.dirname(missing)))
+
+        self.assertFails(slface.E_INVALID_ARGUMENT, track.write_eaf, os.path.join(SCRATCH, "bad.eaf"),
+                         min_duration_ms=-1)
+
     def test_clip_to_eaf(self):
         clip = require(CLIP, "100-frame clip fixture")
         calls = []
@@ -339,49 +385,7 @@ class VideoTest(Base):
             first = int(np.argmax(track.has_face))
             self.assertEqual(states.frame(first)["eye"], (states.names("eye")[first], states.confidence[first, 1]))
 
-            eaf = os.path.join(SCRATCH, "clip.eaf")
-            written = [eaf, os.path.join(SCRATCH, "clip_timeseries.csv"), os.path.join(SCRATCH, "clip_tsconf.xml")]
-            track.write_eaf(eaf)
-            try:
-                with open(eaf, encoding="utf-8") as f:
-                    text = f.read()
-                self.assertTrue(text.startswith("<?xml"))
-                self.assertIn("ANNOTATION_DOCUMENT", text)
-                self.assertIn("HeadYaw", text)
-                self.assertIn("clip_timeseries.csv", text, "the time series is linked")
-                self.assertTrue(all(os.path.exists(p) for p in written), written)
-                self.assertFails(slface.E_EXISTS, track.write_eaf, eaf)
-                track.write_eaf(eaf, overwrite=True, yaw_threshold=5.0)
-            finally:
-                for path in written:
-                    if os.path.exists(path):
-                        os.remove(path)
-            # The v1 function: the .eaf alone.
-            opts = cdefs.EafOptions()
-            self.assertEqual(slface.lib.slface_eaf_options_init(ctypes.byref(opts), 1), slface.OK)
-            self.assertEqual(slface.lib.slface_track_write_eaf(track._live(), eaf.encode(), ctypes.byref(opts)),
-                             slface.OK)
-            self.assertEqual(sorted(os.listdir(SCRATCH)), ["clip.eaf"])
-            os.remove(eaf)
-
-            existing = os.path.join(SCRATCH, "existing.eaf")
-            with open(existing, "w") as f:
-                f.write("precious annotations\n")
-            try:
-                listing = sorted(os.listdir(SCRATCH))
-                self.assertFails(slface.E_EXISTS, track.write_eaf, existing)
-                with open(existing) as f:
-                    self.assertEqual(f.read(), "precious annotations\n")
-                self.assertEqual(sorted(os.listdir(SCRATCH)), listing, "no temporary file left")
-            finally:
-                os.remove(existing)
-
-            missing = os.path.join(SCRATCH, "no_such_folder", "out.eaf")
-            self.assertFails(slface.E_IO, track.write_eaf, missing)
-            self.assertFalse(os.path.exists(os.path.dirname(missing)))
-
-            self.assertFails(slface.E_INVALID_ARGUMENT, track.write_eaf, os.path.join(SCRATCH, "bad.eaf"),
-                             min_duration_ms=-1)
+            self.check_write_eaf(track)
         with self.assertRaises(ValueError):
             len(track)  # closed by the with block
         self.assertEqual(track.pose.shape[1], 3, "arrays read before close() stay valid")
