@@ -306,6 +306,39 @@ class VideoTest(Base):
             self.track.write_eaf(12)
         self.assertIn("path must be a str, bytes or os.PathLike, not int", str(caught.exception))
 
+def clip():
+    """The first 120 frames of cap13_edit2.mp4 as a video file (made by slface_to_ppm once)."""
+    path = os.path.join(SCRATCH, "clip.mp4")
+    if not os.path.exists(path):
+        subprocess.run([require(TO_PPM, "slface_to_ppm"), "--clip", os.path.join(MEDIA, VIDEO), path, "120"],
+                       check=True, stderr=subprocess.DEVNULL)
+    return path
+
+
+class AnalyzerOptionsTest(Base):
+    """The analyzer's options of C ABI 0.2 reach the pipeline."""
+
+    def test_median_window_is_the_classifiers(self):
+        with slface.Analyzer(median_window=1) as analyzer, analyzer.analyze_video(clip()) as t, \
+                slface.StateClassifier() as classifier:
+            expected = classifier.classify(t.features, t.has_face, median_window=1)
+            np.testing.assert_array_equal(t.states.codes, expected.codes)
+
+    def test_no_states_and_no_smoothing(self):
+        with slface.Analyzer(state_models="none", smoothing=False) as analyzer, analyzer.analyze_video(clip()) as t:
+            self.assertTrue(np.all(t.states.codes == -1))
+            self.assertEqual(t.states.labels, ((), (), (), ()))
+            self.assertTrue(t.has_face.any())
+            np.testing.assert_array_equal(t.smoothed, t.pose)
+
+    def test_refusals(self):
+        with self.assertRaises(slface.IoError):
+            slface.Analyzer(state_models=os.path.join(SCRATCH, "no_states.txt"))
+        for option in (dict(smoothing_cutoff=0.7), dict(median_window=4), dict(landmark_method="mediapipe")):
+            with self.subTest(option=option), self.assertRaises(slface.InvalidArgumentError):
+                slface.Analyzer(**option)
+
+
 def cap13_stills(count=4, step=150):
     """`count` frames of cap13_edit2.mp4, `step` apart, as RGB arrays."""
     frames = []
@@ -575,10 +608,7 @@ class WriteEafTest(Base):
     @classmethod
     def setUpClass(cls):
         super().setUpClass()
-        clip = os.path.join(SCRATCH, "clip.mp4")
-        subprocess.run([require(TO_PPM, "slface_to_ppm"), "--clip", os.path.join(MEDIA, VIDEO), clip, "120"],
-                       check=True, stderr=subprocess.DEVNULL)
-        cls.track = cls.analyzer.analyze_video(clip)
+        cls.track = cls.analyzer.analyze_video(clip())
 
     @classmethod
     def tearDownClass(cls):
