@@ -424,7 +424,11 @@ SLFACE_C_API int slface_track_write_eaf(const slface_track *track, const char *e
 #define SLFACE_ANALYZER_OPTIONS2_VERSION 1
 
 /* Options of slface_analyzer_create2(): those of slface_analyzer_options, then the choices of
- * the landmark method, the state models and the smoothing. */
+ * the landmark method, the state models and the smoothing, and the whole-video analysis every
+ * track of the analyzer gets (the head-pose direction tiers, the head movements, the blinks:
+ * `slface annotate`'s options of the same names). Initialise with
+ * SLFACE_ANALYZER_OPTIONS2_INIT or slface_analyzer_options2_init: the analysis fields hold the
+ * library's defaults (not "0 = default"). */
 typedef struct slface_analyzer_options2 {
     unsigned int version;             /* SLFACE_ANALYZER_OPTIONS2_VERSION */
     const char *shape_predictor_path; /* as in slface_analyzer_options */
@@ -445,10 +449,31 @@ typedef struct slface_analyzer_options2 {
     int median_window;
     /* The low-pass filter's cut-off in cycles per frame, 0 < c < 0.5; 0 = default (0.2). */
     double smoothing_cutoff;
+    /* The HeadYaw, HeadPitch and HeadRoll tiers: each smoothed angle quantised into negative /
+     * neutral / positive runs. All >= 0. */
+    double yaw_threshold_deg;   /* |yaw| below this is "frontal" (10) */
+    double pitch_threshold_deg; /* |pitch| below this is "level" (10) */
+    double roll_threshold_deg;  /* |roll| below this is "upright" (8) */
+    double hysteresis_deg;      /* a label changes only this far past a threshold (2) */
+    double min_duration_ms;     /* shorter runs merge into their neighbours (200) */
+    /* The HeadMovement tier. All >= 0; min_swings >= 1. */
+    double nod_swing_deg;       /* a nod's pitch swings, peak to trough, at least this (5) */
+    double shake_swing_deg;     /* a shake's yaw swings, peak to trough, at least this (5) */
+    int min_swings;             /* alternating swings for a nod or a shake (2) */
+    double tilt_threshold_deg;  /* roll held this far from the signer's own is a tilt (8) */
+    double turn_threshold_deg;  /* yaw held this far from the signer's own is a turn (10) */
+    double min_hold_ms;         /* a tilt or a turn lasts at least this (400) */
+    /* The Blink tier: closures shorter than min_blink_ms are noise, longer than max_blink_ms
+     * are "closed" (50, 500; 0 <= min <= max). */
+    double min_blink_ms;
+    double max_blink_ms;
 } slface_analyzer_options2;
 
-#define SLFACE_ANALYZER_OPTIONS2_INIT \
-    { SLFACE_ANALYZER_OPTIONS2_VERSION, NULL, NULL, NULL, 1, -1, -1, NULL, NULL, -1, 0.0 }
+#define SLFACE_ANALYZER_OPTIONS2_INIT                                                                 \
+    {                                                                                                 \
+        SLFACE_ANALYZER_OPTIONS2_VERSION, NULL, NULL, NULL, 1, -1, -1, NULL, NULL, -1, 0.0, 10.0, 10.0, \
+            8.0, 2.0, 200.0, 5.0, 5.0, 2, 8.0, 10.0, 400.0, 50.0, 500.0                                 \
+    }
 
 /* Fills *opts with the defaults, as SLFACE_ANALYZER_OPTIONS2_INIT does.
  *   opts     [out] must not be NULL. Untouched on failure.
@@ -461,9 +486,9 @@ SLFACE_C_API int slface_analyzer_options2_init(slface_analyzer_options2 *opts, u
  *               Untouched on failure.
  *   opts  [in]  read during the call only; NULL = all defaults (as slface_analyzer_create).
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (out NULL, an unknown pose or landmark method, a
- * bad smoothing, interval, median window or cut-off), SLFACE_E_VERSION, SLFACE_E_IO (the
- * state_models file is missing), SLFACE_E_MODEL (a model is missing or malformed),
- * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
+ * bad smoothing, interval, median window, cut-off or analysis value, naming it),
+ * SLFACE_E_VERSION, SLFACE_E_IO (the state_models file is missing), SLFACE_E_MODEL (a model is
+ * missing or malformed), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_analyzer_create2(slface_analyzer **out, const slface_analyzer_options2 *opts);
 
 /* ------------------------------------------------------------------------------------------ */
@@ -598,9 +623,9 @@ SLFACE_C_API int slface_facial_features(const slface_point *extended, const slfa
 /* ------------------------------------------------------------------------------------------ */
 /* Facial states on their own                                                                 */
 
-/* The facial-state models of a whole face (wraps the library's state classifier): the
- * per-video baseline, each element's PCA and classifier, the median filter. Immutable: several
- * threads may classify with one at once. */
+/* The facial-state models of a whole face (wraps slface::StateClassifier): the per-video
+ * baseline, each element's PCA and classifier, the median filter. Immutable: several threads
+ * may classify with one at once. */
 typedef struct slface_state_classifier slface_state_classifier;
 
 /* One frame's estimate for one element. */
@@ -646,13 +671,13 @@ SLFACE_C_API const char *slface_state_classifier_state_name(const slface_state_c
  *   has_face       [in]  frames values, 0 for a frame without a face (its features are not
  *                        read, it is left out of the baseline and stays unknown), else 1; NULL
  *                        = every frame has a face.
- *   median_window  [in]  an odd number >= 1 (1 = no filter), 0 = none, -1 = the analyzer's
- *                        default (5).
+ *   median_window  [in]  an odd number >= 1 (1 = no filter), 0 = none, -1 = the classifier's
+ *                        own (the models file's median window; 5 for a file without one).
  *   out            [out] frames * SLFACE_ELEMENT_COUNT predictions: out[r * SLFACE_ELEMENT_COUNT
  *                        + element]. Must not be NULL when frames > 0. Untouched on failure.
  * The rows of slface_track_features of a track, with has_face from slface_track_frame, give
  * that track's states (slface_track_state) when the models and the median window are the
- * analyzer's.
+ * analyzer's (slface_analyzer_options2.median_window, 5 by default).
  * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL, columns or row_stride out of range, a
  * bad median window), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_state_classifier_classify(const slface_state_classifier *classifier, const double *features,
@@ -718,7 +743,8 @@ SLFACE_C_API int slface_stream_latency(const slface_stream *stream);
 SLFACE_C_API const slface_track *slface_stream_track(const slface_stream *stream);
 
 /* Ends the stream: the last frames become final, then the whole-video steps run (the states
- * with the analyzer's models, the head movements, the blinks), and the result is the track
+ * with the analyzer's models, the direction segments, the head movements, the blinks, with
+ * the analyzer's options: slface::VideoAnalyzer::finish_track), and the result is the track
  * slface_analyze_video makes of the same frames.
  *   stream  [in]  must not be NULL, not finished, with at least one frame pushed.
  *   out     [out] receives the track, owned by the caller (free with slface_track_destroy);
@@ -760,18 +786,14 @@ SLFACE_C_API int slface_track_features(const slface_track *track, size_t i, doub
 
 #define SLFACE_EAF_OPTIONS2_VERSION 1
 
-/* Options of slface_track_write_eaf2(): those of slface_eaf_options, the hysteresis, the
- * linked time series and merging into an existing file, as `slface annotate` does them. */
+/* Options of slface_track_write_eaf2(): where the tiers go, as `slface annotate` writes them.
+ * What the tiers hold is the track's: its whole-video analysis was made with the analyzer's
+ * options (slface_analyzer_options2), so the export maps it and computes nothing. */
 typedef struct slface_eaf_options2 {
     unsigned int version;       /* SLFACE_EAF_OPTIONS2_VERSION */
     /* 1 = replace existing output files (the .eaf, or the merge's output when it is another
      * file than merge_into, and the time-series pair); 0 = fail with SLFACE_E_EXISTS. */
     int overwrite;
-    double yaw_threshold_deg;   /* |yaw| below this is "frontal" (default 10) */
-    double pitch_threshold_deg; /* |pitch| below this is "level" (default 10) */
-    double roll_threshold_deg;  /* |roll| below this is "upright" (default 8) */
-    double hysteresis_deg;      /* a label changes only this far past a threshold (default 2) */
-    double min_duration_ms;     /* shorter runs merge into their neighbours (default 200) */
     /* 1 = also write <name>_timeseries.csv (the smoothed angles and the features ELAN's
      * time-series viewer shows) and <name>_tsconf.xml beside <name>.eaf, linked from it, as
      * `slface annotate` does (default); 0 = the .eaf alone. */
@@ -785,8 +807,7 @@ typedef struct slface_eaf_options2 {
     int replace_ours;
 } slface_eaf_options2;
 
-#define SLFACE_EAF_OPTIONS2_INIT \
-    { SLFACE_EAF_OPTIONS2_VERSION, 0, 10.0, 10.0, 8.0, 2.0, 200.0, 1, NULL, 0 }
+#define SLFACE_EAF_OPTIONS2_INIT { SLFACE_EAF_OPTIONS2_VERSION, 0, 1, NULL, 0 }
 
 /* Fills *opts with the defaults, as SLFACE_EAF_OPTIONS2_INIT does.
  *   opts     [out] must not be NULL. Untouched on failure.
@@ -796,15 +817,14 @@ SLFACE_C_API int slface_eaf_options2_init(slface_eaf_options2 *opts, unsigned in
 
 /* Writes the track as ELAN tiers, as `slface annotate VIDEO -o eaf_path` does with the same
  * options: HeadYaw, HeadPitch, HeadRoll, HeadMovement, the facial-state tiers when the track
- * has states, and Blink, with the time-series pair linked (time_series), into a new file or
- * merged into merge_into. Every check comes before anything is written (an existing output
+ * has states, and Blink (the track's own analysis, as its analyzer made it), with the
+ * time-series pair linked (time_series), into a new file or merged into merge_into. Every check comes before anything is written (an existing output
  * without overwrite, a merge the file would refuse); the files are written atomically, the
  * time series first: when the .eaf then fails, the time-series files written are removed.
  *   track     [in] must not be NULL.
  *   eaf_path  [in] the output file (UTF-8); its folder must exist. Must not be NULL.
  *   opts      [in] read during the call only; NULL = defaults.
- * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL, negative or non-finite thresholds,
- * hysteresis or duration), SLFACE_E_VERSION, SLFACE_E_EXISTS (an output exists and overwrite
+ * Returns SLFACE_OK; SLFACE_E_INVALID_ARGUMENT (NULL), SLFACE_E_VERSION, SLFACE_E_EXISTS (an output exists and overwrite
  * is 0; a tier of the merge_into file clashes), SLFACE_E_IO (cannot read or write, e.g. the
  * folder or the merge_into file is missing), SLFACE_E_DECODE (merge_into is not an EAF file),
  * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
