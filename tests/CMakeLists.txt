@@ -76,11 +76,17 @@ add_test(NAME capi_python
 set_tests_properties(capi_c PROPERTIES FIXTURES_REQUIRED capi_media)
 set_tests_properties(capi_python PROPERTIES FIXTURES_REQUIRED "capi_media;python_venv")
 # Under SLFACE_SANITIZE the (uninstrumented) interpreter needs the ASan runtime first in its
-# library list; leak checking is off for it alone, since LeakSanitizer cannot tell CPython's
-# deliberate leaks at exit from ours (capi_c checks the same C ABI for leaks).
+# library list, and the C++ runtime right after it: ASan finds the real __cxa_throw only in a
+# library loaded when it starts, and python3 does not link libstdc++ (without it the first C++
+# exception aborts: "CHECK failed: asan_interceptors.cpp:320 ... real___cxa_throw"). Leak
+# checking is off for it alone, since LeakSanitizer cannot tell CPython's deliberate leaks at
+# exit from ours (capi_c checks the same C ABI for leaks). The python_* tests use the same.
 set(capi_python_sanitize "")
 if(SLFACE_SANITIZE)
-  set(capi_python_sanitize ";LD_PRELOAD=${SLFACE_ASAN_RUNTIME};LSAN_OPTIONS=detect_leaks=0")
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6
+    OUTPUT_VARIABLE _slface_stdcxx OUTPUT_STRIP_TRAILING_WHITESPACE)
+  get_filename_component(_slface_stdcxx "${_slface_stdcxx}" REALPATH)
+  set(capi_python_sanitize ";LD_PRELOAD=${SLFACE_ASAN_RUNTIME}:${_slface_stdcxx};LSAN_OPTIONS=detect_leaks=0")
 endif()
 set_tests_properties(capi_python PROPERTIES ENVIRONMENT
   "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch${capi_python_sanitize}")

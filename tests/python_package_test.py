@@ -443,20 +443,33 @@ class ComponentsTest(Base):
         self.assertEqual(features.names, t.feature_names)
         self.assertEqual(len(features.names), t.features.shape[1])
         face = np.flatnonzero(t.has_face)
-        shapes_known = bool(np.any(t.shape[face] != 0))  # the Track's 68 points (main's new Track)
-        mi = features.names.index("Mi")
-        columns = slice(None) if shapes_known else np.arange(len(features.names)) != mi
-        batch = features.compute(t.extended[face], t.shape[face] if shapes_known else None)
-        np.testing.assert_array_equal(batch[:, columns], t.features[face][:, columns])
+        batch = features.compute(t.extended[face], t.shape[face])
+        np.testing.assert_array_equal(batch, t.features[face])
         for i in face[:50]:
-            one = features(t.extended[i], t.shape[i] if shapes_known else None)
-            np.testing.assert_array_equal(one[columns], t.features[i][columns])
-        if not shapes_known:
-            self.assertTrue(np.all(np.isnan(batch[:, mi])), "Mi needs the 68 points")
+            np.testing.assert_array_equal(features(t.extended[i], t.shape[i]), t.features[i])
         self.assertTrue(np.all(np.isnan(t.features[~t.has_face])))
+        mi = features.names.index("Mi")
+        self.assertTrue(np.isnan(features(t.extended[face[0]])[mi]), "the inner-lip gap needs the 68 points")
         with self.assertRaises(ValueError) as caught:
             features(t.extended[face[0]][:21])
         self.assertIn("extended must have shape (22, 2)", str(caught.exception))
+
+    def test_components_on_the_tracks_frames(self):
+        """HeadPose and LandmarkEnsemble on cap13_edit2's frames with the track's 68 points and
+        boxes give the track's unfiltered pose and 22 points."""
+        t = self.track
+        self.assertTrue(np.all(np.isfinite(t.shape[t.has_face])))
+        with slface.HeadPose() as pose, slface.LandmarkEnsemble() as ensemble:
+            checked = 0
+            for image, index, _ in video_frames(os.path.join(MEDIA, VIDEO), 200):
+                if index % 10 or not t.has_face[index]:
+                    continue
+                np.testing.assert_array_equal(pose.estimate(image, t.shape[index], t.boxes[index]), t.pose[index])
+                located = ensemble.locate(image, t.shape[index])
+                np.testing.assert_array_equal(located.points, t.extended[index])
+                np.testing.assert_array_equal(located.sources, t.sources[index])
+                checked += 1
+        self.assertGreaterEqual(checked, 15)
 
     def test_state_classifier_equals_the_tracks_states(self):
         t = self.track
