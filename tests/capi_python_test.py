@@ -311,14 +311,15 @@ class VideoTest(Base):
             self.assertIn("clip_timeseries.csv", text, "the time series is linked")
             self.assertTrue(all(os.path.exists(p) for p in written), written)
             self.assertFails(slface.E_EXISTS, track.write_eaf, eaf)
-            track.write_eaf(eaf, overwrite=True, yaw_threshold=5.0)
+            track.write_eaf(eaf, overwrite=True)
         finally:
             for path in written:
                 if os.path.exists(path):
                     os.remove(path)
-        # The v1 function: the .eaf alone.
+        # The v1 function: the .eaf alone, with its own thresholds.
         opts = cdefs.EafOptions()
         self.assertEqual(slface.lib.slface_eaf_options_init(ctypes.byref(opts), 1), slface.OK)
+        opts.yaw_threshold_deg = 5.0
         self.assertEqual(slface.lib.slface_track_write_eaf(track._live(), eaf.encode(), ctypes.byref(opts)),
                          slface.OK)
         self.assertEqual(sorted(os.listdir(SCRATCH)), ["clip.eaf"])
@@ -340,8 +341,12 @@ class VideoTest(Base):
         self.assertFails(slface.E_IO, track.write_eaf, missing)
         self.assertFalse(os.path.exists(os.path.dirname(missing)))
 
-        self.assertFails(slface.E_INVALID_ARGUMENT, track.write_eaf, os.path.join(SCRATCH, "bad.eaf"),
-                         min_duration_ms=-1)
+        opts = cdefs.EafOptions()
+        self.assertEqual(slface.lib.slface_eaf_options_init(ctypes.byref(opts), 1), slface.OK)
+        opts.min_duration_ms = -1
+        self.assertRawFails(slface.E_INVALID_ARGUMENT, slface.lib.slface_track_write_eaf(
+            track._live(), os.path.join(SCRATCH, "bad.eaf").encode(), ctypes.byref(opts)))
+        self.assertFalse(os.path.exists(os.path.join(SCRATCH, "bad.eaf")))
 
     def test_clip_to_eaf(self):
         clip = require(CLIP, "100-frame clip fixture")

@@ -295,16 +295,20 @@ class VideoTest(Base):
         with self.assertRaises(slface.ExistsError):
             slface.annotate(self.video, eaf, analyzer=self.analyzer)
         self.assertEqual(sorted(os.listdir(SCRATCH)), listing, "nothing left behind")
-        self.track.write_eaf(eaf, overwrite=True, yaw_threshold=5.0)
+        self.track.write_eaf(eaf, overwrite=True)
 
     def test_cancel_and_bad_options(self):
         with self.assertRaises(slface.CancelledError):
             self.analyzer.analyze_video(self.video, lambda done, total: done >= 20)
-        with self.assertRaises(slface.InvalidArgumentError):
-            self.track.write_eaf(os.path.join(SCRATCH, "bad.eaf"), min_duration_ms=-1)
         with self.assertRaises(TypeError) as caught:
             self.track.write_eaf(12)
         self.assertIn("path must be a str, bytes or os.PathLike, not int", str(caught.exception))
+
+def tier_counts(eaf):
+    """{tier id: number of annotations} of an .eaf."""
+    import xml.etree.ElementTree as ET
+    return {tier.get("TIER_ID"): len(tier.findall("ANNOTATION")) for tier in ET.parse(eaf).getroot().iter("TIER")}
+
 
 def clip():
     """The first 120 frames of cap13_edit2.mp4 as a video file (made by slface_to_ppm once)."""
@@ -334,9 +338,31 @@ class AnalyzerOptionsTest(Base):
     def test_refusals(self):
         with self.assertRaises(slface.IoError):
             slface.Analyzer(state_models=os.path.join(SCRATCH, "no_states.txt"))
-        for option in (dict(smoothing_cutoff=0.7), dict(median_window=4), dict(landmark_method="mediapipe")):
+        for option in (dict(smoothing_cutoff=0.7), dict(median_window=4), dict(landmark_method="mediapipe"),
+                       dict(min_duration_ms=-1), dict(hysteresis_deg=-1), dict(min_swings=0),
+                       dict(min_blink_ms=600, max_blink_ms=500)):
             with self.subTest(option=option), self.assertRaises(slface.InvalidArgumentError):
                 slface.Analyzer(**option)
+        with self.assertRaises(TypeError) as caught:
+            slface.Analyzer(yaw_threshold=5)
+        self.assertIn("unknown option 'yaw_threshold'", str(caught.exception))
+        with self.assertRaises(TypeError):
+            slface.Analyzer(version=3)
+
+    def test_analysis_options_reach_the_eaf(self):
+        """Non-default direction and head-movement options of the Analyzer change the tiers the
+        EAF maps from the track; the states do not depend on them."""
+        counts = {}
+        custom = dict(roll_threshold_deg=1, hysteresis_deg=0, min_duration_ms=40, nod_swing_deg=1, shake_swing_deg=1,
+                      min_swings=1)
+        for name, options in (("default", {}), ("custom", custom)):
+            eaf = os.path.join(SCRATCH, "options_%s.eaf" % name)
+            with slface.annotate(clip(), eaf, overwrite=True, time_series=False, **options):
+                pass
+            counts[name] = tier_counts(eaf)
+        for tier in ("HeadRoll", "HeadMovement"):  # the clip's roll crosses 0 within +-1.5 degrees
+            self.assertGreater(counts["custom"][tier], counts["default"][tier], tier)
+        self.assertEqual(counts["default"]["Eyes"], counts["custom"]["Eyes"], "the states do not depend on them")
 
 
 def cap13_stills(count=4, step=150):
@@ -637,7 +663,7 @@ class WriteEafTest(Base):
             rows = f.read().strip().split("\n")
         self.assertEqual(len(rows), 1 + len(self.track))
         alone = os.path.join(folder, "alone.eaf")
-        self.track.write_eaf(alone, time_series=False, hysteresis=0.5)
+        self.track.write_eaf(alone, time_series=False)
         self.assertFalse(os.path.exists(os.path.join(folder, "alone_timeseries.csv")))
         with self.assertRaises(slface.ExistsError):
             self.track.write_eaf(eaf)
@@ -650,8 +676,6 @@ class WriteEafTest(Base):
             self.assertIn('TIER_ID="HeadYaw"', f.read())
         with self.assertRaises(slface.IoError):
             self.track.write_eaf(os.path.join(folder, "x.eaf"), merge_into=os.path.join(folder, "missing.eaf"))
-        with self.assertRaises(slface.InvalidArgumentError):
-            self.track.write_eaf(os.path.join(folder, "y.eaf"), hysteresis=-1)
 
     def test_merge_into_a_linguists_file(self):
         sample = os.path.join(SHARED, "elan", "elan-sample-3.0.eaf")

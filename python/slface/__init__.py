@@ -48,13 +48,17 @@ def library_path():
     return lib.path
 
 
-def annotate(video, eaf=None, overwrite=False, progress=None, analyzer=None, **eaf_options):
-    """Analyses a video file into a Track (the pipeline with the default models, or `analyzer`),
-    and writes it as `eaf` when given (write_eaf's options: overwrite, thresholds, ...).
-    The caller owns the Track: close it or use it in a `with` block."""
+def annotate(video, eaf=None, overwrite=False, time_series=True, merge_into=None, replace_ours=False,
+             progress=None, analyzer=None, **options):
+    """Analyses a video file into a Track, as `slface annotate` does, and writes it as `eaf`
+    when given (Track.write_eaf's overwrite, time_series, merge_into, replace_ours). The
+    pipeline is `analyzer`, else an Analyzer(**options) made for this call. The caller owns the
+    Track: close it or use it in a `with` block. On failure nothing is written."""
+    if analyzer is not None and options:
+        raise TypeError("annotate() takes Analyzer options or an analyzer, not both")
     own = analyzer is None
     if own:
-        analyzer = Analyzer()
+        analyzer = Analyzer(**options)
     try:
         track = analyzer.analyze_video(video, progress)
     finally:
@@ -62,7 +66,8 @@ def annotate(video, eaf=None, overwrite=False, progress=None, analyzer=None, **e
             analyzer.close()
     if eaf is not None:
         try:
-            track.write_eaf(eaf, overwrite=overwrite, **eaf_options)
+            track.write_eaf(eaf, overwrite=overwrite, time_series=time_series, merge_into=merge_into,
+                            replace_ours=replace_ours)
         except BaseException:
             track.close()
             raise

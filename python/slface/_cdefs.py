@@ -114,17 +114,25 @@ class AnalyzerOptions2(c.Structure):
         ("landmark_method", c.c_char_p),
         ("state_models", c.c_char_p),
         ("median_window", c.c_int),
-        ("smoothing_cutoff", c.c_double)]
+        ("smoothing_cutoff", c.c_double),
+        ("yaw_threshold_deg", c.c_double),
+        ("pitch_threshold_deg", c.c_double),
+        ("roll_threshold_deg", c.c_double),
+        ("hysteresis_deg", c.c_double),
+        ("min_duration_ms", c.c_double),
+        ("nod_swing_deg", c.c_double),
+        ("shake_swing_deg", c.c_double),
+        ("min_swings", c.c_int),
+        ("tilt_threshold_deg", c.c_double),
+        ("turn_threshold_deg", c.c_double),
+        ("min_hold_ms", c.c_double),
+        ("min_blink_ms", c.c_double),
+        ("max_blink_ms", c.c_double)]
 
 
 class EafOptions2(c.Structure):
     _fields_ = [("version", c.c_uint),
                 ("overwrite", c.c_int),
-                ("yaw_threshold_deg", c.c_double),
-                ("pitch_threshold_deg", c.c_double),
-                ("roll_threshold_deg", c.c_double),
-                ("hysteresis_deg", c.c_double),
-                ("min_duration_ms", c.c_double),
                 ("time_series", c.c_int),
                 ("merge_into", c.c_char_p),
                 ("replace_ours", c.c_int)]

@@ -64,57 +64,63 @@ def _progress_callback(progress, raised):
     return d.PROGRESS_FN(trampoline)
 
 
-_OPTIONS2 = ("landmark_method", "state_models", "median_window", "smoothing_cutoff")
+_PATH_OPTIONS = ("shape_predictor_path", "models_dir", "state_models")
+
+
+def _options(values):
+    """The slface_analyzer_options2 (or, with a library older than 0.2, v1) struct of keyword
+    options named as its fields, and the create function taking it."""
+    if lib.has("slface_analyzer_create2"):
+        opts, create = d.AnalyzerOptions2(), lib.slface_analyzer_create2
+        check(lib.slface_analyzer_options2_init(ctypes.byref(opts), d.ANALYZER_OPTIONS2_VERSION))
+    else:
+        opts, create = d.AnalyzerOptions(), lib.slface_analyzer_create
+        check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
+    types = dict(d.AnalyzerOptions2._fields_)
+    known = dict(opts._fields_)
+    for name, value in values.items():
+        if name == "version" or name not in types:
+            raise TypeError("Analyzer() got an unknown option %r" % name)
+        if name not in known:
+            raise NotImplementedError("%s is older than 0.2: no analyzer option %s" % (lib.path, name))
+        if value is None:
+            continue  # the library's default
+        if types[name] is ctypes.c_char_p:
+            value = path_arg(value, name) if name in _PATH_OPTIONS else text_arg(value, name)
+        elif types[name] is ctypes.c_int:
+            value = int(value)
+        else:
+            value = float(value)
+        setattr(opts, name, value)
+    return opts, create
 
 
 class Analyzer(Handle):
-    """The pipeline (face tracker, landmarks, head pose, smoothing, states) with its models
-    loaded: about a second and 100 MB, so make one and reuse it. Not thread-safe: one per
-    thread. Use as a context manager or call close() (which also closes its streams).
+    """The pipeline (face tracker, landmarks, head pose, smoothing, states, and the whole-video
+    analysis: direction runs, head movements, blinks) with its models loaded: about a second and
+    100 MB, so make one and reuse it. Not thread-safe: one per thread. Use as a context manager
+    or call close() (which also closes its streams).
 
-    Options (None = the library's default): shape_predictor_path (dlib's 68-point model),
-    models_dir (libslface's models), pose_method ("pnp" or "svr"), smoothing (bool),
-    verify_interval, redetect_interval (frames, 0 = never); from C ABI 0.2: landmark_method
-    ("ensemble", "lem" or "dlib"), state_models (a states file, "none" = no states),
-    median_window (the states' median filter, odd >= 1), smoothing_cutoff (the low-pass
-    filter's cut-off in cycles per frame, 0 < c < 0.5)."""
+    Options, keyword only, named as the fields of slface_analyzer_options2 in <slface/slface.h>
+    (None or left out = the library's default, that of `slface annotate`):
+      shape_predictor_path, models_dir; pose_method ("pnp", "svr"); smoothing (bool),
+      smoothing_cutoff (cycles per frame, 0 < c < 0.5); verify_interval, redetect_interval
+      (frames, 0 = never); landmark_method ("ensemble", "lem", "dlib"); state_models (a states
+      file, "none" = no states), median_window (odd >= 1);
+      the HeadYaw/HeadPitch/HeadRoll runs: yaw_threshold_deg, pitch_threshold_deg,
+      roll_threshold_deg, hysteresis_deg, min_duration_ms;
+      HeadMovement: nod_swing_deg, shake_swing_deg, min_swings, tilt_threshold_deg,
+      turn_threshold_deg, min_hold_ms; Blink: min_blink_ms, max_blink_ms.
+    With a libslface_c older than 0.2 only the first seven exist (NotImplementedError for
+    the others). A bad value is the library's InvalidArgumentError; an unknown name TypeError."""
 
     _destroy_name = "slface_analyzer_destroy"
     _what = "analyzer"
 
-    def __init__(self, shape_predictor_path=None, models_dir=None, pose_method=None, smoothing=True,
-                 verify_interval=None, redetect_interval=None, landmark_method=None, state_models=None,
-                 median_window=None, smoothing_cutoff=None):
+    def __init__(self, **options):
         super().__init__()
         self._streams = weakref.WeakSet()
-        if lib.has("slface_analyzer_create2"):
-            opts = d.AnalyzerOptions2()
-            check(lib.slface_analyzer_options2_init(ctypes.byref(opts), d.ANALYZER_OPTIONS2_VERSION))
-            opts.landmark_method = text_arg(landmark_method, "landmark_method")
-            opts.state_models = None if state_models is None else path_arg(state_models, "state_models")
-            if median_window is not None:
-                opts.median_window = int(median_window)
-            if smoothing_cutoff is not None:
-                opts.smoothing_cutoff = float(smoothing_cutoff)
-            create = lib.slface_analyzer_create2
-        else:
-            values = (landmark_method, state_models, median_window, smoothing_cutoff)
-            given = [name for name, value in zip(_OPTIONS2, values) if value is not None]
-            if given:
-                raise NotImplementedError("%s is older than 0.2: no %s" % (lib.path, ", ".join(given)))
-            opts = d.AnalyzerOptions()
-            check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
-            create = lib.slface_analyzer_create
-        if shape_predictor_path is not None:
-            opts.shape_predictor_path = path_arg(shape_predictor_path, "shape_predictor_path")
-        if models_dir is not None:
-            opts.models_dir = path_arg(models_dir, "models_dir")
-        opts.pose_method = text_arg(pose_method, "pose_method")
-        opts.smoothing = 1 if smoothing else 0
-        if verify_interval is not None:
-            opts.verify_interval = int(verify_interval)
-        if redetect_interval is not None:
-            opts.redetect_interval = int(redetect_interval)
+        opts, create = _options(options)
         handle = ctypes.c_void_p()
         check(create(ctypes.byref(handle), ctypes.byref(opts)))
         self._handle = handle

@@ -251,24 +251,22 @@ class Track(Handle):
                                            ctypes.byref(early)))
         return DecodeInfo(decoded.value, in_container.value, bool(early.value))
 
-    def write_eaf(self, path, overwrite=False, yaw_threshold=None, pitch_threshold=None, roll_threshold=None,
-                  hysteresis=None, min_duration_ms=None, time_series=True, merge_into=None, replace_ours=False):
+    def write_eaf(self, path, overwrite=False, time_series=True, merge_into=None, replace_ours=False):
         """Writes the track as ELAN tiers, as `slface annotate VIDEO -o path` does: HeadYaw,
         HeadPitch, HeadRoll, HeadMovement, the facial-state tiers (when the track has states)
-        and Blink, linked to the video.
+        and Blink, linked to the video: the track's own analysis, made with its Analyzer's
+        options (thresholds, event and blink options are Analyzer options).
 
-        overwrite: replace existing outputs (else ExistsError); yaw/pitch/roll_threshold,
-        hysteresis (degrees), min_duration_ms: the direction tiers' quantisation, None = the
-        library's default; time_series: also write <name>_timeseries.csv and <name>_tsconf.xml
-        beside the .eaf, linked from it; merge_into: an existing .eaf to add the tiers to (a
-        copy of it written to `path`; the same path merges in place, keeping <file>.bak);
-        replace_ours: with merge_into, replace tiers an earlier libslface run wrote and nobody
-        edited since. Atomic: on failure nothing is left behind and existing files are unchanged.
-        With a libslface_c older than 0.2 only the first six options exist (no time series)."""
+        overwrite: replace existing outputs (else ExistsError); time_series: also write
+        <name>_timeseries.csv and <name>_tsconf.xml beside the .eaf, linked from it; merge_into:
+        an existing .eaf to add the tiers to (a copy of it written to `path`; the same path
+        merges in place, keeping <file>.bak); replace_ours: with merge_into, replace tiers an
+        earlier libslface run wrote and nobody edited since. Every check comes first and the
+        files are written atomically: on failure nothing is left behind and existing files are
+        unchanged. With a libslface_c older than 0.2: the .eaf alone, no merge."""
         if not lib.has("slface_track_write_eaf2"):
-            if hysteresis is not None or merge_into is not None or replace_ours:
-                raise NotImplementedError("%s is older than 0.2: write_eaf takes no hysteresis, merge_into or "
-                                          "replace_ours" % lib.path)
+            if merge_into is not None or replace_ours:
+                raise NotImplementedError("%s is older than 0.2: write_eaf cannot merge" % lib.path)
             opts = d.EafOptions()
             check(lib.slface_eaf_options_init(ctypes.byref(opts), d.EAF_OPTIONS_VERSION))
             write = lib.slface_track_write_eaf
@@ -280,9 +278,4 @@ class Track(Handle):
             opts.replace_ours = 1 if replace_ours else 0
             write = lib.slface_track_write_eaf2
         opts.overwrite = 1 if overwrite else 0
-        for field, value in (("yaw_threshold_deg", yaw_threshold), ("pitch_threshold_deg", pitch_threshold),
-                             ("roll_threshold_deg", roll_threshold), ("hysteresis_deg", hysteresis),
-                             ("min_duration_ms", min_duration_ms)):
-            if value is not None:
-                setattr(opts, field, float(value))
         check(write(self._live(), path_arg(path), ctypes.byref(opts)))
