@@ -746,6 +746,10 @@ class ExamplesTest(Base):
             self.assertIn(VIDEO, f.read())
 
 
+def setUpModule():
+    shutil.rmtree(SCRATCH, ignore_errors=True)  # what an interrupted earlier run left
+
+
 def tearDownModule():
     if Base.analyzer is not None:
         Base.analyzer.close()
