@@ -20,7 +20,7 @@ packages=(
   catch2                  # tests
   libxml2-utils           # xmllint: schema validation of the .eaf files
   binutils                # objcopy: the install test strips debug sections before its path check
-  python3                 # the ctypes example and its test
+  python3 python3-numpy python3-venv python3-setuptools python3-wheel  # the Python package and its tests
   python3-skimage python-matplotlib-data  # the astronaut and Grace Hopper test photos
   libassimp-dev assimp-testmodels inventor-data inventor-clients  # 3D heads for pose ground truth
 )

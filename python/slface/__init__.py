@@ -30,7 +30,7 @@ from .track import ANGLES, ELEMENTS, DecodeInfo, Frames, States, Track, VideoInf
 from .components import FacialFeatures, HeadPose, LandmarkEnsemble, Landmarks, StateClassifier  # noqa: F401
 from .stream import Stream  # noqa: F401
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 
 def version():
