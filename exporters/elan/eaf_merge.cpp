@@ -459,78 +459,133 @@ std::string save_raw(const pugi::xml_document& xml, const std::string& original)
     return out.str();
 }
 
-}  // namespace
-
-void check_merge(const std::string& existing_path, const std::vector<std::string>& tier_ids, const MergeOptions& options) {
-    const auto ex = open_existing(existing_path);
-    judge_clashes(*ex, tier_ids, options);
+// ELAN writes an empty annotation value as <ANNOTATION_VALUE></ANNOTATION_VALUE> (its DOM
+// holds an empty text node there) and other empty elements as <X/>; an empty text child
+// makes pugixml write the same.
+void keep_empty_values_open(pugi::xml_node root) {
+    std::vector<pugi::xml_node> stack{root};
+    while (!stack.empty()) {
+        pugi::xml_node n = stack.back();
+        stack.pop_back();
+        if (is(n, "ANNOTATION_VALUE") && !n.first_child()) n.append_child(pugi::node_pcdata);
+        for (auto c = n.first_child(); c; c = c.next_sibling())
+            if (c.type() == pugi::node_element) stack.push_back(c);
+    }
 }
 
-MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added, const std::string& out_path,
-                      const MergeOptions& options) {
-    const auto ex_owner = open_existing(existing_path);
-    Existing& ex = *ex_owner;
-    const std::string& original = ex.xml->text;
-    pugi::xml_document& xml = ex.xml->doc;
-    pugi::xml_node root = ex.root, header = ex.header, time_order = ex.time_order;
+// Writes the merged text: in place with a backup (its path in result.backup_path), else as a new file.
+void write_merged(const std::string& existing_path, const std::string& out_path, const std::string& original,
+                  const std::string& merged, const MergeOptions& options, MergeResult& result) {
+    std::error_code ec;
+    const bool in_place = fs::exists(out_path, ec) && fs::equivalent(existing_path, out_path, ec);
+    if (!in_place) {
+        slface::detail::write_file_atomically(out_path, merged, options.overwrite);
+        return;
+    }
+    for (int k = 0;; ++k) {
+        const std::string backup = existing_path + ".bak" + (k == 0 ? std::string() : "." + std::to_string(k));
+        if (fs::exists(backup, ec) || fs::is_symlink(backup, ec)) continue;
+        try {
+            slface::detail::write_file_atomically(backup, original, /*overwrite=*/false);
+        } catch (const Error& e) {
+            if (e.code() == ErrorCode::exists && k < 1000) continue;  // appeared meanwhile
+            throw;
+        }
+        result.backup_path = backup;
+        break;
+    }
+    slface::detail::write_file_atomically(out_path, merged, /*overwrite=*/true);
+}
 
+// One merge: the existing document, ours (from the writer), and what the steps decide on the
+// way. The steps run in the order merge_eaf calls them: everything that can refuse comes before
+// the first change to the existing document (place_tiers).
+struct Merge {
+    const std::string& existing_path;
+    const EafDocument& added;
+    std::unique_ptr<Existing> ex;
+    pugi::xml_node root, header, time_order;
+    pugi::xml_document ours;
+    pugi::xml_node oroot;
+    MergeResult result;
+    Layout layout;
+    std::map<std::string, pugi::xml_node> types, vocabularies;  // the existing file's, by ID
+    std::set<std::string> orphan_types, orphan_vocabularies;   // only replaced tiers used them
+    std::set<std::string> cv_reused, lt_reused;                // ours that are the file's own
+    std::set<std::string> our_types_used;
+    long long max_slot = 0, max_annotation = 0;
+
+    Merge(const std::string& existing, const EafDocument& doc, const std::string& out_path, const MergeOptions& options);
+    std::string fresh(const char* prefix, long long& counter, long long limit, const char* what);
+    void find_orphans();
+    void rename_vocabularies();
+    void rename_types();
+    void renumber();
+    void place_tiers();
+    void remove_freed_slots(const std::set<std::string>& freed_slots);
+    void insert_time_slots();
+    void insert_types();
+    void insert_languages();
+    void insert_vocabularies();
+    void merge_files();
+    void merge_properties();
+    void raise_last_used();
+};
+
+Merge::Merge(const std::string& existing, const EafDocument& doc, const std::string& out_path, const MergeOptions& options)
+    : existing_path(existing), added(doc), ex(open_existing(existing)) {
+    root = ex->root;
+    header = ex->header;
+    time_order = ex->time_order;
     // ---- what we add, from the writer (which refuses what would not pass check_eaf)
     const std::string ours_text = eaf_detail::eaf_document_xml(added, out_path);
-    pugi::xml_document ours;
     if (!ours.load_buffer(ours_text.data(), ours_text.size(), kOursParse, pugi::encoding_utf8))
         throw Error(ErrorCode::internal, "merge_eaf: the writer's output does not parse");
-    pugi::xml_node oroot = ours.document_element();
+    oroot = ours.document_element();
 
     // ---- clashes: the same judgement as check_merge, on the tier IDs as written
-    {
-        std::vector<std::string> ids;
-        for (auto t : oroot.children("TIER")) ids.push_back(t.attribute("TIER_ID").value());
-        judge_clashes(ex, ids, options);
-    }
-    MergeResult result;
-    const auto& replaced_by_id = ex.replaced_by_id;
+    std::vector<std::string> ids;
+    for (auto t : oroot.children("TIER")) ids.push_back(t.attribute("TIER_ID").value());
+    judge_clashes(*ex, ids, options);
 
     // The indentation unit of the existing file: its first child element's lead.
-    Layout layout;
     if (const auto first = first_element(root)) {
         const std::string lead = lead_of(first);
         if (lead.size() > 1) layout.unit = lead.substr(1);
     }
+    max_slot = ex->max_slot;
+    max_annotation = ex->max_annotation;
+}
 
-    // ---- linguistic types and vocabularies that only the replaced tiers used may go
-    std::map<std::string, pugi::xml_node> types, vocabularies;
+std::string Merge::fresh(const char* prefix, long long& counter, long long limit, const char* what) {
+    std::string id;
+    do {
+        if (counter >= limit) throw no_id_left(existing_path, what, limit, prefix);
+        id = prefix + std::to_string(++counter);
+    } while (ex->taken.count(id));
+    ex->taken.insert(id);
+    return id;
+}
+
+// ---- linguistic types and vocabularies that only the replaced tiers used may go
+void Merge::find_orphans() {
     for (auto lt : root.children("LINGUISTIC_TYPE")) types.emplace(lt.attribute("LINGUISTIC_TYPE_ID").value(), lt);
     for (auto cv : root.children("CONTROLLED_VOCABULARY")) vocabularies.emplace(cv.attribute("CV_ID").value(), cv);
-    std::set<std::string> orphan_types, orphan_vocabularies;
-    {
-        std::set<std::string> used_by_kept, used_by_replaced;
-        for (const auto& [id, t] : ex.tiers)
-            (replaced_by_id.count(id) ? used_by_replaced : used_by_kept).insert(t.attribute("LINGUISTIC_TYPE_REF").value());
-        for (const auto& lt : used_by_replaced)
-            if (!used_by_kept.count(lt) && types.count(lt)) orphan_types.insert(lt);
-        std::set<std::string> cv_kept, cv_orphaned;
-        for (const auto& [id, lt] : types)
-            (orphan_types.count(id) ? cv_orphaned : cv_kept).insert(lt.attribute("CONTROLLED_VOCABULARY_REF").value());
-        for (const auto& cv : cv_orphaned)
-            if (!cv.empty() && !cv_kept.count(cv) && vocabularies.count(cv)) orphan_vocabularies.insert(cv);
-    }
+    std::set<std::string> used_by_kept, used_by_replaced;
+    for (const auto& [id, t] : ex->tiers)
+        (ex->replaced_by_id.count(id) ? used_by_replaced : used_by_kept).insert(t.attribute("LINGUISTIC_TYPE_REF").value());
+    for (const auto& lt : used_by_replaced)
+        if (!used_by_kept.count(lt) && types.count(lt)) orphan_types.insert(lt);
+    std::set<std::string> cv_kept, cv_orphaned;
+    for (const auto& [id, lt] : types)
+        (orphan_types.count(id) ? cv_orphaned : cv_kept).insert(lt.attribute("CONTROLLED_VOCABULARY_REF").value());
+    for (const auto& cv : cv_orphaned)
+        if (!cv.empty() && !cv_kept.count(cv) && vocabularies.count(cv)) orphan_vocabularies.insert(cv);
+}
 
-    // ---- IDs
-    std::set<std::string>& taken = ex.taken;
-    long long max_slot = ex.max_slot, max_annotation = ex.max_annotation;
-    auto fresh = [&](const char* prefix, long long& counter, long long limit, const char* what) {
-        std::string id;
-        do {
-            if (counter >= limit) throw no_id_left(existing_path, what, limit, prefix);
-            id = prefix + std::to_string(++counter);
-        } while (taken.count(id));
-        taken.insert(id);
-        return id;
-    };
-
-    // Vocabularies: reuse an identical one, take over an orphaned one's ID, else rename.
+// Vocabularies: reuse an identical one, take over an orphaned one's ID, else rename.
+void Merge::rename_vocabularies() {
     std::map<std::string, std::string> cv_rename;
-    std::set<std::string> cv_reused;
     std::set<std::string> our_cv_ids;
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) our_cv_ids.insert(cv.attribute("CV_ID").value());
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
@@ -550,10 +605,11 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) cv.attribute("CV_ID") = cv_rename[cv.attribute("CV_ID").value()].c_str();
     for (auto lt : oroot.children("LINGUISTIC_TYPE"))
         if (auto ref = lt.attribute("CONTROLLED_VOCABULARY_REF")) ref = cv_rename[ref.value()].c_str();
+}
 
-    // Linguistic types: the same rule.
+// Linguistic types: the same rule.
+void Merge::rename_types() {
     std::map<std::string, std::string> lt_rename;
-    std::set<std::string> lt_reused;
     std::set<std::string> our_lt_ids;
     for (auto lt : oroot.children("LINGUISTIC_TYPE")) our_lt_ids.insert(lt.attribute("LINGUISTIC_TYPE_ID").value());
     for (auto lt : oroot.children("LINGUISTIC_TYPE")) {
@@ -579,17 +635,19 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
     for (const auto& id : lt_reused) orphan_vocabularies.erase(types[id].attribute("CONTROLLED_VOCABULARY_REF").value());
     for (auto lt : oroot.children("LINGUISTIC_TYPE"))
         lt.attribute("LINGUISTIC_TYPE_ID") = lt_rename[lt.attribute("LINGUISTIC_TYPE_ID").value()].c_str();
+    for (auto t : oroot.children("TIER"))
+        t.attribute("LINGUISTIC_TYPE_REF") = lt_rename[t.attribute("LINGUISTIC_TYPE_REF").value()].c_str();
+}
 
-    // Time slots and annotations: continue the numbering (this is the last step that can refuse).
+// Time slots and annotations: continue the numbering (this is the last step that can refuse).
+void Merge::renumber() {
     std::map<std::string, std::string> slot_rename;
     for (auto ts : oroot.child("TIME_ORDER").children("TIME_SLOT")) {
         const std::string id = fresh("ts", max_slot, kMaxSlotNumber, "time slot");
         slot_rename[ts.attribute("TIME_SLOT_ID").value()] = id;
         ts.attribute("TIME_SLOT_ID") = id.c_str();
     }
-    std::set<std::string> our_types_used;
     for (auto t : oroot.children("TIER")) {
-        t.attribute("LINGUISTIC_TYPE_REF") = lt_rename[t.attribute("LINGUISTIC_TYPE_REF").value()].c_str();
         our_types_used.insert(t.attribute("LINGUISTIC_TYPE_REF").value());
         for (auto ann : t.children("ANNOTATION")) {
             for (auto a : ann.children("ALIGNABLE_ANNOTATION")) {
@@ -600,14 +658,17 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
             }
         }
     }
+}
 
-    // ---- from here on the existing document changes
-    // Tiers: a replacement takes the old tier's place; new tiers go after the last tier.
+// ---- from here on the existing document changes
+// Tiers: a replacement takes the old tier's place; new tiers go after the last tier. Then the
+// slots, types and vocabularies that only the replaced tiers used go.
+void Merge::place_tiers() {
     std::set<std::string> freed_slots;
     for (auto t : oroot.children("TIER")) {
         const std::string id = t.attribute("TIER_ID").value();
-        const auto old = replaced_by_id.find(id);
-        if (old != replaced_by_id.end()) {
+        const auto old = ex->replaced_by_id.find(id);
+        if (old != ex->replaced_by_id.end()) {
             const pugi::xml_node n = root.insert_copy_before(t, old->second);  // takes the old one's line
             layout.indent_inside(n, lead_of(n));
             for (auto ann : old->second.children("ANNOTATION"))
@@ -616,99 +677,109 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
                     freed_slots.insert(a.attribute("TIME_SLOT_REF2").value());
                 }
             root.remove_child(old->second);
-            if (auto digest = ex.property(eaf_detail::tier_digest_property(id))) Layout::remove(digest);
+            if (auto digest = ex->property(eaf_detail::tier_digest_property(id))) Layout::remove(digest);
             result.replaced_tiers.push_back(id);
         } else {
             layout.insert_in_order(root, t, root_rank);
             result.added_tiers.push_back(id);
         }
     }
-    if (!freed_slots.empty()) {
-        std::set<std::string> still_used;
-        for (auto t : root.children("TIER"))
-            for (auto ann : t.children("ANNOTATION"))
-                for (auto a : ann.children("ALIGNABLE_ANNOTATION")) {
-                    still_used.insert(a.attribute("TIME_SLOT_REF1").value());
-                    still_used.insert(a.attribute("TIME_SLOT_REF2").value());
-                }
-        for (auto ts = time_order.child("TIME_SLOT"); ts;) {
-            const auto next = ts.next_sibling("TIME_SLOT");
-            const std::string id = ts.attribute("TIME_SLOT_ID").value();
-            if (freed_slots.count(id) && !still_used.count(id)) Layout::remove(ts);
-            ts = next;
-        }
-    }
+    if (!freed_slots.empty()) remove_freed_slots(freed_slots);
     for (const auto& id : orphan_types) Layout::remove(types[id]);
     for (const auto& id : orphan_vocabularies) Layout::remove(vocabularies[id]);
+}
 
-    // Time slots in time order: each before the first existing slot with a later time.
-    {
-        std::vector<pugi::xml_node> existing;
-        for (auto ts : time_order.children("TIME_SLOT")) existing.push_back(ts);
-        std::size_t p = 0;
-        pugi::xml_node last = last_element(time_order);
-        for (auto ts : oroot.child("TIME_ORDER").children("TIME_SLOT")) {
-            const long long t = ts.attribute("TIME_VALUE").as_llong();
-            while (p < existing.size()) {
-                const auto v = eaf_detail::parse_integer(existing[p].attribute("TIME_VALUE").value());
-                if (v && *v > t) break;
-                ++p;
+void Merge::remove_freed_slots(const std::set<std::string>& freed_slots) {
+    std::set<std::string> still_used;
+    for (auto t : root.children("TIER"))
+        for (auto ann : t.children("ANNOTATION"))
+            for (auto a : ann.children("ALIGNABLE_ANNOTATION")) {
+                still_used.insert(a.attribute("TIME_SLOT_REF1").value());
+                still_used.insert(a.attribute("TIME_SLOT_REF2").value());
             }
-            if (p < existing.size()) layout.insert_before(time_order, ts, existing[p]);
-            else last = last ? layout.insert_after(time_order, ts, last) : layout.insert_first(time_order, ts);
-        }
+    for (auto ts = time_order.child("TIME_SLOT"); ts;) {
+        const auto next = ts.next_sibling("TIME_SLOT");
+        const std::string id = ts.attribute("TIME_SLOT_ID").value();
+        if (freed_slots.count(id) && !still_used.count(id)) Layout::remove(ts);
+        ts = next;
     }
+}
 
+// Time slots in time order: each before the first existing slot with a later time.
+void Merge::insert_time_slots() {
+    std::vector<pugi::xml_node> existing;
+    for (auto ts : time_order.children("TIME_SLOT")) existing.push_back(ts);
+    std::size_t p = 0;
+    pugi::xml_node last = last_element(time_order);
+    for (auto ts : oroot.child("TIME_ORDER").children("TIME_SLOT")) {
+        const long long t = ts.attribute("TIME_VALUE").as_llong();
+        while (p < existing.size()) {
+            const auto v = eaf_detail::parse_integer(existing[p].attribute("TIME_VALUE").value());
+            if (v && *v > t) break;
+            ++p;
+        }
+        if (p < existing.size()) layout.insert_before(time_order, ts, existing[p]);
+        else last = last ? layout.insert_after(time_order, ts, last) : layout.insert_first(time_order, ts);
+    }
+}
+
+void Merge::insert_types() {
     for (auto lt : oroot.children("LINGUISTIC_TYPE")) {
         const std::string id = lt.attribute("LINGUISTIC_TYPE_ID").value();
         if (lt_reused.count(id)) continue;
         // Only the types our tiers use (the writer always lays out the free-text type).
         if (our_types_used.count(id)) layout.insert_in_order(root, lt, root_rank);
     }
-    // Our vocabularies' languages: an existing LANGUAGE with the same ID is used; otherwise ours
-    // is added, under another ID ("eng-2", ...) when something else of the file has that ID (a
-    // tier named "eng"), and our LANG_REFs follow it (found by fuzz_eaf_merge).
+}
+
+// Our vocabularies' languages: an existing LANGUAGE with the same ID is used; otherwise ours
+// is added, under another ID ("eng-2", ...) when something else of the file has that ID (a
+// tier named "eng"), and our LANG_REFs follow it (found by fuzz_eaf_merge).
+void Merge::insert_languages() {
     bool adds_vocabulary = false;
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY"))
         adds_vocabulary = adds_vocabulary || !cv_reused.count(cv.attribute("CV_ID").value());
-    if (adds_vocabulary) {
-        std::set<std::string> languages;
-        for (auto l : root.children("LANGUAGE")) languages.insert(l.attribute("LANG_ID").value());
-        std::map<std::string, std::string> lang_rename;
-        for (auto lang : oroot.children("LANGUAGE")) {
-            const std::string id = lang.attribute("LANG_ID").value();
-            if (languages.count(id)) continue;
-            std::string name = id;
-            for (long long k = 2; taken.count(name); ++k) name = id + "-" + std::to_string(k);
-            taken.insert(name);
-            if (name != id) {
-                lang_rename[id] = name;
-                lang.attribute("LANG_ID") = name.c_str();
-            }
-            layout.insert_in_order(root, lang, root_rank);
+    if (!adds_vocabulary) return;
+    std::set<std::string> languages;
+    for (auto l : root.children("LANGUAGE")) languages.insert(l.attribute("LANG_ID").value());
+    std::map<std::string, std::string> lang_rename;
+    for (auto lang : oroot.children("LANGUAGE")) {
+        const std::string id = lang.attribute("LANG_ID").value();
+        if (languages.count(id)) continue;
+        std::string name = id;
+        for (long long k = 2; ex->taken.count(name); ++k) name = id + "-" + std::to_string(k);
+        ex->taken.insert(name);
+        if (name != id) {
+            lang_rename[id] = name;
+            lang.attribute("LANG_ID") = name.c_str();
         }
-        if (!lang_rename.empty()) {
-            for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
-                std::vector<pugi::xml_node> stack{cv};
-                while (!stack.empty()) {
-                    const auto n = stack.back();
-                    stack.pop_back();
-                    if (auto ref = n.attribute("LANG_REF")) {
-                        const auto it = lang_rename.find(ref.value());
-                        if (it != lang_rename.end()) ref = it->second.c_str();
-                    }
-                    for (auto c = n.first_child(); c; c = c.next_sibling())
-                        if (c.type() == pugi::node_element) stack.push_back(c);
-                }
+        layout.insert_in_order(root, lang, root_rank);
+    }
+    if (lang_rename.empty()) return;
+    for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
+        std::vector<pugi::xml_node> stack{cv};
+        while (!stack.empty()) {
+            const auto n = stack.back();
+            stack.pop_back();
+            if (auto ref = n.attribute("LANG_REF")) {
+                const auto it = lang_rename.find(ref.value());
+                if (it != lang_rename.end()) ref = it->second.c_str();
             }
+            for (auto c = n.first_child(); c; c = c.next_sibling())
+                if (c.type() == pugi::node_element) stack.push_back(c);
         }
     }
+}
+
+void Merge::insert_vocabularies() {
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
         if (cv_reused.count(cv.attribute("CV_ID").value())) continue;
         layout.insert_in_order(root, cv, root_rank);
     }
+}
 
-    // Header: media and links only when new; our properties; lastUsedAnnotationId.
+// Header: media and links only when new.
+void Merge::merge_files() {
     if (auto md = oroot.child("HEADER").child("MEDIA_DESCRIPTOR")) {
         const std::string ours_path = fs::absolute(added.media_path).lexically_normal().string();
         bool known = false;
@@ -721,22 +792,23 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
             result.media_added = true;
         }
     }
-    {
-        std::vector<std::string> known_links;
-        for (auto e : header.children("LINKED_FILE_DESCRIPTOR"))
-            known_links.push_back(eaf_detail::local_path(e.attribute("LINK_URL").value(), e.attribute("RELATIVE_LINK_URL").value(),
-                                                         existing_path));
-        std::size_t k = 0;
-        for (auto lf : oroot.child("HEADER").children("LINKED_FILE_DESCRIPTOR")) {
-            const std::string ours_path = fs::absolute(added.linked_files.at(k++).path).lexically_normal().string();
-            const bool known = std::any_of(known_links.begin(), known_links.end(),
-                                           [&](const std::string& p) { return same_file(p, ours_path); });
-            if (!known) layout.insert_in_order(header, lf, header_rank);
-        }
+    std::vector<std::string> known_links;
+    for (auto e : header.children("LINKED_FILE_DESCRIPTOR"))
+        known_links.push_back(eaf_detail::local_path(e.attribute("LINK_URL").value(), e.attribute("RELATIVE_LINK_URL").value(),
+                                                     existing_path));
+    std::size_t k = 0;
+    for (auto lf : oroot.child("HEADER").children("LINKED_FILE_DESCRIPTOR")) {
+        const std::string ours_path = fs::absolute(added.linked_files.at(k++).path).lexically_normal().string();
+        const bool known = std::any_of(known_links.begin(), known_links.end(),
+                                       [&](const std::string& p) { return same_file(p, ours_path); });
+        if (!known) layout.insert_in_order(header, lf, header_rank);
     }
-    // Our PROPERTYs: the digests of our tiers; the document's own properties where the file has
-    // no PROPERTY of that name. A "slface:" property the file has takes our value when tiers of
-    // ours are replaced (it described the run that wrote them); any other stays as it is.
+}
+
+// Our PROPERTYs: the digests of our tiers; the document's own properties where the file has
+// no PROPERTY of that name. A "slface:" property the file has takes our value when tiers of
+// ours are replaced (it described the run that wrote them); any other stays as it is.
+void Merge::merge_properties() {
     for (auto p : oroot.child("HEADER").children("PROPERTY")) {
         const std::string name = p.attribute("NAME").value();
         if (name == "URN" || name == "lastUsedAnnotationId") continue;
@@ -744,61 +816,55 @@ MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added
             layout.insert_in_order(header, p, header_rank);
             continue;
         }
-        const pugi::xml_node theirs = ex.property(name);
+        const pugi::xml_node theirs = ex->property(name);
         if (!theirs) layout.insert_in_order(header, p, header_rank);
-        else if (!replaced_by_id.empty() && name.rfind("slface:", 0) == 0 && std::strcmp(theirs.text().get(), p.text().get()) != 0)
+        else if (!ex->replaced_by_id.empty() && name.rfind("slface:", 0) == 0 && std::strcmp(theirs.text().get(), p.text().get()) != 0)
             theirs.text().set(p.text().get());
     }
-    pugi::xml_node last_used = ex.last_used;
-    if (result.annotations_added > 0 || !last_used) {
-        const std::string value = std::to_string(max_annotation);
-        if (last_used) {
-            if (ex.last_used_value != max_annotation) last_used.text().set(value.c_str());
-        } else {
-            pugi::xml_document tmp;
-            auto p = tmp.append_child("PROPERTY");
-            p.append_attribute("NAME") = "lastUsedAnnotationId";
-            p.text().set(value.c_str());
-            layout.insert_in_order(header, p, header_rank);
-        }
-    }
+}
 
-    // ELAN writes an empty annotation value as <ANNOTATION_VALUE></ANNOTATION_VALUE> (its DOM
-    // holds an empty text node there) and other empty elements as <X/>; an empty text child
-    // makes pugixml write the same.
-    {
-        std::vector<pugi::xml_node> stack{root};
-        while (!stack.empty()) {
-            pugi::xml_node n = stack.back();
-            stack.pop_back();
-            if (is(n, "ANNOTATION_VALUE") && !n.first_child()) n.append_child(pugi::node_pcdata);
-            for (auto c = n.first_child(); c; c = c.next_sibling())
-                if (c.type() == pugi::node_element) stack.push_back(c);
-        }
-    }
-    const std::string merged = save_raw(xml, original);
-
-    // ---- write: in place with a backup, else as a new file
-    std::error_code ec;
-    const bool in_place = fs::exists(out_path, ec) && fs::equivalent(existing_path, out_path, ec);
-    if (in_place) {
-        for (int k = 0;; ++k) {
-            const std::string backup = existing_path + ".bak" + (k == 0 ? std::string() : "." + std::to_string(k));
-            if (fs::exists(backup, ec) || fs::is_symlink(backup, ec)) continue;
-            try {
-                slface::detail::write_file_atomically(backup, original, /*overwrite=*/false);
-            } catch (const Error& e) {
-                if (e.code() == ErrorCode::exists && k < 1000) continue;  // appeared meanwhile
-                throw;
-            }
-            result.backup_path = backup;
-            break;
-        }
-        slface::detail::write_file_atomically(out_path, merged, /*overwrite=*/true);
+void Merge::raise_last_used() {
+    pugi::xml_node last_used = ex->last_used;
+    if (result.annotations_added == 0 && last_used) return;
+    const std::string value = std::to_string(max_annotation);
+    if (last_used) {
+        if (ex->last_used_value != max_annotation) last_used.text().set(value.c_str());
     } else {
-        slface::detail::write_file_atomically(out_path, merged, options.overwrite);
+        pugi::xml_document tmp;
+        auto p = tmp.append_child("PROPERTY");
+        p.append_attribute("NAME") = "lastUsedAnnotationId";
+        p.text().set(value.c_str());
+        layout.insert_in_order(header, p, header_rank);
     }
-    return result;
+}
+
+}  // namespace
+
+void check_merge(const std::string& existing_path, const std::vector<std::string>& tier_ids, const MergeOptions& options) {
+    const auto ex = open_existing(existing_path);
+    judge_clashes(*ex, tier_ids, options);
+}
+
+MergeResult merge_eaf(const std::string& existing_path, const EafDocument& added, const std::string& out_path,
+                      const MergeOptions& options) {
+    Merge m(existing_path, added, out_path, options);
+    m.find_orphans();
+    m.rename_vocabularies();
+    m.rename_types();
+    m.renumber();
+    m.place_tiers();
+    m.insert_time_slots();
+    m.insert_types();
+    m.insert_languages();
+    m.insert_vocabularies();
+    m.merge_files();
+    m.merge_properties();
+    m.raise_last_used();
+    keep_empty_values_open(m.root);
+    const std::string& original = m.ex->xml->text;
+    const std::string merged = save_raw(m.ex->xml->doc, original);
+    write_merged(existing_path, out_path, original, merged, options, m.result);
+    return m.result;
 }
 
 }  // namespace v1

@@ -57,60 +57,58 @@ struct RawAnnotation {
     std::size_t sibling_index = 0, sibling_count = 1;  // place among a subdivided parent's children
 };
 
-}  // namespace
+struct Type {
+    bool time_alignable = true;
+    std::string constraint, vocabulary;
+};
 
-std::vector<Segment> EafReadTier::segments() const {
-    std::vector<Segment> out;
-    out.reserve(annotations.size());
-    for (const auto& a : annotations) out.push_back({a.start_ms, a.end_ms, a.value});
-    return out;
-}
-
-const EafReadTier* EafContents::tier(const std::string& id) const {
-    for (const auto& t : tiers)
-        if (t.id == id) return &t;
-    return nullptr;
-}
-
-const ControlledVocabulary* EafContents::vocabulary(const std::string& id) const {
-    for (const auto& v : vocabularies)
-        if (v.id == id) return &v;
-    return nullptr;
-}
-
-EafContents read_eaf(const std::string& eaf_path) {
-    const auto loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default | pugi::parse_ws_pcdata_single);
-    const eaf_detail::EafXml& r = *loaded;
-    const pugi::xml_document& xml = r.doc;
-    const auto root = xml.document_element();
-    if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0)
-        throw r.error(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
-
+// What the steps of read_eaf share: the parsed file, what is read so far, and the raw
+// annotations whose times are resolved step by step.
+struct Reading {
+    const eaf_detail::EafXml& r;
+    const std::string& eaf_path;
+    pugi::xml_node root;
     EafContents out;
-    out.path = eaf_path;
+    std::map<std::string, Type> types;
+    std::map<std::string, std::optional<long long>> slots;
+    std::vector<RawAnnotation> raw;
+    std::map<std::string, std::size_t> by_id;
+    std::vector<std::vector<std::size_t>> tier_annotations;
+    std::map<std::string, std::size_t> tier_index;
 
+    void read_header();
+    void read_vocabularies();
+    void read_types_and_slots();
+    void read_tiers();
+    void read_annotations(const pugi::xml_node& tier, EafReadTier& t);
+    void check_parent_tiers();
+    void resolve_alignable_times();
+    void resolve_chain(const std::vector<std::size_t>& alignable, std::size_t i, std::size_t j);
+    void order_subdivisions();
+    void resolve_references();
+    void store_times();
+};
+
+EafFileRef file_ref(const pugi::xml_node& d, const char* url, const char* relative_url, const std::string& eaf_path) {
+    EafFileRef f;
+    f.url = d.attribute(url).value();
+    f.relative_url = d.attribute(relative_url).value();
+    f.mime_type = d.attribute("MIME_TYPE").value();
+    f.time_origin_ms = d.attribute("TIME_ORIGIN").as_llong(0);
+    f.path = eaf_detail::local_path(f.url, f.relative_url, eaf_path);
+    return f;
+}
+
+void Reading::read_header() {
     const auto header = root.child("HEADER");
-    for (const auto& md : header.children("MEDIA_DESCRIPTOR")) {
-        EafFileRef f;
-        f.url = md.attribute("MEDIA_URL").value();
-        f.relative_url = md.attribute("RELATIVE_MEDIA_URL").value();
-        f.mime_type = md.attribute("MIME_TYPE").value();
-        f.time_origin_ms = md.attribute("TIME_ORIGIN").as_llong(0);
-        f.path = eaf_detail::local_path(f.url, f.relative_url, eaf_path);
-        out.media.push_back(f);
-    }
-    for (const auto& lf : header.children("LINKED_FILE_DESCRIPTOR")) {
-        EafFileRef f;
-        f.url = lf.attribute("LINK_URL").value();
-        f.relative_url = lf.attribute("RELATIVE_LINK_URL").value();
-        f.mime_type = lf.attribute("MIME_TYPE").value();
-        f.time_origin_ms = lf.attribute("TIME_ORIGIN").as_llong(0);
-        f.path = eaf_detail::local_path(f.url, f.relative_url, eaf_path);
-        out.linked_files.push_back(f);
-    }
+    for (const auto& md : header.children("MEDIA_DESCRIPTOR"))
+        out.media.push_back(file_ref(md, "MEDIA_URL", "RELATIVE_MEDIA_URL", eaf_path));
+    for (const auto& lf : header.children("LINKED_FILE_DESCRIPTOR"))
+        out.linked_files.push_back(file_ref(lf, "LINK_URL", "RELATIVE_LINK_URL", eaf_path));
     for (const auto& p : header.children("PROPERTY")) out.properties[p.attribute("NAME").value()] = p.text().get();
+}
 
-    // ---- vocabularies
+void Reading::read_vocabularies() {
     for (const auto& cv : root.children("CONTROLLED_VOCABULARY")) {
         ControlledVocabulary v;
         v.id = cv.attribute("CV_ID").value();
@@ -125,20 +123,13 @@ EafContents read_eaf(const std::string& eaf_path) {
             v.entries.push_back({e.text().get(), e.attribute("DESCRIPTION").value(), e.attribute("CVE_ID").value()});
         out.vocabularies.push_back(v);
     }
+}
 
-    // ---- linguistic types
-    struct Type {
-        bool time_alignable = true;
-        std::string constraint, vocabulary;
-    };
-    std::map<std::string, Type> types;
+void Reading::read_types_and_slots() {
     for (const auto& lt : root.children("LINGUISTIC_TYPE"))
         types[lt.attribute("LINGUISTIC_TYPE_ID").value()] = {lt.attribute("TIME_ALIGNABLE").as_bool(true),
                                                              lt.attribute("CONSTRAINTS").value(),
                                                              lt.attribute("CONTROLLED_VOCABULARY_REF").value()};
-
-    // ---- time slots
-    std::map<std::string, std::optional<long long>> slots;
     for (const auto& ts : root.child("TIME_ORDER").children("TIME_SLOT")) {
         std::optional<long long> v;
         if (const auto a = ts.attribute("TIME_VALUE")) {
@@ -149,12 +140,9 @@ EafContents read_eaf(const std::string& eaf_path) {
         }
         slots[ts.attribute("TIME_SLOT_ID").value()] = v;
     }
+}
 
-    // ---- tiers and their annotations
-    std::vector<RawAnnotation> raw;
-    std::map<std::string, std::size_t> by_id;
-    std::vector<std::vector<std::size_t>> tier_annotations;
-    std::map<std::string, std::size_t> tier_index;
+void Reading::read_tiers() {
     for (const auto& tier : root.children("TIER")) {
         EafReadTier t;
         t.id = tier.attribute("TIER_ID").value();
@@ -169,58 +157,65 @@ EafContents read_eaf(const std::string& eaf_path) {
         t.vocabulary_id = type->second.vocabulary;
         if (!tier_index.emplace(t.id, out.tiers.size()).second) throw r.error(tier, "duplicate tier \"" + t.id + "\"");
         tier_annotations.emplace_back();
-        for (const auto& ann : tier.children("ANNOTATION")) {
-            for (const auto& a : ann.children()) {
-                const bool alignable = std::strcmp(a.name(), "ALIGNABLE_ANNOTATION") == 0;
-                if (!alignable && std::strcmp(a.name(), "REF_ANNOTATION") != 0) continue;
-                RawAnnotation ra;
-                ra.node = a;
-                ra.tier = out.tiers.size();
-                ra.alignable = alignable;
-                ra.id = a.attribute("ANNOTATION_ID").value();
-                ra.ref1 = a.attribute("TIME_SLOT_REF1").value();
-                ra.ref2 = a.attribute("TIME_SLOT_REF2").value();
-                ra.parent = a.attribute("ANNOTATION_REF").value();
-                ra.previous = a.attribute("PREVIOUS_ANNOTATION").value();
-                EafAnnotation e;
-                e.id = a.attribute("ANNOTATION_ID").value();
-                e.value = a.child("ANNOTATION_VALUE").text().get();
-                e.parent_id = ra.parent;
-                e.cve_ref = a.attribute("CVE_REF").value();
-                if (!by_id.emplace(e.id, raw.size()).second) throw r.error(a, "duplicate annotation ID \"" + e.id + "\"");
-                tier_annotations.back().push_back(raw.size());
-                raw.push_back(ra);
-                t.annotations.push_back(e);
-            }
-        }
+        read_annotations(tier, t);
         out.tiers.push_back(std::move(t));
     }
-    // Parent tiers: every one exists, no chain loops. Each tier is settled once (memoised), so
-    // a chain of n tiers costs n steps in all, not n^2.
-    {
-        enum : char { unvisited, on_path, settled };
-        std::vector<char> state(out.tiers.size(), unvisited);
-        std::vector<std::size_t> path;
-        for (std::size_t start = 0; start < out.tiers.size(); ++start) {
-            path.clear();
-            std::size_t t = start;
-            while (state[t] == unvisited) {
-                state[t] = on_path;
-                path.push_back(t);
-                const std::string& p = out.tiers[t].parent_id;
-                if (p.empty()) break;
-                const auto it = tier_index.find(p);
-                if (it == tier_index.end())
-                    throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": unknown parent tier \"" + p + "\"");
-                t = it->second;
-                if (state[t] == on_path)
-                    throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": its parent tiers form a cycle");
-            }
-            for (std::size_t k : path) state[k] = settled;
+}
+
+void Reading::read_annotations(const pugi::xml_node& tier, EafReadTier& t) {
+    for (const auto& ann : tier.children("ANNOTATION")) {
+        for (const auto& a : ann.children()) {
+            const bool alignable = std::strcmp(a.name(), "ALIGNABLE_ANNOTATION") == 0;
+            if (!alignable && std::strcmp(a.name(), "REF_ANNOTATION") != 0) continue;
+            RawAnnotation ra;
+            ra.node = a;
+            ra.tier = out.tiers.size();
+            ra.alignable = alignable;
+            ra.id = a.attribute("ANNOTATION_ID").value();
+            ra.ref1 = a.attribute("TIME_SLOT_REF1").value();
+            ra.ref2 = a.attribute("TIME_SLOT_REF2").value();
+            ra.parent = a.attribute("ANNOTATION_REF").value();
+            ra.previous = a.attribute("PREVIOUS_ANNOTATION").value();
+            EafAnnotation e;
+            e.id = a.attribute("ANNOTATION_ID").value();
+            e.value = a.child("ANNOTATION_VALUE").text().get();
+            e.parent_id = ra.parent;
+            e.cve_ref = a.attribute("CVE_REF").value();
+            if (!by_id.emplace(e.id, raw.size()).second) throw r.error(a, "duplicate annotation ID \"" + e.id + "\"");
+            tier_annotations.back().push_back(raw.size());
+            raw.push_back(ra);
+            t.annotations.push_back(e);
         }
     }
+}
 
-    // ---- alignable times, chain by chain
+// Parent tiers: every one exists, no chain loops. Each tier is settled once (memoised), so
+// a chain of n tiers costs n steps in all, not n^2.
+void Reading::check_parent_tiers() {
+    enum : char { unvisited, on_path, settled };
+    std::vector<char> state(out.tiers.size(), unvisited);
+    std::vector<std::size_t> path;
+    for (std::size_t start = 0; start < out.tiers.size(); ++start) {
+        path.clear();
+        std::size_t t = start;
+        while (state[t] == unvisited) {
+            state[t] = on_path;
+            path.push_back(t);
+            const std::string& p = out.tiers[t].parent_id;
+            if (p.empty()) break;
+            const auto it = tier_index.find(p);
+            if (it == tier_index.end())
+                throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": unknown parent tier \"" + p + "\"");
+            t = it->second;
+            if (state[t] == on_path)
+                throw Error(ErrorCode::decode, eaf_path + ": tier \"" + out.tiers[t].id + "\": its parent tiers form a cycle");
+        }
+        for (std::size_t k : path) state[k] = settled;
+    }
+}
+
+// ---- alignable times, chain by chain
+void Reading::resolve_alignable_times() {
     for (std::size_t t = 0; t < out.tiers.size(); ++t) {
         std::vector<std::size_t> alignable;
         for (std::size_t k : tier_annotations[t])
@@ -228,51 +223,58 @@ EafContents read_eaf(const std::string& eaf_path) {
         for (std::size_t i = 0; i < alignable.size();) {
             std::size_t j = i + 1;  // the chain is alignable[i, j)
             while (j < alignable.size() && raw[alignable[j]].ref1 == raw[alignable[j - 1]].ref2) ++j;
-            std::vector<std::string> chain{raw[alignable[i]].ref1};
-            for (std::size_t k = i; k < j; ++k) chain.push_back(raw[alignable[k]].ref2);
-            std::vector<std::optional<double>> times(chain.size());
-            for (std::size_t k = 0; k < chain.size(); ++k) {
-                const auto s = slots.find(chain[k]);
-                const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
-                if (s == slots.end())
-                    throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
-                                                ": unresolved time slot \"" + chain[k] + "\"");
-                if (s->second) times[k] = static_cast<double>(*s->second);
-            }
-            // Unaligned slots between the nearest aligned ones, found in two passes (linear in
-            // the chain, however long its unaligned runs).
-            std::vector<bool> guessed(chain.size(), false);
-            const std::size_t none = chain.size();
-            std::vector<std::size_t> before(chain.size(), none), after(chain.size(), none);
-            for (std::size_t k = 0, last = none; k < chain.size(); ++k) {
-                if (times[k]) last = k;
-                before[k] = last;
-            }
-            for (std::size_t k = chain.size(), next = none; k-- > 0;) {
-                if (times[k]) next = k;
-                after[k] = next;
-            }
-            for (std::size_t k = 0; k < chain.size(); ++k) {
-                if (times[k]) continue;
-                const std::size_t a = before[k], b = after[k];
-                if (a == none || b == none) {
-                    const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
-                    throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
-                                                ": time slot \"" + chain[k] + "\" has no time and no aligned slot on both sides");
-                }
-                times[k] = *times[a] + (*times[b] - *times[a]) * static_cast<double>(k - a) / static_cast<double>(b - a);
-                guessed[k] = true;
-            }
-            for (std::size_t k = i; k < j; ++k) {
-                raw[alignable[k]].start = times[k - i];
-                raw[alignable[k]].end = times[k - i + 1];
-                raw[alignable[k]].interpolated = guessed[k - i] || guessed[k - i + 1];
-            }
+            resolve_chain(alignable, i, j);
             i = j;
         }
     }
+}
 
-    // ---- reference annotations: the parent's interval, subdivided where the type says so
+// The annotations alignable[i, j) share slots (REF2 of one = REF1 of the next).
+void Reading::resolve_chain(const std::vector<std::size_t>& alignable, std::size_t i, std::size_t j) {
+    std::vector<std::string> chain{raw[alignable[i]].ref1};
+    for (std::size_t k = i; k < j; ++k) chain.push_back(raw[alignable[k]].ref2);
+    std::vector<std::optional<double>> times(chain.size());
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+        const auto s = slots.find(chain[k]);
+        const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
+        if (s == slots.end())
+            throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                                        ": unresolved time slot \"" + chain[k] + "\"");
+        if (s->second) times[k] = static_cast<double>(*s->second);
+    }
+    // Unaligned slots between the nearest aligned ones, found in two passes (linear in
+    // the chain, however long its unaligned runs).
+    std::vector<bool> guessed(chain.size(), false);
+    const std::size_t none = chain.size();
+    std::vector<std::size_t> before(chain.size(), none), after(chain.size(), none);
+    for (std::size_t k = 0, last = none; k < chain.size(); ++k) {
+        if (times[k]) last = k;
+        before[k] = last;
+    }
+    for (std::size_t k = chain.size(), next = none; k-- > 0;) {
+        if (times[k]) next = k;
+        after[k] = next;
+    }
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+        if (times[k]) continue;
+        const std::size_t a = before[k], b = after[k];
+        if (a == none || b == none) {
+            const std::size_t owner = alignable[i + (k == 0 ? 0 : k - 1)];
+            throw r.error(raw[owner].node, std::string("annotation ") + raw[owner].node.attribute("ANNOTATION_ID").value() +
+                                        ": time slot \"" + chain[k] + "\" has no time and no aligned slot on both sides");
+        }
+        times[k] = *times[a] + (*times[b] - *times[a]) * static_cast<double>(k - a) / static_cast<double>(b - a);
+        guessed[k] = true;
+    }
+    for (std::size_t k = i; k < j; ++k) {
+        raw[alignable[k]].start = times[k - i];
+        raw[alignable[k]].end = times[k - i + 1];
+        raw[alignable[k]].interpolated = guessed[k - i] || guessed[k - i + 1];
+    }
+}
+
+// ---- reference annotations: the parent's interval, subdivided where the type says so
+void Reading::order_subdivisions() {
     std::vector<bool> placed(raw.size(), false);  // each annotation has one parent: no reset needed
     for (std::size_t t = 0; t < out.tiers.size(); ++t) {
         if (out.tiers[t].constraint != "Symbolic_Subdivision") continue;
@@ -296,9 +298,12 @@ EafContents read_eaf(const std::string& eaf_path) {
             }
         }
     }
-    // Each reference annotation takes its parent's interval: walk up the parents (iteratively)
-    // to the first resolved one, then resolve the walked chain top-down. Every annotation is
-    // resolved once, so the work is linear however deep the chains of references go.
+}
+
+// Each reference annotation takes its parent's interval: walk up the parents (iteratively)
+// to the first resolved one, then resolve the walked chain top-down. Every annotation is
+// resolved once, so the work is linear however deep the chains of references go.
+void Reading::resolve_references() {
     std::vector<std::size_t> chain;
     for (std::size_t k0 = 0; k0 < raw.size(); ++k0) {
         chain.clear();
@@ -331,7 +336,9 @@ EafContents read_eaf(const std::string& eaf_path) {
             a.resolving = false;
         }
     }
+}
 
+void Reading::store_times() {
     for (std::size_t t = 0; t < out.tiers.size(); ++t) {
         for (std::size_t i = 0; i < tier_annotations[t].size(); ++i) {
             const RawAnnotation& a = raw[tier_annotations[t][i]];
@@ -341,7 +348,50 @@ EafContents read_eaf(const std::string& eaf_path) {
             e.interpolated = a.interpolated;
         }
     }
+}
+
+}  // namespace
+
+std::vector<Segment> EafReadTier::segments() const {
+    std::vector<Segment> out;
+    out.reserve(annotations.size());
+    for (const auto& a : annotations) out.push_back({a.start_ms, a.end_ms, a.value});
     return out;
+}
+
+const EafReadTier* EafContents::tier(const std::string& id) const {
+    for (const auto& t : tiers)
+        if (t.id == id) return &t;
+    return nullptr;
+}
+
+const ControlledVocabulary* EafContents::vocabulary(const std::string& id) const {
+    for (const auto& v : vocabularies)
+        if (v.id == id) return &v;
+    return nullptr;
+}
+
+
+EafContents read_eaf(const std::string& eaf_path) {
+    const auto loaded = eaf_detail::load_eaf_xml(eaf_path, pugi::parse_default | pugi::parse_ws_pcdata_single);
+    const eaf_detail::EafXml& r = *loaded;
+    const pugi::xml_document& xml = r.doc;
+    const auto root = xml.document_element();
+    if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0)
+        throw r.error(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
+
+    Reading reading{r, eaf_path, root};
+    reading.out.path = eaf_path;
+    reading.read_header();
+    reading.read_vocabularies();
+    reading.read_types_and_slots();
+    reading.read_tiers();
+    reading.check_parent_tiers();
+    reading.resolve_alignable_times();
+    reading.order_subdivisions();
+    reading.resolve_references();
+    reading.store_times();
+    return std::move(reading.out);
 }
 
 // ---- frame labels

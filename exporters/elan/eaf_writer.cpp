@@ -353,9 +353,13 @@ std::string linked_mime_for(const std::string& path) {
     return ext == ".xml" ? "text/xml" : "text/plain";
 }
 
-std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path) {
-    // ---- check the input: the file must pass check_eaf, so refuse what would not.
-    std::map<std::string, const ControlledVocabulary*> vocabularies;
+namespace {
+
+using Vocabularies = std::map<std::string, const ControlledVocabulary*>;
+
+// The check of the input: the file must pass check_eaf, so refuse what would not.
+Vocabularies check_document(const EafDocument& doc) {
+    Vocabularies vocabularies;
     for (const auto& cv : doc.vocabularies) {
         if (cv.id.empty()) invalid("a controlled vocabulary has an empty id");
         if (!vocabularies.emplace(cv.id, &cv).second) invalid("duplicate controlled vocabulary " + cv.id);
@@ -375,75 +379,75 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
         if (!tier.vocabulary_id.empty() && !vocabularies.count(tier.vocabulary_id))
             invalid("tier " + tier.id + " refers to the unknown vocabulary " + tier.vocabulary_id);
     }
+    return vocabularies;
+}
 
-    // ---- times: integer milliseconds; what rounds to nothing is dropped.
-    std::vector<std::vector<PlacedAnnotation>> placed(doc.tiers.size());
+// The annotations of every tier on their time slots, and the slots in document order.
+struct Placement {
+    std::vector<std::vector<PlacedAnnotation>> placed;  // by tier
     std::vector<Slot> slots;
+    std::vector<std::size_t> order;  // slot indexes in document order
+    std::size_t annotation_count = 0;
+};
+
+// One tier's segments as annotations: integer milliseconds; what rounds to nothing is dropped.
+void place_tier(const EafTier& tier, std::size_t t, const ControlledVocabulary* cv, Placement& p) {
+    std::size_t seq = 0;
+    for (const auto& seg : tier.segments) {
+        if (!std::isfinite(seg.start_ms) || !std::isfinite(seg.end_ms))
+            invalid("tier " + tier.id + ": a segment has a non-finite time");
+        const long long start = std::llround(seg.start_ms), end = std::llround(seg.end_ms);
+        if (start < 0) invalid("tier " + tier.id + ": a segment starts before 0 ms");
+        if (end > 0xffffffffLL) invalid("tier " + tier.id + ": a segment ends after 2^32 ms");
+        if (end <= start) continue;
+        if (cv && std::none_of(cv->entries.begin(), cv->entries.end(),
+                               [&](const VocabularyEntry& e) { return e.value == seg.value; }))
+            invalid("tier " + tier.id + ": \"" + seg.value + "\" is not in vocabulary " + cv->id);
+        auto& list = p.placed[t];
+        PlacedAnnotation a;
+        a.start = start;
+        a.end = end;
+        a.segment = &seg;
+        if (!list.empty() && start < list.back().end)
+            invalid("tier " + tier.id + ": segments overlap or are out of order at " +
+                    std::to_string(start) + " ms");
+        // Adjacent annotations of one tier share their boundary slot: dragging it in ELAN
+        // moves both. Tiers never share slots, so editing one tier leaves the others alone.
+        if (!list.empty() && list.back().end == start) {
+            a.slot1 = list.back().slot2;
+        } else {
+            a.slot1 = p.slots.size();
+            p.slots.push_back({start, t, seq++, {}});
+        }
+        a.slot2 = p.slots.size();
+        p.slots.push_back({end, t, seq++, {}});
+        list.push_back(a);
+    }
+}
+
+Placement place_annotations(const EafDocument& doc, Vocabularies& vocabularies) {
+    Placement p;
+    p.placed.resize(doc.tiers.size());
     for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
         const auto& tier = doc.tiers[t];
         const ControlledVocabulary* cv = tier.vocabulary_id.empty() ? nullptr : vocabularies[tier.vocabulary_id];
-        std::size_t seq = 0;
-        for (const auto& seg : tier.segments) {
-            if (!std::isfinite(seg.start_ms) || !std::isfinite(seg.end_ms))
-                invalid("tier " + tier.id + ": a segment has a non-finite time");
-            const long long start = std::llround(seg.start_ms), end = std::llround(seg.end_ms);
-            if (start < 0) invalid("tier " + tier.id + ": a segment starts before 0 ms");
-            if (end > 0xffffffffLL) invalid("tier " + tier.id + ": a segment ends after 2^32 ms");
-            if (end <= start) continue;
-            if (cv && std::none_of(cv->entries.begin(), cv->entries.end(),
-                                   [&](const VocabularyEntry& e) { return e.value == seg.value; }))
-                invalid("tier " + tier.id + ": \"" + seg.value + "\" is not in vocabulary " + cv->id);
-            auto& list = placed[t];
-            PlacedAnnotation a;
-            a.start = start;
-            a.end = end;
-            a.segment = &seg;
-            if (!list.empty() && start < list.back().end)
-                invalid("tier " + tier.id + ": segments overlap or are out of order at " +
-                        std::to_string(start) + " ms");
-            // Adjacent annotations of one tier share their boundary slot: dragging it in ELAN
-            // moves both. Tiers never share slots, so editing one tier leaves the others alone.
-            if (!list.empty() && list.back().end == start) {
-                a.slot1 = list.back().slot2;
-            } else {
-                a.slot1 = slots.size();
-                slots.push_back({start, t, seq++, {}});
-            }
-            a.slot2 = slots.size();
-            slots.push_back({end, t, seq++, {}});
-            list.push_back(a);
-        }
+        place_tier(tier, t, cv, p);
     }
     // TIME_SLOTs ascend in document order (ELAN's own files do; check_eaf requires it).
-    std::vector<std::size_t> order(slots.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    auto& slots = p.slots;
+    p.order.resize(slots.size());
+    for (std::size_t i = 0; i < p.order.size(); ++i) p.order[i] = i;
+    std::stable_sort(p.order.begin(), p.order.end(), [&](std::size_t a, std::size_t b) {
         if (slots[a].time != slots[b].time) return slots[a].time < slots[b].time;
         if (slots[a].tier != slots[b].tier) return slots[a].tier < slots[b].tier;
         return slots[a].seq < slots[b].seq;
     });
-    for (std::size_t k = 0; k < order.size(); ++k) slots[order[k]].id = "ts" + std::to_string(k + 1);
+    for (std::size_t k = 0; k < p.order.size(); ++k) slots[p.order[k]].id = "ts" + std::to_string(k + 1);
+    for (const auto& list : p.placed) p.annotation_count += list.size();
+    return p;
+}
 
-    std::size_t annotation_count = 0;
-    for (const auto& list : placed) annotation_count += list.size();
-
-    // ---- the document
-    pugi::xml_document xml;
-    auto decl = xml.append_child(pugi::node_declaration);
-    decl.append_attribute("version") = "1.0";
-    decl.append_attribute("encoding") = "UTF-8";
-
-    auto root = xml.append_child("ANNOTATION_DOCUMENT");
-    root.append_attribute("AUTHOR") = xml_safe(doc.author).c_str();
-    root.append_attribute("DATE") = iso8601_now().c_str();
-    root.append_attribute("FORMAT") = "3.0";
-    root.append_attribute("VERSION") = "3.0";
-    root.append_attribute("xmlns:xsi") = "http://www.w3.org/2001/XMLSchema-instance";
-    root.append_attribute("xsi:noNamespaceSchemaLocation") = "http://www.mpi.nl/tools/elan/EAFv3.0.xsd";
-
-    auto header = root.append_child("HEADER");
-    header.append_attribute("MEDIA_FILE") = "";
-    header.append_attribute("TIME_UNITS") = "milliseconds";
+void write_files(pugi::xml_node header, const EafDocument& doc, const std::string& eaf_path) {
     if (!doc.media_path.empty()) {
         const FileUrls urls = file_urls(doc.media_path, eaf_path);
         auto md = header.append_child("MEDIA_DESCRIPTOR");
@@ -462,12 +466,19 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
         if (!urls.relative.empty()) lfd.append_attribute("RELATIVE_LINK_URL") = urls.relative.c_str();
         if (link.time_origin_ms != 0) lfd.append_attribute("TIME_ORIGIN") = std::to_string(link.time_origin_ms).c_str();
     }
+}
+
+void write_header(pugi::xml_node root, const EafDocument& doc, const std::string& eaf_path, const Placement& p) {
+    auto header = root.append_child("HEADER");
+    header.append_attribute("MEDIA_FILE") = "";
+    header.append_attribute("TIME_UNITS") = "milliseconds";
+    write_files(header, doc, eaf_path);
     auto urn = header.append_child("PROPERTY");
     urn.append_attribute("NAME") = "URN";
     urn.text().set(("urn:nl-mpi-tools-elan-eaf:" + uuid_v4()).c_str());
     auto last_id = header.append_child("PROPERTY");
     last_id.append_attribute("NAME") = "lastUsedAnnotationId";
-    last_id.text().set(std::to_string(annotation_count).c_str());
+    last_id.text().set(std::to_string(p.annotation_count).c_str());
     for (const auto& [name, text] : doc.properties) {
         if (name.empty() || name == "URN" || name == "lastUsedAnnotationId")
             invalid("header property \"" + name + "\" is the writer's own or empty");
@@ -477,24 +488,24 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
     }
     for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
         std::vector<DigestItem> items;
-        for (const auto& a : placed[t]) items.push_back({a.start, a.end, xml_safe(a.segment->value)});
+        for (const auto& a : p.placed[t]) items.push_back({a.start, a.end, xml_safe(a.segment->value)});
         auto digest = header.append_child("PROPERTY");
         digest.append_attribute("NAME") = tier_digest_property(xml_safe(doc.tiers[t].id)).c_str();
         digest.text().set(tier_digest(items).c_str());
     }
+}
 
+void write_time_order(pugi::xml_node root, const Placement& p) {
     auto time_order = root.append_child("TIME_ORDER");
-    for (std::size_t k : order) {
+    for (std::size_t k : p.order) {
         auto ts = time_order.append_child("TIME_SLOT");
-        ts.append_attribute("TIME_SLOT_ID") = slots[k].id.c_str();
-        ts.append_attribute("TIME_VALUE") = std::to_string(slots[k].time).c_str();
+        ts.append_attribute("TIME_SLOT_ID") = p.slots[k].id.c_str();
+        ts.append_attribute("TIME_VALUE") = std::to_string(p.slots[k].time).c_str();
     }
+}
 
-    // Free-text tiers use ELAN's default type; a tier with a vocabulary uses a type named
-    // after it (type and vocabulary IDs live in separate key spaces in the schema).
-    const bool default_taken = vocabularies.count("default-lt") > 0;
-    const std::string free_type = default_taken ? "default-free-text-lt" : "default-lt";
-
+void write_tiers(pugi::xml_node root, const EafDocument& doc, Vocabularies& vocabularies, const Placement& p,
+                 const std::string& free_type) {
     std::size_t next_annotation = 1;
     for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
         const auto& tier = doc.tiers[t];
@@ -504,7 +515,7 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
             (tier.annotator.empty() ? std::string(eaf_slface_annotator) : xml_safe(tier.annotator)).c_str();
         node.append_attribute("LINGUISTIC_TYPE_REF") = (cv ? xml_safe(cv->id) : free_type).c_str();
         node.append_attribute("TIER_ID") = xml_safe(tier.id).c_str();
-        for (const auto& a : placed[t]) {
+        for (const auto& a : p.placed[t]) {
             auto ann = node.append_child("ANNOTATION").append_child("ALIGNABLE_ANNOTATION");
             ann.append_attribute("ANNOTATION_ID") = ("a" + std::to_string(next_annotation++)).c_str();
             if (cv) {
@@ -514,12 +525,15 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
                 ann.append_attribute("CVE_REF") =
                     xml_safe(entry_id(*cv, static_cast<std::size_t>(it - cv->entries.begin()))).c_str();
             }
-            ann.append_attribute("TIME_SLOT_REF1") = slots[a.slot1].id.c_str();
-            ann.append_attribute("TIME_SLOT_REF2") = slots[a.slot2].id.c_str();
+            ann.append_attribute("TIME_SLOT_REF1") = p.slots[a.slot1].id.c_str();
+            ann.append_attribute("TIME_SLOT_REF2") = p.slots[a.slot2].id.c_str();
             ann.append_child("ANNOTATION_VALUE").text().set(xml_safe(a.segment->value).c_str());
         }
     }
+}
 
+// The linguistic types, ELAN's locale, language and constraints.
+void write_types(pugi::xml_node root, const EafDocument& doc, const std::string& free_type) {
     auto add_type = [&](const std::string& id, const std::string& cv_id) {
         auto lt = root.append_child("LINGUISTIC_TYPE");
         if (!cv_id.empty()) lt.append_attribute("CONTROLLED_VOCABULARY_REF") = xml_safe(cv_id).c_str();
@@ -550,7 +564,9 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
         node.append_attribute("DESCRIPTION") = c[1];
         node.append_attribute("STEREOTYPE") = c[0];
     }
+}
 
+void write_vocabularies(pugi::xml_node root, const EafDocument& doc) {
     for (const auto& cv : doc.vocabularies) {
         auto node = root.append_child("CONTROLLED_VOCABULARY");
         node.append_attribute("CV_ID") = xml_safe(cv.id).c_str();
@@ -566,6 +582,36 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
             value.text().set(xml_safe(cv.entries[i].value).c_str());
         }
     }
+}
+
+}  // namespace
+
+std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path) {
+    Vocabularies vocabularies = check_document(doc);
+    const Placement placement = place_annotations(doc, vocabularies);
+
+    pugi::xml_document xml;
+    auto decl = xml.append_child(pugi::node_declaration);
+    decl.append_attribute("version") = "1.0";
+    decl.append_attribute("encoding") = "UTF-8";
+
+    auto root = xml.append_child("ANNOTATION_DOCUMENT");
+    root.append_attribute("AUTHOR") = xml_safe(doc.author).c_str();
+    root.append_attribute("DATE") = iso8601_now().c_str();
+    root.append_attribute("FORMAT") = "3.0";
+    root.append_attribute("VERSION") = "3.0";
+    root.append_attribute("xmlns:xsi") = "http://www.w3.org/2001/XMLSchema-instance";
+    root.append_attribute("xsi:noNamespaceSchemaLocation") = "http://www.mpi.nl/tools/elan/EAFv3.0.xsd";
+
+    write_header(root, doc, eaf_path, placement);
+    write_time_order(root, placement);
+    // Free-text tiers use ELAN's default type; a tier with a vocabulary uses a type named
+    // after it (type and vocabulary IDs live in separate key spaces in the schema).
+    const bool default_taken = vocabularies.count("default-lt") > 0;
+    const std::string free_type = default_taken ? "default-free-text-lt" : "default-lt";
+    write_tiers(root, doc, vocabularies, placement, free_type);
+    write_types(root, doc, free_type);
+    write_vocabularies(root, doc);
 
     std::ostringstream out;
     xml.save(out, "    ", pugi::format_indent, pugi::encoding_utf8);
