@@ -97,6 +97,7 @@ slface_layer_library(slface_core
     src/core/paths.cpp
     src/core/image.cpp
     src/core/atomic_file.cpp
+    src/core/csv_text.cpp
     src/core/svm_model.cpp
     src/core/video_reader.cpp
     src/core/smoothing.cpp

@@ -114,3 +114,9 @@ target_compile_definitions(test_fuzz_regressions PRIVATE SLFACE_FUZZ_NO_MAIN)
 
 # The layers: no file includes a header of a higher layer, and the checker catches one that does.
 add_test(NAME layers COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test ${PROJECT_SOURCE_DIR})
+
+# The one CSV quoter (src/core/csv_text.hpp) and the CSV files that use it.
+slface_catch_test(csv_text)
+add_dependencies(test_csv_text slface_cli)
+# Functions of at most about 80 lines (an allow-list for files being reshaped), with a self-test.
+add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})

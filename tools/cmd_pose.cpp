@@ -3,6 +3,7 @@
 #include <iostream>
 #include <optional>
 
+#include "../src/core/csv_text.hpp"
 #include "args.hpp"
 #include "slface/pipeline/analyzer.hpp"
 
@@ -64,14 +65,7 @@ int cmd_pose(const std::vector<std::string>& argv) {
             else
                 std::snprintf(line, sizeof line, " face %zu: box %.0f,%.0f %.0fx%.0f  yaw %+.1f  pitch %+.1f  roll %+.1f\n",
                               i, f.box.x, f.box.y, f.box.width, f.box.height, f.pose.yaw, f.pose.pitch, f.pose.roll);
-            // A path with a comma or quote is quoted as CSV wants.
-            std::string name = path;
-            if (csv && name.find_first_of(",\"\n") != std::string::npos) {
-                std::string q = "\"";
-                for (char c : name) q += (c == '"') ? std::string("\"\"") : std::string(1, c);
-                name = q + "\"";
-            }
-            std::cout << name << line;
+            std::cout << (csv ? detail::csv_field(path) : path) << line;
         }
         if (!csv && faces.empty()) std::cout << path << " no face found\n";
     }

@@ -23,6 +23,7 @@
 #include <pugixml.hpp>
 
 #include "core/atomic_file.hpp"
+#include "core/csv_text.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/core/types.hpp"
 #include "elan/eaf_detail.hpp"
@@ -685,7 +686,7 @@ void write_time_series_csv(const TimeSeries& series, const std::string& csv_path
     // a time with a "." as seconds.milliseconds and parses values with Float.parseFloat, which
     // takes "NaN" (an empty cell would be a parse error, and a missing trailing cell 0).
     std::string out = "# time_s";
-    for (const auto& c : series.columns) out += "," + c.name;
+    for (const auto& c : series.columns) out += "," + slface::detail::csv_field(c.name);
     out += "\n";
     for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
         out += fixed(series.times_ms[i] / 1000.0, 3);
