@@ -21,6 +21,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -138,13 +139,22 @@ void label_tile(cv::Mat& tile, const std::string& text) {
                 cv::LINE_AA);
 }
 
-int cmd_sheets(int argc, char** argv) {
-    Options o(argc, argv, 2, {"--out", "--from", "--to", "--step", "--cols", "--rows", "--part", "--tile-width", "--frames"}, {});
-    if (o.positionals.size() != 1) throw Usage("sheets needs exactly one VIDEO");
-    const std::string video = o.positionals[0];
-    const auto out_dir = o.get("--out");
-    if (!out_dir) throw Usage("sheets needs --out DIR");
-    // --frames a,b,c: just these frames (side-by-side comparisons), instead of the step grid.
+// What `sheets` makes: which frames, which part, the grid and the tile size.
+struct SheetSpec {
+    std::set<long> chosen;  // --frames a,b,c: just these frames (side-by-side comparisons)
+    long from = 0, to = 0, step = 1;
+    int cols = 6, rows = 8;
+    std::string part_name;
+    Part part = Part::eyes;
+    cv::Size tile_size;
+
+    bool wanted(long index) const {
+        if (index < from) return false;
+        return chosen.empty() ? (index - from) % step == 0 : chosen.count(index) > 0;
+    }
+};
+
+std::set<long> chosen_frames(const Options& o) {
     std::set<long> chosen;
     if (auto list = o.get("--frames")) {
         std::stringstream ss(*list);
@@ -157,43 +167,100 @@ int cmd_sheets(int argc, char** argv) {
         }
         if (chosen.empty()) throw Usage("--frames is empty");
     }
-    const long from = chosen.empty() ? o.integer("--from", 0, 0, 10000000) : *chosen.begin();
-    const long to = chosen.empty() ? o.integer("--to", 10000000, from, 10000000) : *chosen.rbegin();
-    const long step = o.integer("--step", 1, 1, 100000);
-    const int cols = static_cast<int>(o.integer("--cols", 6, 1, 50));
-    const int rows = static_cast<int>(o.integer("--rows", 8, 1, 50));
-    const std::string part_name = o.get("--part").value_or("eyes");
-    Part part;
-    if (part_name == "eyes") part = Part::eyes;
-    else if (part_name == "mouth") part = Part::mouth;
-    else if (part_name == "face") part = Part::face;
+    return chosen;
+}
+
+SheetSpec sheet_spec(const Options& o) {
+    SheetSpec spec;
+    spec.chosen = chosen_frames(o);
+    const auto& chosen = spec.chosen;
+    spec.from = chosen.empty() ? o.integer("--from", 0, 0, 10000000) : *chosen.begin();
+    spec.to = chosen.empty() ? o.integer("--to", 10000000, spec.from, 10000000) : *chosen.rbegin();
+    spec.step = o.integer("--step", 1, 1, 100000);
+    spec.cols = static_cast<int>(o.integer("--cols", 6, 1, 50));
+    spec.rows = static_cast<int>(o.integer("--rows", 8, 1, 50));
+    spec.part_name = o.get("--part").value_or("eyes");
+    if (spec.part_name == "eyes") spec.part = Part::eyes;
+    else if (spec.part_name == "mouth") spec.part = Part::mouth;
+    else if (spec.part_name == "face") spec.part = Part::face;
     else throw Usage("--part must be eyes, mouth or face");
+    const Part part = spec.part;
     const int default_width = part == Part::eyes ? 300 : part == Part::mouth ? 200 : 180;
     const int tile_w = static_cast<int>(o.integer("--tile-width", default_width, 32, 2000));
     const double aspect = part == Part::face ? 1.2 : part == Part::eyes ? 0.85 / 1.5 : 0.75;
-    const cv::Size tile_size(tile_w, static_cast<int>(std::lround(tile_w * aspect)));
+    spec.tile_size = cv::Size(tile_w, static_cast<int>(std::lround(tile_w * aspect)));
+    return spec;
+}
 
-    std::filesystem::create_directories(*out_dir);
-    VideoReader reader(video, true, to + 1);
-    FaceTracker tracker;
-    LandmarkDetector landmarks;
-    const int per_sheet = cols * rows;
+// The sheets being filled, tile by tile, and written when full.
+struct SheetWriter {
+    const SheetSpec& spec;
+    std::string out_dir, stem;
     cv::Mat sheet;
     int in_sheet = 0;
     long first_on_sheet = -1, last_on_sheet = -1;
     int sheets_written = 0;
-    const std::string stem = std::filesystem::path(video).stem().string();
-    auto flush = [&]() {
+
+    SheetWriter(const SheetSpec& s, std::string dir, std::string video_stem)
+        : spec(s), out_dir(std::move(dir)), stem(std::move(video_stem)) {}
+
+    void add(const cv::Mat& tile, long index) {
+        const cv::Size& ts = spec.tile_size;
+        if (in_sheet == 0) {
+            sheet = cv::Mat(ts.height * spec.rows, ts.width * spec.cols, CV_8UC3, cv::Scalar(40, 40, 40));
+            first_on_sheet = index;
+        }
+        const int r = in_sheet / spec.cols, c = in_sheet % spec.cols;
+        tile.copyTo(sheet(cv::Rect(c * ts.width, r * ts.height, ts.width, ts.height)));
+        last_on_sheet = index;
+        if (++in_sheet == spec.cols * spec.rows) flush();
+    }
+
+    void flush() {
         if (in_sheet == 0) return;
         char name[256];
-        std::snprintf(name, sizeof name, "%s_%s_%05ld-%05ld.png", stem.c_str(), part_name.c_str(), first_on_sheet,
+        std::snprintf(name, sizeof name, "%s_%s_%05ld-%05ld.png", stem.c_str(), spec.part_name.c_str(), first_on_sheet,
                       last_on_sheet);
-        const std::string path = (std::filesystem::path(*out_dir) / name).string();
+        const std::string path = (std::filesystem::path(out_dir) / name).string();
         if (!cv::imwrite(path, sheet)) throw Error(ErrorCode::io, "cannot write " + path);
         std::cout << path << "\n";
         ++sheets_written;
         in_sheet = 0;
-    };
+    }
+};
+
+// The tile of one frame: the crop of its face, else of the last face seen (marked), else grey.
+cv::Mat frame_tile(const DecodedFrame& frame, const std::optional<FaceLandmarks>& lm,
+                   const std::optional<FaceLandmarks>& last, const SheetSpec& spec) {
+    cv::Mat tile;
+    std::string text = std::to_string(frame.index);
+    if (lm) {
+        tile = extract(frame.bgr, crop_for(*lm, spec.part), spec.tile_size);
+    } else if (last) {
+        // No face: show where it was, marked, so the labeller sees why it is missing.
+        tile = extract(frame.bgr, crop_for(*last, spec.part), spec.tile_size);
+        text += " noface";
+    } else {
+        tile = cv::Mat(spec.tile_size, CV_8UC3, cv::Scalar(128, 128, 128));
+        text += " noface";
+    }
+    label_tile(tile, text);
+    return tile;
+}
+
+int cmd_sheets(int argc, char** argv) {
+    Options o(argc, argv, 2, {"--out", "--from", "--to", "--step", "--cols", "--rows", "--part", "--tile-width", "--frames"}, {});
+    if (o.positionals.size() != 1) throw Usage("sheets needs exactly one VIDEO");
+    const std::string video = o.positionals[0];
+    const auto out_dir = o.get("--out");
+    if (!out_dir) throw Usage("sheets needs --out DIR");
+    const SheetSpec spec = sheet_spec(o);
+
+    std::filesystem::create_directories(*out_dir);
+    VideoReader reader(video, true, spec.to + 1);
+    FaceTracker tracker;
+    LandmarkDetector landmarks;
+    SheetWriter sheets(spec, *out_dir, std::filesystem::path(video).stem().string());
 
     // Every frame goes through the tracker (it follows the face from frame to frame); only the
     // frames on the step grid become tiles.
@@ -207,33 +274,12 @@ int cmd_sheets(int argc, char** argv) {
             FaceLandmarks l = landmarks.detect(frame.gray, face->box);
             if (tracker.update(l)) lm = l;
         }
-        if (frame.index < from) continue;
-        if (chosen.empty() ? (frame.index - from) % step != 0 : chosen.count(frame.index) == 0) continue;
-        if (in_sheet == 0) {
-            sheet = cv::Mat(tile_size.height * rows, tile_size.width * cols, CV_8UC3, cv::Scalar(40, 40, 40));
-            first_on_sheet = frame.index;
-        }
-        cv::Mat tile;
-        std::string text = std::to_string(frame.index);
-        if (lm) {
-            tile = extract(frame.bgr, crop_for(*lm, part), tile_size);
-            last = lm;
-        } else if (last) {
-            // No face: show where it was, marked, so the labeller sees why it is missing.
-            tile = extract(frame.bgr, crop_for(*last, part), tile_size);
-            text += " noface";
-        } else {
-            tile = cv::Mat(tile_size, CV_8UC3, cv::Scalar(128, 128, 128));
-            text += " noface";
-        }
-        label_tile(tile, text);
-        const int r = in_sheet / cols, c = in_sheet % cols;
-        tile.copyTo(sheet(cv::Rect(c * tile_size.width, r * tile_size.height, tile_size.width, tile_size.height)));
-        last_on_sheet = frame.index;
-        if (++in_sheet == per_sheet) flush();
+        if (!spec.wanted(frame.index)) continue;
+        sheets.add(frame_tile(frame, lm, last, spec), frame.index);
+        if (lm) last = lm;
     }
-    flush();
-    std::cerr << "slface-sheet: " << sheets_written << " sheet(s) in " << *out_dir << "\n";
+    sheets.flush();
+    std::cerr << "slface-sheet: " << sheets.sheets_written << " sheet(s) in " << *out_dir << "\n";
     return 0;
 }
 
@@ -272,6 +318,80 @@ std::string trim(const std::string& s) {
     return s.substr(b, e - b + 1);
 }
 
+struct LabelRow {
+    long first, last;
+    std::string value;
+    int line;
+};
+
+// The problems found in the labels file, each reported as "<file>:<line>: <what>".
+struct LabelProblems {
+    std::string file;
+    int line_no = 0, count = 0;
+    void bad(const std::string& what) {
+        std::cerr << file << ":" << line_no << ": " << what << "\n";
+        ++count;
+    }
+};
+
+// The rows of the labels file by tier; what is wrong is reported to `problems`.
+std::map<std::string, std::vector<LabelRow>> read_label_rows(std::istream& in, const std::vector<TierSpec>& specs,
+                                                             const VideoInfo& info, LabelProblems& problems) {
+    std::map<std::string, const TierSpec*> by_tier;
+    for (const auto& s : specs) by_tier[s.tier] = &s;
+    std::map<std::string, std::vector<LabelRow>> rows;
+    std::string line;
+    int& line_no = problems.line_no;
+    while (std::getline(in, line)) {
+        ++line_no;
+        const std::string t = trim(line);
+        if (t.empty() || t[0] == '#') continue;
+        std::vector<std::string> f;
+        std::stringstream ss(t);
+        std::string cell;
+        while (std::getline(ss, cell, ',')) f.push_back(trim(cell));
+        if (f.size() != 4) { problems.bad("expected tier,first_frame,last_frame,value"); continue; }
+        if (line_no == 1 && f[0] == "tier") continue;  // header
+        auto spec = by_tier.find(f[0]);
+        if (spec == by_tier.end()) { problems.bad("unknown tier " + f[0]); continue; }
+        char* e1 = nullptr; char* e2 = nullptr;
+        const long a = std::strtol(f[1].c_str(), &e1, 10), b = std::strtol(f[2].c_str(), &e2, 10);
+        if (*e1 || *e2 || f[1].empty() || f[2].empty() || a < 0 || b < a) { problems.bad("bad frame range"); continue; }
+        if (info.frame_count > 0 && b >= info.frame_count)
+            problems.bad("frame " + std::to_string(b) + " is past the video's " + std::to_string(info.frame_count) + " frames");
+        const auto& entries = spec->second->entries;
+        if (std::none_of(entries.begin(), entries.end(), [&](const VocabularyEntry& v) { return v.value == f[3]; })) {
+            problems.bad("\"" + f[3] + "\" is not a " + f[0] + " value");
+            continue;
+        }
+        rows[f[0]].push_back({a, b, f[3], line_no});
+    }
+    return rows;
+}
+
+// One tier of the labels: the rows in frame order, adjacent rows of one value merged.
+EafTier label_tier(const TierSpec& s, std::vector<LabelRow>& rs, double fps, LabelProblems& problems) {
+    EafTier tier{s.tier, s.vocabulary, {}};
+    std::sort(rs.begin(), rs.end(), [](const LabelRow& x, const LabelRow& y) { return x.first < y.first; });
+    for (size_t i = 0; i < rs.size(); ++i) {
+        if (i > 0 && rs[i].first <= rs[i - 1].last) {
+            problems.line_no = rs[i].line;
+            problems.bad(s.tier + ": frames " + std::to_string(rs[i].first) + ".." + std::to_string(rs[i].last) +
+                         " overlap the row on line " + std::to_string(rs[i - 1].line));
+            continue;
+        }
+        const double start = rs[i].first * 1000.0 / fps, end = (rs[i].last + 1) * 1000.0 / fps;
+        // Adjacent rows with the same value become one annotation.
+        if (!tier.segments.empty() && i > 0 && rs[i].first == rs[i - 1].last + 1 &&
+            tier.segments.back().value == rs[i].value) {
+            tier.segments.back().end_ms = end;
+        } else {
+            tier.segments.push_back({start, end, rs[i].value});
+        }
+    }
+    return tier;
+}
+
 int cmd_eaf(int argc, char** argv) {
     Options o(argc, argv, 2, {"--labels", "--video", "-o", "--output"}, {"--overwrite"});
     const auto labels = o.get("--labels");
@@ -284,72 +404,21 @@ int cmd_eaf(int argc, char** argv) {
     const VideoInfo info = probe_video(*video);
     if (!(info.fps > 0)) throw Error(ErrorCode::decode, *video + " has no frame rate");
     const auto specs = tier_specs();
-    std::map<std::string, const TierSpec*> by_tier;
-    for (const auto& s : specs) by_tier[s.tier] = &s;
 
     std::ifstream in(*labels);
     if (!in) throw Error(ErrorCode::io, "cannot read " + *labels);
-    struct Row { long first, last; std::string value; int line; };
-    std::map<std::string, std::vector<Row>> rows;
-    std::string line;
-    int line_no = 0, problems = 0;
-    auto bad = [&](const std::string& what) {
-        std::cerr << *labels << ":" << line_no << ": " << what << "\n";
-        ++problems;
-    };
-    while (std::getline(in, line)) {
-        ++line_no;
-        const std::string t = trim(line);
-        if (t.empty() || t[0] == '#') continue;
-        std::vector<std::string> f;
-        std::stringstream ss(t);
-        std::string cell;
-        while (std::getline(ss, cell, ',')) f.push_back(trim(cell));
-        if (f.size() != 4) { bad("expected tier,first_frame,last_frame,value"); continue; }
-        if (line_no == 1 && f[0] == "tier") continue;  // header
-        auto spec = by_tier.find(f[0]);
-        if (spec == by_tier.end()) { bad("unknown tier " + f[0]); continue; }
-        char* e1 = nullptr; char* e2 = nullptr;
-        const long a = std::strtol(f[1].c_str(), &e1, 10), b = std::strtol(f[2].c_str(), &e2, 10);
-        if (*e1 || *e2 || f[1].empty() || f[2].empty() || a < 0 || b < a) { bad("bad frame range"); continue; }
-        if (info.frame_count > 0 && b >= info.frame_count)
-            bad("frame " + std::to_string(b) + " is past the video's " + std::to_string(info.frame_count) + " frames");
-        const auto& entries = spec->second->entries;
-        if (std::none_of(entries.begin(), entries.end(), [&](const VocabularyEntry& v) { return v.value == f[3]; })) {
-            bad("\"" + f[3] + "\" is not a " + f[0] + " value");
-            continue;
-        }
-        rows[f[0]].push_back({a, b, f[3], line_no});
-    }
+    LabelProblems problems{*labels};
+    auto rows = read_label_rows(in, specs, info, problems);
 
     EafDocument doc;
     doc.media_path = std::filesystem::absolute(*video).string();
     doc.author = "hand labels: " + std::filesystem::path(*labels).filename().string();
     for (const auto& s : specs) {
         doc.vocabularies.push_back({s.vocabulary, s.description, s.entries});
-        EafTier tier{s.tier, s.vocabulary, {}};
-        auto& rs = rows[s.tier];
-        std::sort(rs.begin(), rs.end(), [](const Row& x, const Row& y) { return x.first < y.first; });
-        for (size_t i = 0; i < rs.size(); ++i) {
-            if (i > 0 && rs[i].first <= rs[i - 1].last) {
-                line_no = rs[i].line;
-                bad(s.tier + ": frames " + std::to_string(rs[i].first) + ".." + std::to_string(rs[i].last) +
-                    " overlap the row on line " + std::to_string(rs[i - 1].line));
-                continue;
-            }
-            const double start = rs[i].first * 1000.0 / info.fps, end = (rs[i].last + 1) * 1000.0 / info.fps;
-            // Adjacent rows with the same value become one annotation.
-            if (!tier.segments.empty() && i > 0 && rs[i].first == rs[i - 1].last + 1 &&
-                tier.segments.back().value == rs[i].value) {
-                tier.segments.back().end_ms = end;
-            } else {
-                tier.segments.push_back({start, end, rs[i].value});
-            }
-        }
-        doc.tiers.push_back(std::move(tier));
+        doc.tiers.push_back(label_tier(s, rows[s.tier], info.fps, problems));
     }
-    if (problems > 0) {
-        std::cerr << "slface-sheet eaf: " << problems << " problem(s); nothing written\n";
+    if (problems.count > 0) {
+        std::cerr << "slface-sheet eaf: " << problems.count << " problem(s); nothing written\n";
         return 1;
     }
     write_eaf(doc, *out, o.flags.count("--overwrite") > 0);
