@@ -105,6 +105,7 @@ slface_layer_library(slface_core
     src/face/face_tracker.cpp
     src/face/landmark_detector.cpp
     src/face/face_landmarks.cpp
+    src/face/still_faces.cpp
     src/headpose/roll.cpp
     src/headpose/mean_face.cpp
     src/headpose/pnp_head_pose.cpp

@@ -120,3 +120,5 @@ slface_catch_test(csv_text)
 add_dependencies(test_csv_text slface_cli)
 # Functions of at most about 80 lines (an allow-list for files being reshaped), with a self-test.
 add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})
+# The one still-image face finder (slface/face/still_faces.hpp).
+slface_catch_test(still_faces)

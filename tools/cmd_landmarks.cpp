@@ -9,8 +9,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../src/core/csv_text.hpp"
 #include "args.hpp"
 #include "slface/face/face_tracker.hpp"
+#include "slface/face/still_faces.hpp"
 #include "slface/ensemble/landmark_ensemble.hpp"
 #include "slface/research/landmark_eval.hpp"
 #include "slface/core/video_reader.hpp"
@@ -60,12 +62,7 @@ const char* eval_help =
     "  --per-image            also the per-image mean errors (all 22 points) of each method\n"
     "  --shape-predictor FILE dlib's 68-point model\n";
 
-std::string csv_field(const std::string& s) {
-    if (s.find_first_of(",\"\n") == std::string::npos) return s;
-    std::string q = "\"";
-    for (char c : s) q += (c == '"') ? std::string("\"\"") : std::string(1, c);
-    return q + "\"";
-}
+using detail::csv_field;
 
 const char* point_names[ext_point_count] = {
     "left brow b1",  "left brow b2",  "left brow b3",      "left brow b4",      "left brow b5",
@@ -78,6 +75,76 @@ std::string indexed_output(const std::string& out, std::size_t index) {
     const std::filesystem::path p(out);
     const std::string stem = p.stem().string() + "_" + std::to_string(index) + p.extension().string();
     return (p.parent_path() / stem).string();
+}
+
+}  // namespace
+
+namespace {
+
+// The models, loaded at the first image that decodes: refusing the others costs no loading.
+struct Models {
+    FaceDetector detector;
+    LandmarkDetector shape;
+    LandmarkEnsemble ensemble;
+};
+
+// One face's lines: a title and 22 point lines, or 22 CSV rows.
+void print_face(const std::string& path, std::size_t f, const EnsembleLandmarks& lm, LandmarkMethod method, bool csv) {
+    const bool lem_only = method == LandmarkMethod::lem;
+    if (!csv) {
+        std::cout << path << " face " << f << " (" << landmark_method_name(method) << ":";
+        for (int g = 0; g < landmark_group_count; ++g) {
+            const auto& o = lm.groups[std::size_t(g)];
+            std::cout << (g ? ", " : " ") << landmark_group_name(LandmarkGroup(g)) << " "
+                      << (o.from_lem == o.points ? "lem" : o.from_lem == 0 ? "dlib" : "lem+dlib");
+        }
+        std::cout << ")\n";
+    }
+    for (int i = 0; i < ext_point_count; ++i) {
+        const bool shown = !lem_only || lm.source[std::size_t(i)] == PointSource::lem;
+        const Point2& p = lm.points[std::size_t(i)];
+        char line[160];
+        if (csv) {
+            if (shown)
+                std::snprintf(line, sizeof line, ",%zu,%d,%.2f,%.2f\n", f, i, double(p.x), double(p.y));
+            else
+                std::snprintf(line, sizeof line, ",%zu,%d,,\n", f, i);
+            std::cout << csv_field(path) << line;
+        } else {
+            if (shown)
+                std::snprintf(line, sizeof line, "  %2d %-20s %8.2f %8.2f  %s\n", i, point_names[i], double(p.x),
+                              double(p.y), lm.source[std::size_t(i)] == PointSource::lem ? "lem" : "dlib");
+            else
+                std::snprintf(line, sizeof line, "  %2d %-20s  not measured by lem\n", i, point_names[i]);
+            std::cout << line;
+        }
+    }
+}
+
+void write_overlay(const std::string& out, const cv::Mat& overlay) {
+    bool written = false;
+    try {
+        written = cv::imwrite(out, overlay);
+    } catch (const cv::Exception&) {
+        written = false;
+    }
+    if (!written) throw Error(ErrorCode::io, "cannot write the overlay " + out);
+}
+
+// The faces of one decoded image: printed, and drawn on `overlay` when it is not empty.
+void landmarks_of_image(const std::string& path, const cv::Mat& image, Models& models, LandmarkMethod method, bool csv,
+                        cv::Mat& overlay) {
+    const auto faces = find_still_faces(image, models.detector, models.shape);
+    if (!csv && faces.empty()) std::cout << path << " no face found\n";
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+        const EnsembleLandmarks lm = models.ensemble.locate(image, faces[f].landmarks);
+        print_face(path, f, lm, method, csv);
+        if (overlay.empty()) continue;
+        LandmarkDrawing drawing;
+        for (int i = 0; i < ext_point_count; ++i)
+            drawing.shown[std::size_t(i)] = method != LandmarkMethod::lem || lm.source[std::size_t(i)] == PointSource::lem;
+        draw_landmarks(overlay, lm.points, drawing);
+    }
 }
 
 }  // namespace
@@ -99,16 +166,9 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
     const auto output = args.value("--output");
     if (output && output->empty()) throw UsageError("--output needs a file name");
 
-    // Loaded at the first image that decodes: refusing the others costs no model loading.
-    struct Models {
-        FaceDetector detector;
-        LandmarkDetector shape;
-        LandmarkEnsemble ensemble;
-    };
     std::optional<Models> models;
     const std::string shape_path = args.value_or("--shape-predictor", "");
     const bool csv = args.flag("--csv");
-    const bool lem_only = options.method == LandmarkMethod::lem;
     if (csv) std::cout << "image,face,point,x,y\n";
 
     int failures = 0;
@@ -124,60 +184,91 @@ int cmd_landmarks(const std::vector<std::string>& argv) {
             continue;
         }
         if (!models) models.emplace(Models{FaceDetector(), LandmarkDetector(shape_path), LandmarkEnsemble(options)});
-        const auto faces = detect_face_landmarks(image, models->detector, models->shape);
         cv::Mat overlay;
         if (output) overlay = image.clone();
-        if (!csv && faces.empty()) std::cout << path << " no face found\n";
-        for (std::size_t f = 0; f < faces.size(); ++f) {
-            const EnsembleLandmarks lm = models->ensemble.locate(image, faces[f]);
-            if (!csv) {
-                std::cout << path << " face " << f << " (" << landmark_method_name(options.method) << ":";
-                for (int g = 0; g < landmark_group_count; ++g) {
-                    const auto& o = lm.groups[std::size_t(g)];
-                    std::cout << (g ? ", " : " ") << landmark_group_name(LandmarkGroup(g)) << " "
-                              << (o.from_lem == o.points ? "lem" : o.from_lem == 0 ? "dlib" : "lem+dlib");
-                }
-                std::cout << ")\n";
-            }
-            for (int i = 0; i < ext_point_count; ++i) {
-                const bool shown = !lem_only || lm.source[std::size_t(i)] == PointSource::lem;
-                const Point2& p = lm.points[std::size_t(i)];
-                char line[160];
-                if (csv) {
-                    if (shown)
-                        std::snprintf(line, sizeof line, ",%zu,%d,%.2f,%.2f\n", f, i, double(p.x), double(p.y));
-                    else
-                        std::snprintf(line, sizeof line, ",%zu,%d,,\n", f, i);
-                    std::cout << csv_field(path) << line;
-                } else {
-                    if (shown)
-                        std::snprintf(line, sizeof line, "  %2d %-20s %8.2f %8.2f  %s\n", i, point_names[i], double(p.x),
-                                      double(p.y), lm.source[std::size_t(i)] == PointSource::lem ? "lem" : "dlib");
-                    else
-                        std::snprintf(line, sizeof line, "  %2d %-20s  not measured by lem\n", i, point_names[i]);
-                    std::cout << line;
-                }
-            }
-            if (output) {
-                LandmarkDrawing drawing;
-                for (int i = 0; i < ext_point_count; ++i)
-                    drawing.shown[std::size_t(i)] = !lem_only || lm.source[std::size_t(i)] == PointSource::lem;
-                draw_landmarks(overlay, lm.points, drawing);
-            }
-        }
-        if (output) {
-            const std::string out = images.size() == 1 ? *output : indexed_output(*output, n);
-            bool written = false;
-            try {
-                written = cv::imwrite(out, overlay);
-            } catch (const cv::Exception&) {
-                written = false;
-            }
-            if (!written) throw Error(ErrorCode::io, "cannot write the overlay " + out);
-        }
+        landmarks_of_image(path, image, *models, options.method, csv, overlay);
+        if (output) write_overlay(images.size() == 1 ? *output : indexed_output(*output, n), overlay);
     }
     return failures ? 1 : 0;
 }
+
+namespace {
+
+constexpr auto L = std::size_t(LandmarkMethod::lem), D = std::size_t(LandmarkMethod::dlib),
+               E = std::size_t(LandmarkMethod::ensemble);
+
+void print_groups_csv(const LandmarkEvaluation& ev) {
+    char line[256];
+    std::cout << "group,lem,lem_points,dlib_at_lem,dlib,ensemble,points,images\n";
+    for (int g = 0; g < landmark_group_count; ++g) {
+        const auto G = std::size_t(g);
+        std::snprintf(line, sizeof line, "%s,%.4f,%d,%.4f,%.4f,%.4f,%d,%d\n", landmark_group_name(LandmarkGroup(g)),
+                      ev.by_method[L][G].mean, ev.by_method[L][G].points, ev.dlib_where_lem[G].mean,
+                      ev.by_method[D][G].mean, ev.by_method[E][G].mean, ev.by_method[D][G].points, ev.evaluated);
+        std::cout << line;
+    }
+}
+
+void print_table(const char* title, const EnsembleTable& table) {
+    std::cout << title;
+    for (int g = 0; g < landmark_group_count; ++g)
+        std::cout << (g ? ", " : " ") << landmark_group_name(LandmarkGroup(g)) << " "
+                  << landmark_method_name(table.best[std::size_t(g)]);
+}
+
+void print_groups_text(const LandmarkEvaluation& ev) {
+    char line[256];
+    std::cout << "mean error / inter-ocular distance, " << ev.evaluated << " of " << ev.annotated
+              << " annotated crops with a face found\n\n";
+    std::snprintf(line, sizeof line, "%-14s %8s %6s %9s %8s %9s %7s %4s\n", "group", "LEM", "LEM n", "dlib@LEM",
+                  "dlib", "ensemble", "points", "N");
+    std::cout << line;
+    for (int g = 0; g < landmark_group_count; ++g) {
+        const auto G = std::size_t(g);
+        const auto& l = ev.by_method[L][G];
+        char lem[32], at[32];
+        if (l.points) {
+            std::snprintf(lem, sizeof lem, "%.4f", l.mean);
+            std::snprintf(at, sizeof at, "%.4f", ev.dlib_where_lem[G].mean);
+        } else {
+            std::snprintf(lem, sizeof lem, "-");
+            std::snprintf(at, sizeof at, "-");
+        }
+        std::snprintf(line, sizeof line, "%-14s %8s %6d %9s %8.4f %9.4f %7d %4d\n",
+                      landmark_group_name(LandmarkGroup(g)), lem, l.points, at, ev.by_method[D][G].mean,
+                      ev.by_method[E][G].mean, ev.by_method[D][G].points, ev.evaluated);
+        std::cout << line;
+    }
+    print_table("\nensemble table used:", ev.table);
+    print_table("\nrecommended by this measurement:", ev.recommended);
+    std::cout << "\n";
+    for (const auto& r : ev.images)
+        if (!r.readable || !r.face_found)
+            std::cout << "  " << r.image << ": " << (!r.readable ? "unreadable" : "no face found") << "\n";
+}
+
+void print_per_image(const LandmarkEvaluation& ev, bool csv) {
+    char line[256];
+    std::cout << (csv ? "image,lem,lem_points,dlib,ensemble\n" : "\nper image (all points, / inter-ocular):\n");
+    for (const auto& r : ev.images) {
+        if (!r.face_found) continue;
+        double s[3] = {0, 0, 0};
+        int n[3] = {0, 0, 0};
+        for (std::size_t m = 0; m < 3; ++m)
+            for (double e : r.error[m])
+                if (e >= 0) s[m] += e, ++n[m];
+        auto mean = [&](int m) { return n[m] ? s[m] / n[m] : 0.0; };
+        if (csv)
+            std::snprintf(line, sizeof line, "%s,%.4f,%d,%.4f,%.4f\n", csv_field(r.image).c_str(), mean(0), n[0],
+                          mean(1), mean(2));
+        else
+            std::snprintf(line, sizeof line, "  %-40s lem %.4f (%2d pts)  dlib %.4f  ensemble %.4f\n",
+                          r.image.c_str(), mean(0), n[0], mean(1), mean(2));
+        std::cout << line;
+    }
+}
+
+}  // namespace
 
 int cmd_eval_landmarks(const std::vector<std::string>& argv) {
     const Args args(argv, {"--media", "--annotations", "--shape-predictor"}, {"--csv", "--per-image", "--help"},
@@ -197,73 +288,10 @@ int cmd_eval_landmarks(const std::vector<std::string>& argv) {
         throw Error(ErrorCode::io, "no media folder " + options.media_dir + " (see --media; scripts/fetch-media.sh)");
 
     const LandmarkEvaluation ev = evaluate_landmarks(options);
-    const auto L = std::size_t(LandmarkMethod::lem), D = std::size_t(LandmarkMethod::dlib),
-               E = std::size_t(LandmarkMethod::ensemble);
     const bool csv = args.flag("--csv");
-    char line[256];
-    if (csv) {
-        std::cout << "group,lem,lem_points,dlib_at_lem,dlib,ensemble,points,images\n";
-        for (int g = 0; g < landmark_group_count; ++g) {
-            const auto G = std::size_t(g);
-            std::snprintf(line, sizeof line, "%s,%.4f,%d,%.4f,%.4f,%.4f,%d,%d\n", landmark_group_name(LandmarkGroup(g)),
-                          ev.by_method[L][G].mean, ev.by_method[L][G].points, ev.dlib_where_lem[G].mean,
-                          ev.by_method[D][G].mean, ev.by_method[E][G].mean, ev.by_method[D][G].points, ev.evaluated);
-            std::cout << line;
-        }
-    } else {
-        std::cout << "mean error / inter-ocular distance, " << ev.evaluated << " of " << ev.annotated
-                  << " annotated crops with a face found\n\n";
-        std::snprintf(line, sizeof line, "%-14s %8s %6s %9s %8s %9s %7s %4s\n", "group", "LEM", "LEM n", "dlib@LEM",
-                      "dlib", "ensemble", "points", "N");
-        std::cout << line;
-        for (int g = 0; g < landmark_group_count; ++g) {
-            const auto G = std::size_t(g);
-            const auto& l = ev.by_method[L][G];
-            char lem[32], at[32];
-            if (l.points) {
-                std::snprintf(lem, sizeof lem, "%.4f", l.mean);
-                std::snprintf(at, sizeof at, "%.4f", ev.dlib_where_lem[G].mean);
-            } else {
-                std::snprintf(lem, sizeof lem, "-");
-                std::snprintf(at, sizeof at, "-");
-            }
-            std::snprintf(line, sizeof line, "%-14s %8s %6d %9s %8.4f %9.4f %7d %4d\n",
-                          landmark_group_name(LandmarkGroup(g)), lem, l.points, at, ev.by_method[D][G].mean,
-                          ev.by_method[E][G].mean, ev.by_method[D][G].points, ev.evaluated);
-            std::cout << line;
-        }
-        std::cout << "\nensemble table used:";
-        for (int g = 0; g < landmark_group_count; ++g)
-            std::cout << (g ? ", " : " ") << landmark_group_name(LandmarkGroup(g)) << " "
-                      << landmark_method_name(ev.table.best[std::size_t(g)]);
-        std::cout << "\nrecommended by this measurement:";
-        for (int g = 0; g < landmark_group_count; ++g)
-            std::cout << (g ? ", " : " ") << landmark_group_name(LandmarkGroup(g)) << " "
-                      << landmark_method_name(ev.recommended.best[std::size_t(g)]);
-        std::cout << "\n";
-        for (const auto& r : ev.images)
-            if (!r.readable || !r.face_found)
-                std::cout << "  " << r.image << ": " << (!r.readable ? "unreadable" : "no face found") << "\n";
-    }
-    if (args.flag("--per-image")) {
-        std::cout << (csv ? "image,lem,lem_points,dlib,ensemble\n" : "\nper image (all points, / inter-ocular):\n");
-        for (const auto& r : ev.images) {
-            if (!r.face_found) continue;
-            double s[3] = {0, 0, 0};
-            int n[3] = {0, 0, 0};
-            for (std::size_t m = 0; m < 3; ++m)
-                for (double e : r.error[m])
-                    if (e >= 0) s[m] += e, ++n[m];
-            auto mean = [&](int m) { return n[m] ? s[m] / n[m] : 0.0; };
-            if (csv)
-                std::snprintf(line, sizeof line, "%s,%.4f,%d,%.4f,%.4f\n", csv_field(r.image).c_str(), mean(0), n[0],
-                              mean(1), mean(2));
-            else
-                std::snprintf(line, sizeof line, "  %-40s lem %.4f (%2d pts)  dlib %.4f  ensemble %.4f\n",
-                              r.image.c_str(), mean(0), n[0], mean(1), mean(2));
-            std::cout << line;
-        }
-    }
+    if (csv) print_groups_csv(ev);
+    else print_groups_text(ev);
+    if (args.flag("--per-image")) print_per_image(ev, csv);
     return 0;
 }
 
