@@ -36,7 +36,6 @@ SUFFIXES = (".cpp", ".hpp", ".h", ".cc", ".c")
 # no longer over the limit is reported as stale (remove it); one that grew is reported too.
 ALLOWED = {
     # the lead's (issue 10: the Track carries all analysis)
-    ("tools/cmd_annotate.cpp", "cmd_annotate"): 185,
     ("exporters/plot/timeline.cpp", "make_layout"): 94,
     # the StateClassifier helper's (issue 10: train-states and eval-states become library calls)
     ("tools/cmd_states.cpp", "cmd_eval_states"): 119,
