@@ -76,6 +76,8 @@ struct Reading {
     std::vector<std::vector<std::size_t>> tier_annotations;
     std::map<std::string, std::size_t> tier_index;
 
+    Reading(const eaf_detail::EafXml& xml, const std::string& path, pugi::xml_node document)
+        : r(xml), eaf_path(path), root(document) {}
     void read_header();
     void read_vocabularies();
     void read_types_and_slots();
@@ -380,7 +382,7 @@ EafContents read_eaf(const std::string& eaf_path) {
     if (std::strcmp(root.name(), "ANNOTATION_DOCUMENT") != 0)
         throw r.error(root, std::string("not an EAF file: the root element is \"") + root.name() + "\", not ANNOTATION_DOCUMENT");
 
-    Reading reading{r, eaf_path, root};
+    Reading reading(r, eaf_path, root);
     reading.out.path = eaf_path;
     reading.read_header();
     reading.read_vocabularies();
