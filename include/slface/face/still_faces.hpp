@@ -25,7 +25,8 @@ struct StillFace {
 /// when none is found, once more on the image padded by a quarter of its size on every side
 /// with a replicated border (a tight face crop leaves the HOG window no margin): the landmarks
 /// are then placed on the padded image, and they and the box are shifted back (the box may
-/// then reach outside the image).
+/// then reach outside the image). An image without a face therefore costs two searches (the
+/// second on 2.25 times the pixels, itself bounded by max_detection_pixels).
 /// Requires: `image` is empty (no face) or 8-bit grey, BGR or BGRA (otherwise
 /// slface::Error(invalid_argument)). Thread safety: as `detector` (one call at a time per
 /// FaceDetector); `landmarks` may be shared.
