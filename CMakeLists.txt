@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
 
-project(slface VERSION 0.1.0
+project(slface VERSION 0.2.0
         DESCRIPTION "Head pose and facial states of signers in sign-language video, as ELAN tiers"
         LANGUAGES C CXX)
 
@@ -99,6 +99,8 @@ slface_layer_library(slface_core
     src/core/atomic_file.cpp
     src/core/csv_text.cpp
     src/core/svm_model.cpp
+    src/core/libsvm.cpp
+    src/core/folds.cpp
     src/core/video_reader.cpp
     src/core/smoothing.cpp
     src/face/face_detector.cpp
@@ -128,6 +130,7 @@ slface_layer_library(slface_core
     src/states/naive_bayes.cpp
     src/states/element_model.cpp
     src/states/mcc.cpp
+    src/states/state_classifier.cpp
     src/pipeline/head_events.cpp
     src/pipeline/track_states.cpp
     src/pipeline/segments.cpp
