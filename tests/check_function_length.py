@@ -30,17 +30,17 @@ FOLDERS = ["src", "exporters", "capi", "tools"]
 SUFFIXES = (".cpp", ".hpp", ".h", ".cc", ".c")
 
 # Functions over the limit that are allowed for now: (file, function) -> its length when it was
-# listed (measured on the commit "layers"). These are in files other people own or are reshaping
+# listed (measured on main at "0.2.0"). These are in files other people own or are reshaping
 # right now (issue 10), not in the files of the "shape" branch; each entry goes when its
-# function is split. An entry whose function is
-# no longer over the limit is reported as stale (remove it); one that grew is reported too.
+# function is split. An entry whose function is no longer over the limit is reported as stale
+# (remove it); one that grew is reported too.
 ALLOWED = {
     # the lead's (issue 10: the Track carries all analysis)
     ("exporters/plot/timeline.cpp", "make_layout"): 94,
     # the StateClassifier helper's (issue 10: train-states and eval-states become library calls)
-    ("tools/cmd_states.cpp", "cmd_eval_states"): 119,
+    ("tools/cmd_states.cpp", "cmd_eval_states"): 84,
     # research harnesses and LEM stages, not reshaped yet
-    ("src/research/pose_training.cpp", "evaluate_pose"): 105,
+    ("src/research/pose_training.cpp", "evaluate_pose"): 102,
     ("src/research/landmark_eval.cpp", "evaluate_landmarks"): 93,
     ("src/ensemble/mouth.cpp", "mouth_points"): 104,
     ("src/features/facial_features.cpp", "compute_facial_features"): 95,
