@@ -19,6 +19,7 @@ set(SLFACE_MEDIA_DIR "${PROJECT_SOURCE_DIR}/.cache/media" CACHE PATH
 set(SLFACE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
     "The project's shared folder (EAF schemas, ELAN sample), used by tests when present")
 
+option(SLFACE_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only; instruments the library)" OFF)
 option(SLFACE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/test.sh --sanitize)" OFF)
 
 include(GNUInstallDirs)
@@ -85,7 +86,8 @@ function(slface_layer_library name)
             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/exporters ${SLFACE_LIBSVM_INCLUDE})
   target_link_libraries(${name} PUBLIC ${L_PUBLIC_DEPS} PRIVATE ${L_PRIVATE_DEPS})
-  if(NOT SLFACE_SANITIZE)
+  # (Not with the sanitizers: clang leaves their runtime's symbols to the executable.)
+  if(NOT SLFACE_SANITIZE AND NOT SLFACE_BUILD_FUZZERS)
     target_link_options(${name} PRIVATE "-Wl,--no-undefined")
   endif()
   slface_warnings(${name})
@@ -97,6 +99,7 @@ slface_layer_library(slface_core
     src/core/paths.cpp
     src/core/image.cpp
     src/core/atomic_file.cpp
+    src/core/csv_text.cpp
     src/core/svm_model.cpp
     src/core/libsvm.cpp
     src/core/folds.cpp
@@ -106,6 +109,7 @@ slface_layer_library(slface_core
     src/face/face_tracker.cpp
     src/face/landmark_detector.cpp
     src/face/face_landmarks.cpp
+    src/face/still_faces.cpp
     src/headpose/roll.cpp
     src/headpose/mean_face.cpp
     src/headpose/pnp_head_pose.cpp
@@ -204,7 +208,6 @@ if(SLFACE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-option(SLFACE_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only; instruments the library)" OFF)
 if(SLFACE_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()

@@ -8,7 +8,7 @@ endif()
 
 # Every UBSan report aborts (a finding), as an ASan one does.
 set(SLFACE_FUZZ_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-foreach(lib slface slface_c)
+foreach(lib slface_core slface_io slface_views slface_research slface_c)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${SLFACE_FUZZ_SANITIZE})
   target_link_options(${lib} PRIVATE ${SLFACE_FUZZ_SANITIZE})
 endforeach()

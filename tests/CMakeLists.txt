@@ -226,3 +226,10 @@ add_test(NAME python_package
 set_tests_properties(python_package PROPERTIES FIXTURES_REQUIRED "capi_media;python_venv" TIMEOUT 1200)
 set_tests_properties(python_venv python_package PROPERTIES ENVIRONMENT
   "PYTHONDONTWRITEBYTECODE=1;SLFACE_C_LIBRARY=$<TARGET_FILE:slface_c>;SLFACE_MEDIA_DIR=${SLFACE_MEDIA_DIR};SLFACE_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/scratch;SLFACE_TEST_TO_PPM=$<TARGET_FILE:slface_to_ppm>;SLFACE_TEST_VIDEO_FRAMES=$<TARGET_FILE:slface_video_frames>;SLFACE_EXAMPLES_DIR=${PROJECT_SOURCE_DIR}/examples/python;SLFACE_SHARED_DIR=${SLFACE_SHARED_DIR}${capi_python_sanitize}")
+# The one CSV quoter (src/core/csv_text.hpp) and the CSV files that use it.
+slface_catch_test(csv_text)
+add_dependencies(test_csv_text slface_cli)
+# Functions of at most about 80 lines (an allow-list for files being reshaped), with a self-test.
+add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})
+# The one still-image face finder (slface/face/still_faces.hpp).
+slface_catch_test(still_faces)

@@ -535,9 +535,9 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
     for (const auto& l : lines) CHECK(std::count(l.begin(), l.end(), ',') == 11);
 
     // Refused when it exists, replaced when allowed.
-    CHECK_THROWS_AS(write_frames_csv(Track{}, csv.string()), Error);
+    CHECK_THROWS_AS(write_frames_csv(Track(), csv.string()), Error);
     CHECK(read(csv) == text);
-    write_frames_csv(Track{}, csv.string(), true);
+    write_frames_csv(Track(), csv.string(), true);
     CHECK(read(csv) == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n");
     CHECK(files_in(dir).size() == 1);
 }
@@ -636,7 +636,7 @@ TEST_CASE("time series for ELAN: CSV, _tsconf.xml and linked files in the EAF", 
     CHECK_FALSE(fs::exists(dir / "bad.csv"));
     CHECK_FALSE(fs::exists(dir / "bad_tsconf.xml"));
     // An empty track gives an empty series and a CSV of just the header.
-    const TimeSeries empty = head_pose_time_series(Track{});
+    const TimeSeries empty = head_pose_time_series(Track());
     write_time_series_csv(empty, (dir / "empty.csv").string());
     CHECK(read(dir / "empty.csv") == "# time_s,yaw,pitch,roll\n");
 }

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "../src/core/csv_text.hpp"
 #include "args.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/views/plot.hpp"
@@ -455,7 +456,7 @@ int cmd_eval_states(const std::vector<std::string>& argv) {
     }
 
     std::string header = "element,labels,classifier,landmarks";
-    for (const auto& [video, eaf] : in.pairs) header += "," + std::filesystem::path(video).stem().string();
+    for (const auto& [video, eaf] : in.pairs) header += "," + detail::csv_field(std::filesystem::path(video).stem().string());
     header += ",mean";
     std::vector<std::string> rows;
     std::vector<BoxGroup> boxes;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/atomic_file.hpp"
+#include "core/csv_text.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -82,12 +83,12 @@ void write_frames_csv(const Track& track, const std::string& path, bool overwrit
             row += ',';
             const auto& labels = track.state_labels[std::size_t(e)];
             const StatePrediction& p = f.states[std::size_t(e)];
-            if (labels && p.known()) row += state_name(FacialElement(e), *labels, p.state);
+            if (labels && p.known()) row += detail::csv_field(state_name(FacialElement(e), *labels, p.state));
         }
         row += ',';
-        row += head.at(f.time_ms);  // the event names have no comma, quote or line break
+        row += detail::csv_field(head.at(f.time_ms));
         row += ',';
-        row += blink.at(f.time_ms);
+        row += detail::csv_field(blink.at(f.time_ms));
         row += '\n';
         out.write(row);
     }

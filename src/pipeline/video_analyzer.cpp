@@ -8,6 +8,8 @@
 #include "core/image.hpp"
 #include "slface/pipeline/analyzer.hpp"
 
+#include "slface/face/still_faces.hpp"
+
 namespace slface {
 inline namespace v1 {
 
@@ -111,14 +113,13 @@ TrackFrame track_frame(const FrameResult& f) {
 
 std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) {
     check_pixel_limit("analyze_image", image.cols, image.rows, ErrorCode::invalid_argument);
-    const cv::Mat gray = detail::to_gray(image);
     const cv::Mat bgr = detail::to_bgr(image);
-    // A large image is searched for faces on a scaled-down copy (FaceDetector::detect); the
-    // landmarks, the pose and the features come from the full image.
-    const std::vector<FaceDetection> faces = impl_->detector.detect(gray);
+    // The one still-image face finder (find_still_faces: a large image is searched on a
+    // scaled-down copy, a tight crop once more padded); the landmarks, the pose and the
+    // features come from the full image.
     std::vector<FaceObservation> out;
-    for (const auto& face : faces) {
-        out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, impl_->landmarks.detect(gray, face.box)));
+    for (const auto& face : find_still_faces(image, impl_->detector, impl_->landmarks)) {
+        out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, face.landmarks));
         out.back().score = face.score;
     }
     return out;

@@ -98,6 +98,10 @@ public:
     /// (the boxes are mapped back; landmarks, pose and features come from the full image), so
     /// that any accepted image takes seconds: faces narrower than about 80 px times the
     /// scale-down (160 px in a 64-megapixel image) are then not found.
+    /// The faces are found as find_still_faces finds them (slface/face/still_faces.hpp): when
+    /// the image holds none, once more on a copy padded by a quarter on every side, so that a
+    /// crop tighter than the face box still gives its face (an image without a face costs two
+    /// searches).
     std::vector<FaceObservation> analyze_image(const cv::Mat& image);
 
     /// Decodes `path` and calls `on_frame` for every frame. Throws Error: io when the file is
