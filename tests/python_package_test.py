@@ -63,21 +63,12 @@ def video_frames(path, max_frames=0):
 
 class Base(unittest.TestCase):
     analyzer = None
-    _cap13 = None  # the default analyzer's track of the whole sample video, made once
 
     @classmethod
     def setUpClass(cls):
         os.makedirs(SCRATCH, exist_ok=True)
         if Base.analyzer is None:
             Base.analyzer = slface.Analyzer()
-
-    @classmethod
-    def cap13_track(cls):
-        """analyze_video of the whole sample video with the default analyzer (tracks are
-        immutable, so the test classes share one; closed in tearDownModule)."""
-        if Base._cap13 is None:
-            Base._cap13 = Base.analyzer.analyze_video(require(os.path.join(MEDIA, VIDEO), "sample video"))
-        return Base._cap13
 
     def assertSameFaces(self, a, b):
         self.assertEqual(len(a), len(b))
@@ -267,7 +258,11 @@ class VideoTest(Base):
     def setUpClass(cls):
         super().setUpClass()
         cls.video = require(os.path.join(MEDIA, VIDEO), "sample video")
-        cls.track = cls.cap13_track()
+        cls.track = cls.analyzer.analyze_video(cls.video)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
 
     def test_track_arrays(self):
         t = self.track
@@ -389,7 +384,11 @@ class ComponentsTest(Base):
         super().setUpClass()
         cls.images = [photo(name) for name in PHOTOS] + cap13_stills()
         cls.results = [cls.analyzer.analyze_image(image) for image in cls.images]
-        cls.track = cls.cap13_track()
+        cls.track = cls.analyzer.analyze_video(require(os.path.join(MEDIA, VIDEO), "sample video"))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
 
     def each_face(self):
         for image, faces in zip(self.images, self.results):
@@ -547,7 +546,11 @@ class StreamTest(Base):
     def setUpClass(cls):
         super().setUpClass()
         cls.video = require(os.path.join(MEDIA, VIDEO), "sample video")
-        cls.track = cls.cap13_track()
+        cls.track = cls.analyzer.analyze_video(cls.video)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.track.close()
 
     def push_all(self, stream, check_final=False):
         """Pushes every frame, in varied layouts (contiguous RGB, a BGR view, a crop of a larger
@@ -748,8 +751,6 @@ def setUpModule():
 
 
 def tearDownModule():
-    if Base._cap13 is not None:
-        Base._cap13.close()
     if Base.analyzer is not None:
         Base.analyzer.close()
     shutil.rmtree(SCRATCH, ignore_errors=True)
