@@ -65,8 +65,11 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-/// Why the tracker produced the box of a frame.
-enum class TrackSource { none, detected, tracked };
+/// Why the tracker produced the box of a frame. Values are pinned (appended only).
+///  - detected: the frontal detector found it; tracked: derived from the previous landmarks;
+///  - held: kept where it was while something covers the face (no detector confirms it);
+///  - profile: found by the profile detector at a far turn (no 68 points can be fitted).
+enum class TrackSource { none = 0, detected = 1, tracked = 2, held = 3, profile = 4 };
 
 struct TrackedFace {
     Box box;

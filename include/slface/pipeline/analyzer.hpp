@@ -39,6 +39,10 @@ struct FaceObservation {
     std::array<PointSource, ext_point_count> point_source{};  ///< who supplied each extended point
     HeadPose pose;  ///< unfiltered
     FacialFeatures features;  ///< equations 9-20 of `landmarks.extended`, before any baseline
+    /// What was seen of each region (VisibilityModel); the features of covered regions are
+    /// unmeasured. nullopt when no landmarks were fitted.
+    std::optional<Visibility> visibility;
+    double pose_confidence = 1.0;  ///< see TrackFrame::pose_confidence and pose_trusted
 };
 
 /// Everything found in one video frame.

@@ -14,7 +14,9 @@
 #include "slface/core/types.hpp"
 #include "slface/core/video_reader.hpp"
 #include "slface/ensemble/landmark_ensemble.hpp"
+#include "slface/face/face_tracker.hpp"
 #include "slface/face/landmarks.hpp"
+#include "slface/face/visibility.hpp"
 #include "slface/features/features.hpp"
 #include "slface/pipeline/events.hpp"
 #include "slface/pipeline/segments.hpp"
@@ -23,17 +25,32 @@
 namespace slface {
 inline namespace v1 {
 
+/// A pose whose TrackFrame::pose_confidence is below this is flagged: it was estimated from
+/// points placed under a hand, or approximated where no 68 points could be fitted (a far
+/// turn). Flagged poses are kept out of the smoothing of their neighbours and out of the
+/// HeadMovement events (both treat them as gaps); they are still reported.
+constexpr double pose_trusted = 0.5;
+
 /// One frame of a Track. Everything is nullopt (states unknown) in a frame without a face.
 struct TrackFrame {
     std::int64_t index = 0;   ///< 0-based frame number in decoding (or push) order
     double time_ms = 0.0;     ///< presentation time
     std::optional<Box> box;   ///< the signer's face box
+    /// How the tracker found the box (none without a face; held when it was kept through an
+    /// occlusion; profile when only the profile detector saw the face).
+    TrackSource face_source = TrackSource::none;
     std::optional<std::array<Point2, shape_point_count>> shape;   ///< dlib's 68 points
     std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points (AnalyzerOptions::landmark_method)
     std::array<PointSource, ext_point_count> point_source{};      ///< who placed each of the 22
     std::optional<HeadPose> pose;      ///< unfiltered
     std::optional<HeadPose> smoothed;  ///< low-pass filtered (the unfiltered pose when smoothing is off)
     std::optional<FacialFeatures> features;  ///< equations 9-20 of the 22 points, before any baseline
+    /// Per FaceRegion, what was seen (VisibilityModel); nullopt without a face or without
+    /// fitted landmarks. The features of a covered region are unmeasured, so its states are
+    /// unknown (with one eye covered the eye state comes from the other eye).
+    std::optional<Visibility> visibility;
+    /// How far `pose` can be trusted, in [0, 1] (0 without a pose); see pose_trusted.
+    double pose_confidence = 0.0;
     /// Per FacialElement, final (baseline, classifier, median filter); unknown without a face,
     /// where the element was not measured, or without a model for it.
     std::array<StatePrediction, facial_element_count> states{};
@@ -73,6 +90,9 @@ struct SLFACE_API Track {
     std::vector<Segment> blinks;         ///< track_blinks with analysis.blinks
     /// Per FacialElement, the runs of TrackFrame::states (state_runs); empty without states.
     std::array<std::vector<Segment>, facial_element_count> state_segments{};
+    /// The Occlusion tier: runs of consecutive frames with the same non-empty occlusion_label
+    /// (values from occlusion_vocabulary), as state_runs makes them.
+    std::vector<Segment> occlusions;
 
     std::size_t faces_found() const;
 };

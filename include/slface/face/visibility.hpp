@@ -1,0 +1,97 @@
+// Which parts of the signer's face are visible in a frame: a hand (or anything else) in front
+// of the mouth, an eye, a brow or the whole face. The shape predictor always returns 68
+// points, also under a hand; the VisibilityModel tells which of them were seen, so that a
+// covered element is reported as covered (and its state unknown) instead of being classified
+// from invented points.
+//
+// Method (docs/OCCLUSION.md has the measurements): each region's patch, taken in the face's
+// own frame from the 68 points, is compared with the signer's own appearance of that region,
+// learnt from this video's frames as they come (a small bank of exemplars per region, so that
+// an open and a closed mouth, or a blink, are both the signer's own). A patch far from every
+// exemplar of its region, relative to the spread the region shows on its visible frames, is
+// covered. The model is per video (per FrameStream); it never looks at later frames.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "slface/core/types.hpp"
+#include "slface/face/landmarks.hpp"
+
+namespace slface {
+inline namespace v1 {
+
+/// The regions whose visibility is reported. Values are pinned (CSV column order, C ABI).
+/// "Left" and "right" are the sides of the image, as in ExtendedPoint (left_eye is the eye a
+/// viewer sees on the left: the signer's right eye).
+enum class FaceRegion : int { mouth = 0, left_eye = 1, right_eye = 2, left_brow = 3, right_brow = 4, face = 5 };
+constexpr int face_region_count = 6;
+
+/// "mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face".
+SLFACE_API const char* region_name(FaceRegion region);
+/// The inverse of region_name; std::nullopt for anything else.
+SLFACE_API std::optional<FaceRegion> parse_region(const std::string& name);
+
+/// One region in one frame.
+struct RegionVisibility {
+    /// The probability that the region is visible, in [0, 1]. The region is covered when it
+    /// is below 0.5; the confidence of either call is max(visible, 1 - visible).
+    float visible = 1.0f;
+    bool covered() const { return visible < 0.5f; }
+};
+
+/// Indexed by FaceRegion.
+using Visibility = std::array<RegionVisibility, face_region_count>;
+
+/// The Occlusion tier's value for a frame: what is covered, in words, from a closed vocabulary
+/// (occlusion_vocabulary): "face" when the face region is covered; otherwise the covered parts
+/// joined with " + " in the order mouth, eyes ("eyes", "left eye" or "right eye"), brows
+/// ("brows", "left brow", "right brow"); "" when nothing is covered.
+SLFACE_API std::string occlusion_label(const Visibility& visibility);
+/// Every value occlusion_label can return except "", in a fixed order (32 entries), for an
+/// ELAN controlled vocabulary.
+SLFACE_API const std::vector<std::string>& occlusion_vocabulary();
+
+struct VisibilityOptions {
+    /// Frames a region's bank needs (visible frames seen) before it can call the region
+    /// covered; until then every region is visible with probability 1.
+    int warmup_frames = 10;
+    /// A region is covered when its distance to its nearest exemplar exceeds the region's
+    /// typical distance (a running median over visible frames) by this many robust spreads.
+    double threshold = 6.0;
+    /// Exemplars kept per region.
+    int bank_size = 24;
+};
+
+/// The per-video appearance model of the signer's face regions.
+/// Not thread-safe: one per video stream. A plain value otherwise (copyable).
+class SLFACE_API VisibilityModel {
+public:
+    explicit VisibilityModel(const VisibilityOptions& options = {});
+    ~VisibilityModel();
+    VisibilityModel(const VisibilityModel&);
+    VisibilityModel& operator=(const VisibilityModel&);
+    VisibilityModel(VisibilityModel&&) noexcept;
+    VisibilityModel& operator=(VisibilityModel&&) noexcept;
+
+    /// The visibility of each region of the face whose 68 points are `landmarks` in `image`
+    /// (8-bit BGR or grey, the frame the points were placed on), and learns from the regions
+    /// it finds visible. Call once per frame with a face, in time order. Never throws for a
+    /// well-formed image (points outside the image give covered regions: nothing seen).
+    Visibility observe(const cv::Mat& image, const FaceLandmarks& landmarks);
+
+    /// Forgets the signer (a new video or a cut).
+    void reset();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace v1
+}  // namespace slface
