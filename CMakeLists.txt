@@ -110,6 +110,7 @@ slface_layer_library(slface_core
     src/face/landmark_detector.cpp
     src/face/face_landmarks.cpp
     src/face/still_faces.cpp
+    src/face/visibility.cpp
     src/headpose/roll.cpp
     src/headpose/mean_face.cpp
     src/headpose/pnp_head_pose.cpp

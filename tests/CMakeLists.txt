@@ -233,3 +233,7 @@ add_dependencies(test_csv_text slface_cli)
 add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})
 # The one still-image face finder (slface/face/still_faces.hpp).
 slface_catch_test(still_faces)
+
+# What is seen of the face (issue 11): the Occlusion vocabulary, the VisibilityModel on real
+# video, covered elements unknown, flagged poses kept out of the whole-video analysis.
+slface_catch_test(visibility)

@@ -335,12 +335,7 @@ std::string to_string(HeadEventKind kind) {
     invalid("to_string: unknown HeadEventKind");
 }
 
-std::optional<HeadPose> head_baseline(const Track& track) {
-    std::vector<std::optional<HeadPose>> poses;
-    poses.reserve(track.frames.size());
-    for (const auto& f : track.frames) poses.push_back(f.smoothed);
-    return baseline_of(poses);
-}
+std::optional<HeadPose> head_baseline(const Track& track) { return baseline_of(trusted_poses(track)); }
 
 std::vector<HeadEvent> head_movement_events(const std::vector<double>& times_ms,
                                             const std::vector<std::optional<HeadPose>>& poses, double frame_ms,
@@ -383,13 +378,9 @@ std::vector<HeadEvent> head_movement_events(const std::vector<double>& times_ms,
 
 std::vector<HeadEvent> head_movement_events(const Track& track, const HeadEventOptions& options) {
     std::vector<double> times;
-    std::vector<std::optional<HeadPose>> poses;
     times.reserve(track.frames.size());
-    poses.reserve(track.frames.size());
-    for (const auto& f : track.frames) {
-        times.push_back(f.time_ms);
-        poses.push_back(f.smoothed);
-    }
+    for (const auto& f : track.frames) times.push_back(f.time_ms);
+    const std::vector<std::optional<HeadPose>> poses = trusted_poses(track);
     const double frame_ms = std::isfinite(track.video.fps) && track.video.fps > 0.0 ? 1000.0 / track.video.fps : 0.0;
     return head_movement_events(times, poses, frame_ms, options);
 }

@@ -51,13 +51,13 @@ struct Run {
     double length() const { return end - start; }
 };
 
-std::optional<double> angle_of(const TrackFrame& frame, Angle angle) {
-    if (!frame.smoothed) return std::nullopt;
+std::optional<double> angle_of(const std::optional<HeadPose>& pose, Angle angle) {
+    if (!pose) return std::nullopt;
     double value = 0.0;
     switch (angle) {
-        case Angle::yaw: value = frame.smoothed->yaw; break;
-        case Angle::pitch: value = frame.smoothed->pitch; break;
-        case Angle::roll: value = frame.smoothed->roll; break;
+        case Angle::yaw: value = pose->yaw; break;
+        case Angle::pitch: value = pose->pitch; break;
+        case Angle::roll: value = pose->roll; break;
     }
     if (!std::isfinite(value)) return std::nullopt;
     return value;
@@ -191,6 +191,7 @@ std::vector<Segment> segment_angle(const Track& track, Angle angle, const Quanti
 
     const auto& frames = track.frames;
     const double last_length = last_frame_length(track);
+    const std::vector<std::optional<HeadPose>> poses = trusted_poses(track);
 
     std::vector<std::vector<Run>> islands;
     std::vector<Run> island;
@@ -204,7 +205,7 @@ std::vector<Segment> segment_angle(const Track& track, Angle angle, const Quanti
     };
 
     for (std::size_t i = 0; i < frames.size(); ++i) {
-        const auto a = angle_of(frames[i], angle);
+        const auto a = angle_of(poses[i], angle);
         if (!a) {
             close_island();
             continue;

@@ -33,6 +33,62 @@ std::vector<Segment> state_runs(const Track& track, FacialElement element) {
     return out;
 }
 
+std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double bridge_ms) {
+    const auto& frames = track.frames;
+    std::vector<std::optional<HeadPose>> out(frames.size());
+    auto trusted = [&](std::size_t i) { return frames[i].smoothed && frames[i].pose_confidence >= pose_trusted; };
+    std::size_t last = 0;  // the last trusted frame before i, when has_last
+    bool has_last = false;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+        if (trusted(i)) {
+            out[i] = frames[i].smoothed;
+            last = i;
+            has_last = true;
+            continue;
+        }
+        if (!frames[i].smoothed) {
+            has_last = false;  // no bridge across frames without a face
+            continue;
+        }
+        if (!has_last) continue;
+        std::size_t j = i + 1;  // the next trusted frame, across flagged ones only
+        while (j < frames.size() && frames[j].smoothed && !trusted(j)) ++j;
+        if (j >= frames.size() || !trusted(j) || !(frames[j].time_ms - frames[last].time_ms <= bridge_ms)) {
+            i = j - 1;  // the whole flagged run stays a gap
+            continue;
+        }
+        const HeadPose& a = *frames[last].smoothed;
+        const HeadPose& b = *frames[j].smoothed;
+        const double span = frames[j].time_ms - frames[last].time_ms;
+        for (std::size_t k = i; k < j; ++k) {
+            const double t = span > 0.0 ? (frames[k].time_ms - frames[last].time_ms) / span : 0.5;
+            HeadPose p;
+            p.yaw = a.yaw + t * (b.yaw - a.yaw);
+            p.pitch = a.pitch + t * (b.pitch - a.pitch);
+            p.roll = a.roll + t * (b.roll - a.roll);
+            out[k] = p;
+        }
+        i = j - 1;
+    }
+    return out;
+}
+
+std::vector<Segment> occlusion_runs(const Track& track) {
+    std::vector<Segment> out;
+    const auto& frames = track.frames;
+    auto label = [&](std::size_t i) { return frames[i].visibility ? occlusion_label(*frames[i].visibility) : std::string(); };
+    std::size_t i = 0;
+    while (i < frames.size()) {
+        const std::string value = label(i);
+        std::size_t j = i + 1;
+        while (j < frames.size() && label(j) == value) ++j;
+        const double end = j < frames.size() ? frames[j].time_ms : std::max(track.duration_ms, frames[j - 1].time_ms + 1.0);
+        if (!value.empty() && end > frames[i].time_ms) out.push_back({frames[i].time_ms, end, value});
+        i = j;
+    }
+    return out;
+}
+
 void analyze_track(Track& track, const TrackAnalysisOptions& options) {
     track.analysis = options;
     for (int a = 0; a < 3; ++a)
@@ -45,6 +101,7 @@ void analyze_track(Track& track, const TrackAnalysisOptions& options) {
     track.blinks = track_blinks(track, options.blinks);
     for (int e = 0; e < facial_element_count; ++e)
         track.state_segments[std::size_t(e)] = state_runs(track, FacialElement(e));
+    track.occlusions = occlusion_runs(track);
 }
 
 }  // namespace v1

@@ -9,10 +9,33 @@
 namespace slface {
 inline namespace v1 {
 
+namespace {
+
+// The features a frame's states are classified from: its own, except that with one eye
+// covered the covered eye's openness is the other eye's (both eyes open and close together;
+// a covered eye is never guessed on its own).
+std::optional<FacialFeatures> classified_features(const TrackFrame& f) {
+    if (!f.features || !f.visibility) return f.features;
+    FacialFeatures x = *f.features;
+    const int side[2] = {feat_eye_openness, feat_eye_openness + 1};
+    const bool covered[2] = {(*f.visibility)[std::size_t(FaceRegion::left_eye)].covered(),
+                             (*f.visibility)[std::size_t(FaceRegion::right_eye)].covered()};
+    for (int s = 0; s < 2; ++s) {
+        const int own = side[s], other = side[1 - s];
+        if (covered[s] && !covered[1 - s] && !x.measured[std::size_t(own)] && x.measured[std::size_t(other)]) {
+            x.value[std::size_t(own)] = x.value[std::size_t(other)];
+            x.measured[std::size_t(own)] = true;
+        }
+    }
+    return x;
+}
+
+}  // namespace
+
 void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window) {
     std::vector<std::optional<FacialFeatures>> features;
     features.reserve(track.frames.size());
-    for (const TrackFrame& f : track.frames) features.push_back(f.features);
+    for (const TrackFrame& f : track.frames) features.push_back(classified_features(f));
     const std::vector<FrameStates> states = classifier.classify(features, median_window);
     for (std::size_t i = 0; i < track.frames.size(); ++i) track.frames[i].states = states[i];
     track.state_labels = classifier.labels();

@@ -15,13 +15,32 @@ inline namespace v1 {
 
 namespace {
 
-// The angle of a pose, as the smoothing sees it.
+// The angle of a pose, as the smoothing sees it: a flagged pose (pose_trusted) is a gap.
 std::optional<double> angle_of(const FrameResult& f, int which) {
-    if (!f.face) return std::nullopt;
+    if (!f.face || f.face->pose_confidence < pose_trusted) return std::nullopt;
     return which == 0 ? f.face->pose.yaw : which == 1 ? f.face->pose.pitch : f.face->pose.roll;
 }
 
 }  // namespace
+
+MeasuredParts measured_parts(const Visibility& v) {
+    if (v[std::size_t(FaceRegion::face)].covered()) return MeasuredParts::none();
+    MeasuredParts m;
+    m.mouth = !v[std::size_t(FaceRegion::mouth)].covered();
+    m.left_eye = !v[std::size_t(FaceRegion::left_eye)].covered();
+    m.right_eye = !v[std::size_t(FaceRegion::right_eye)].covered();
+    m.left_brow = !v[std::size_t(FaceRegion::left_brow)].covered();
+    m.right_brow = !v[std::size_t(FaceRegion::right_brow)].covered();
+    return m;
+}
+
+double pose_confidence(const Visibility& v) {
+    // The regions the pose rests on (the eyes, the mouth, the face as a whole) bring it below
+    // pose_trusted when one of them is covered; a brow only lowers it.
+    auto term = [&](FaceRegion r, double floor) { return floor + (1.0 - floor) * double(v[std::size_t(r)].visible); };
+    return term(FaceRegion::face, 0.3) * term(FaceRegion::mouth, 0.3) * term(FaceRegion::left_eye, 0.3) *
+           term(FaceRegion::right_eye, 0.3) * term(FaceRegion::left_brow, 0.8) * term(FaceRegion::right_brow, 0.8);
+}
 
 struct VideoAnalyzer::Impl {
     AnalyzerOptions options;
@@ -41,8 +60,10 @@ struct VideoAnalyzer::Impl {
           detector(o.tracker),
           kernel(zero_phase_kernel(o.smoothing)) {}
 
-    // `image` is the frame as given (colour, for the methods that look at skin).
-    FaceObservation observe(const cv::Mat& image, const Box& box, TrackSource source, const FaceLandmarks& lm) const {
+    // `image` is the frame as given (colour, for the methods that look at skin). With
+    // `visibility`, the features of covered regions are unmeasured and the pose is rated.
+    FaceObservation observe(const cv::Mat& image, const Box& box, TrackSource source, const FaceLandmarks& lm,
+                            const std::optional<Visibility>& visibility = std::nullopt) const {
         FaceObservation obs;
         obs.box = box;
         obs.source = source;
@@ -51,7 +72,9 @@ struct VideoAnalyzer::Impl {
         const EnsembleLandmarks ext = ensemble.locate(image, lm);
         obs.landmarks.extended = ext.points;
         obs.point_source = ext.source;
-        obs.features = compute_facial_features(obs.landmarks);
+        obs.visibility = visibility;
+        obs.features = compute_facial_features(obs.landmarks, visibility ? measured_parts(*visibility) : MeasuredParts{});
+        obs.pose_confidence = visibility ? pose_confidence(*visibility) : 1.0;
         return obs;
     }
 
@@ -68,7 +91,9 @@ struct VideoAnalyzer::Impl {
 
     // The smoothed pose of buffer[at], from its neighbours within the kernel's reach.
     std::optional<HeadPose> smoothed_at(const std::deque<FrameResult>& buffer, long at) const {
-        if (!buffer[std::size_t(at)].face) return std::nullopt;
+        const auto& centre = buffer[std::size_t(at)].face;
+        if (!centre) return std::nullopt;
+        if (centre->pose_confidence < pose_trusted) return centre->pose;  // flagged: its own, unsmoothed
         const long half = long(kernel.size() / 2);
         HeadPose out;
         std::vector<std::optional<double>> window(kernel.size());
@@ -99,8 +124,12 @@ TrackFrame track_frame(const FrameResult& f) {
     TrackFrame t;
     t.index = f.index;
     t.time_ms = f.time_ms;
+    t.pose_confidence = 0.0;
     if (f.face) {
         t.box = f.face->box;
+        t.face_source = f.face->source;
+        t.visibility = f.face->visibility;
+        t.pose_confidence = f.face->pose_confidence;
         t.pose = f.face->pose;
         t.shape = f.face->landmarks.shape;
         t.extended = f.face->landmarks.extended;
@@ -139,6 +168,8 @@ struct FrameStream::Impl {
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
         : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {}
 
+    VisibilityModel visibility;
+
     void emit_ready(bool flush) {
         while (next_emit < long(buffer.size()) && (flush || long(buffer.size()) - 1 - next_emit >= half)) {
             FrameResult& f = buffer[std::size_t(next_emit)];
@@ -171,7 +202,10 @@ struct FrameStream::Impl {
                 }
             }
         }
-        if (face && lm) result.face = analyzer.observe(image.channels() == 4 ? detail::to_bgr(image) : image, face->box, face->source, *lm);
+        if (face && lm) {
+            const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
+            result.face = analyzer.observe(bgr, face->box, face->source, *lm, visibility.observe(bgr, *lm));
+        }
         buffer.push_back(std::move(result));
         emit_ready(false);
     }

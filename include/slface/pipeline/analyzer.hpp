@@ -144,6 +144,15 @@ private:
 /// video's consecutive frames), Track::state_labels = classifier.labels().
 SLFACE_API void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window = std::nullopt);
 
+/// The parts of the 22 points a frame's visibility lets be measured: none when the face is
+/// covered, else each brow, eye and the mouth unless it is covered.
+SLFACE_API MeasuredParts measured_parts(const Visibility& visibility);
+
+/// The confidence of a pose estimated from the 68 points of a face seen as `visibility`
+/// (TrackFrame::pose_confidence): 1 when everything is visible; a covered eye, mouth or face
+/// brings it below pose_trusted, a covered brow lowers it a little.
+SLFACE_API double pose_confidence(const Visibility& visibility);
+
 /// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
 SLFACE_API TrackFrame track_frame(const FrameResult& frame);
 

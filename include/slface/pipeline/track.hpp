@@ -49,8 +49,9 @@ struct TrackFrame {
     /// fitted landmarks. The features of a covered region are unmeasured, so its states are
     /// unknown (with one eye covered the eye state comes from the other eye).
     std::optional<Visibility> visibility;
-    /// How far `pose` can be trusted, in [0, 1] (0 without a pose); see pose_trusted.
-    double pose_confidence = 0.0;
+    /// How far `pose` can be trusted, in [0, 1]; see pose_trusted. The pipeline sets it for
+    /// every frame (0 without a pose); a TrackFrame made by hand is trusted (1) by default.
+    double pose_confidence = 1.0;
     /// Per FacialElement, final (baseline, classifier, median filter); unknown without a face,
     /// where the element was not measured, or without a model for it.
     std::array<StatePrediction, facial_element_count> states{};
@@ -103,9 +104,20 @@ struct SLFACE_API Track {
 /// Track::state_labels. Empty when the track has no states for the element.
 SLFACE_API std::vector<Segment> state_runs(const Track& track, FacialElement element);
 
+/// The smoothed poses the whole-video analysis reads (the direction segments, the head
+/// baseline, the HeadMovement events), one per frame: TrackFrame::smoothed where the pose is
+/// trusted (pose_confidence >= pose_trusted); a flagged run of frames between two trusted ones
+/// at most `bridge_ms` apart is replaced by the linear interpolation of those two (a hand
+/// passing in front does not cut a nod in two); nullopt otherwise (no face, or a longer gap).
+SLFACE_API std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double bridge_ms = 2000.0);
+
+/// The runs of the frames' occlusion_label (frames without visibility: ""), as state_runs
+/// makes runs; "" runs are gaps.
+SLFACE_API std::vector<Segment> occlusion_runs(const Track& track);
+
 /// Fills the whole-video analysis of `track` from its frames (which must be complete, states
-/// included): Track::analysis = `options`, then directions, head_baseline, head_events, blinks
-/// and state_segments. Idempotent. Throws Error(invalid_argument) for options the underlying
+/// included): Track::analysis = `options`, then directions, head_baseline, head_events, blinks,
+/// state_segments and occlusions. Directions, baseline and events read trusted_poses. Idempotent. Throws Error(invalid_argument) for options the underlying
 /// functions refuse (segment_angle, head_movement_events, blink_events).
 SLFACE_API void analyze_track(Track& track, const TrackAnalysisOptions& options = {});
 

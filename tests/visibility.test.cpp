@@ -1,0 +1,137 @@
+// What is seen of the face (slface/face/visibility.hpp) and what the pipeline does with it: the
+// Occlusion tier's vocabulary, the VisibilityModel on real video with a real occluder pasted over
+// it, covered elements' states unknown (one covered eye: the other eye's), flagged poses kept out
+// of the whole-video analysis.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "slface/face/face_tracker.hpp"
+#include "slface/face/visibility.hpp"
+#include "slface/pipeline/analyzer.hpp"
+#include "test_support.hpp"
+
+using namespace slface;
+
+namespace {
+
+Visibility all_visible() { return Visibility{}; }
+
+Visibility covering(std::initializer_list<FaceRegion> regions) {
+    Visibility v = all_visible();
+    for (FaceRegion r : regions) v[std::size_t(r)].visible = 0.1f;
+    return v;
+}
+
+}  // namespace
+
+TEST_CASE("region names round-trip and the Occlusion vocabulary is closed", "[visibility]") {
+    for (int r = 0; r < face_region_count; ++r) CHECK(parse_region(region_name(FaceRegion(r))) == FaceRegion(r));
+    CHECK_FALSE(parse_region("nose"));
+    const auto& vocabulary = occlusion_vocabulary();
+    CHECK(vocabulary.size() == 32);
+    CHECK(std::set<std::string>(vocabulary.begin(), vocabulary.end()).size() == 32);
+    CHECK(occlusion_label(all_visible()).empty());
+    CHECK(occlusion_label(covering({FaceRegion::mouth})) == "mouth");
+    CHECK(occlusion_label(covering({FaceRegion::left_eye, FaceRegion::right_eye})) == "eyes");
+    CHECK(occlusion_label(covering({FaceRegion::right_eye, FaceRegion::mouth, FaceRegion::left_brow})) ==
+          "mouth + right eye + left brow");
+    CHECK(occlusion_label(covering({FaceRegion::face, FaceRegion::mouth})) == "face");
+    // Every combination of covered regions has its label in the vocabulary.
+    for (int bits = 1; bits < 64; ++bits) {
+        Visibility v = all_visible();
+        for (int r = 0; r < face_region_count; ++r)
+            if (bits & (1 << r)) v[std::size_t(r)].visible = 0.2f;
+        CHECK(std::count(vocabulary.begin(), vocabulary.end(), occlusion_label(v)) == 1);
+    }
+}
+
+TEST_CASE("a covered region's features are unmeasured and the pose is flagged", "[visibility]") {
+    const MeasuredParts m = measured_parts(covering({FaceRegion::mouth, FaceRegion::right_brow}));
+    CHECK_FALSE(m.mouth);
+    CHECK_FALSE(m.right_brow);
+    CHECK(m.left_brow);
+    CHECK(m.left_eye);
+    CHECK(m.right_eye);
+    const MeasuredParts none = measured_parts(covering({FaceRegion::face}));
+    CHECK_FALSE((none.mouth || none.left_eye || none.right_eye || none.left_brow || none.right_brow));
+    CHECK(pose_confidence(all_visible()) == Approx(1.0));
+    for (FaceRegion r : {FaceRegion::mouth, FaceRegion::left_eye, FaceRegion::right_eye, FaceRegion::face})
+        CHECK(pose_confidence(covering({r})) < pose_trusted);
+    CHECK(pose_confidence(covering({FaceRegion::left_brow})) >= pose_trusted);
+}
+
+TEST_CASE("flagged poses are bridged between trusted ones, never across a lost face or a long gap", "[visibility]") {
+    Track t;
+    t.video.fps = 25;
+    for (int i = 0; i < 200; ++i) {
+        TrackFrame f;
+        f.index = i;
+        f.time_ms = 40.0 * i;
+        f.smoothed = HeadPose{double(i), 0.0, 0.0};
+        f.pose = f.smoothed;
+        t.frames.push_back(f);
+    }
+    // 10..14 flagged: bridged. 50..54 flagged but 49 has no face: not bridged.
+    // 100..159 flagged: 2.4 s between the trusted ends, longer than the bridge.
+    for (int i = 10; i < 15; ++i) t.frames[std::size_t(i)].pose_confidence = 0.2;
+    t.frames[49].smoothed.reset();
+    for (int i = 50; i < 55; ++i) t.frames[std::size_t(i)].pose_confidence = 0.2;
+    for (int i = 100; i < 160; ++i) {
+        t.frames[std::size_t(i)].pose_confidence = 0.2;
+        t.frames[std::size_t(i)].smoothed = HeadPose{90.0, 0.0, 0.0};  // what the hand made of it
+    }
+    const auto p = trusted_poses(t);
+    REQUIRE(p.size() == 200);
+    for (int i = 10; i < 15; ++i) {
+        REQUIRE(p[std::size_t(i)]);
+        CHECK(p[std::size_t(i)]->yaw == Approx(double(i)));  // the line between 9 and 15
+    }
+    CHECK_FALSE(p[49]);
+    for (int i = 50; i < 55; ++i) CHECK_FALSE(p[std::size_t(i)]);
+    for (int i = 100; i < 160; ++i) CHECK_FALSE(p[std::size_t(i)]);
+    CHECK(p[99]->yaw == Approx(99.0));
+    CHECK(p[160]->yaw == Approx(160.0));
+    // The direction segments do not see the flagged 90-degree poses.
+    analyze_track(t);
+    for (const auto& s : t.directions[std::size_t(Angle::yaw)])
+        if (s.start_ms < 160 * 40.0 && s.end_ms > 100 * 40.0) CHECK(s.start_ms >= 160 * 40.0 - 1e-6);
+}
+
+TEST_CASE("with one eye covered the eye state is the other eye's; with both, unknown", "[visibility][video]") {
+    AnalyzerOptions options;
+    options.max_frames = 120;
+    VideoAnalyzer analyzer(options);
+    REQUIRE(analyzer.state_models());
+    Track track = analyzer.analyze(slface_test::media("cap13_edit2.mp4"));
+    const auto eye = std::size_t(FacialElement::eye);
+    const auto lo = std::size_t(feat_eye_openness), ro = lo + 1;
+    // Frames 60..79: the image-left eye covered; 80..99: both. The features are what the
+    // pipeline makes of a covered eye: unmeasured.
+    Track covered = track;
+    for (std::size_t i = 60; i < 100; ++i) {
+        auto& f = covered.frames[i];
+        REQUIRE(f.features);
+        REQUIRE(f.visibility);
+        (*f.visibility)[std::size_t(FaceRegion::left_eye)].visible = 0.0f;
+        f.features->measured[lo] = false;
+        if (i >= 80) {
+            (*f.visibility)[std::size_t(FaceRegion::right_eye)].visible = 0.0f;
+            f.features->measured[ro] = false;
+        }
+    }
+    estimate_states(covered, *analyzer.state_models());
+    // Made by hand: the right eye's openness on both sides, classified as the pipeline would.
+    Track mirrored = track;
+    for (std::size_t i = 60; i < 80; ++i) mirrored.frames[i].features->value[lo] = mirrored.frames[i].features->value[ro];
+    estimate_states(mirrored, *analyzer.state_models());
+    for (std::size_t i = 60; i < 78; ++i) {  // (the median filter reaches 2 frames into 80..)
+        CHECK(covered.frames[i].states[eye].state != unknown_state);
+        CHECK(covered.frames[i].states[eye].state == mirrored.frames[i].states[eye].state);
+    }
+    for (std::size_t i = 82; i < 98; ++i) CHECK(covered.frames[i].states[eye].state == unknown_state);
+}
