@@ -15,6 +15,7 @@ packages=(
   libopencv-dev           # video decoding, image processing, solvePnP
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev  # the C ABI test that decodes video itself (capi_stream_franck)
   libdlib-dev libdlib-data  # HOG face detector, 68-point shape predictor
+  opencv-data             # the profile-face cascade (far head turns)
   libsvm-dev libeigen3-dev  # regression and classification (head pose SVR, states)
   libpugixml-dev          # ELAN .eaf files
   catch2                  # tests
