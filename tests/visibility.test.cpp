@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <set>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -134,4 +135,58 @@ TEST_CASE("with one eye covered the eye state is the other eye's; with both, unk
         CHECK(covered.frames[i].states[eye].state == mirrored.frames[i].states[eye].state);
     }
     for (std::size_t i = 82; i < 98; ++i) CHECK(covered.frames[i].states[eye].state == unknown_state);
+}
+
+TEST_CASE("the VisibilityModel on real video: quiet on the clean signer, covered under a real occluder", "[visibility][video]") {
+    // cap13_edit2.mp4's first 400 frames; from frame 200 to 239 a piece of a real photo (the
+    // astronaut's, python3-skimage) rises from below the frame and stays over the mouth and
+    // chin, as a hand coming up from the body would.
+    cv::VideoCapture video(slface_test::media("cap13_edit2.mp4"));
+    REQUIRE(video.isOpened());
+    const cv::Mat photo = cv::imread(slface_test::astronaut());
+    REQUIRE_FALSE(photo.empty());
+    FaceTracker tracker;
+    LandmarkDetector detector;
+    VisibilityModel model;
+    int clean = 0, clean_covered = 0, held = 0, held_covered = 0, eyes_called = 0;
+    cv::Mat frame;
+    for (int i = 0; i < 400 && video.read(frame); ++i) {
+        const auto face = tracker.next(frame);
+        if (!face) continue;
+        FaceLandmarks lm = detector.detect(frame, face->box);
+        tracker.update(lm);
+        const bool occluded = i >= 200 && i < 240;
+        if (occluded) {
+            // The occluder's top edge climbs from the frame's bottom to the nose in 5 frames.
+            const Point2 nose = lm.shape[33], chin = lm.shape[8];
+            const int w = int(2.2 * (lm.shape[16].x - lm.shape[0].x) / 2);
+            const double t = std::min(1.0, (i - 200) / 5.0);
+            const int top = int(frame.rows - t * (frame.rows - nose.y - 4));
+            const cv::Rect r = cv::Rect(int(chin.x) - w / 2, top, w, frame.rows - top) & cv::Rect(0, 0, frame.cols, frame.rows);
+            if (r.area() > 0) {
+                cv::Mat piece;
+                cv::resize(photo(cv::Rect(180, 300, 140, 200)), piece, r.size());
+                piece.copyTo(frame(r));
+            }
+            lm = detector.detect(frame, face->box);  // the points the predictor places on the occluded frame
+        }
+        const Visibility v = model.observe(frame, lm);
+        if (i < 60) continue;  // the model's warm-up and some margin
+        const bool mouth = v[std::size_t(FaceRegion::mouth)].covered();
+        if (occluded && i >= 205) {
+            ++held;
+            held_covered += mouth ? 1 : 0;
+            eyes_called += v[std::size_t(FaceRegion::left_eye)].covered() || v[std::size_t(FaceRegion::right_eye)].covered();
+        } else if (!occluded && (i < 190 || i >= 260)) {
+            ++clean;
+            clean_covered += (mouth || occlusion_label(v) != "") ? 1 : 0;
+        }
+    }
+    INFO("clean frames " << clean << ", called covered " << clean_covered << "; occluded " << held << ", mouth covered "
+                          << held_covered << ", an eye covered " << eyes_called);
+    REQUIRE(clean > 250);
+    REQUIRE(held == 35);
+    CHECK(clean_covered <= clean / 50);       // at most 2% false alarms
+    CHECK(held_covered >= held * 9 / 10);     // the mouth under the photo: covered
+    CHECK(eyes_called <= held / 10);          // the eyes stay visible
 }

@@ -1,8 +1,6 @@
 // The per-video appearance model of the face regions (slface/face/visibility.hpp).
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <deque>
 
 #include <opencv2/imgproc.hpp>
@@ -75,14 +73,21 @@ struct RegionSpec {
     cv::Size size;         // patch size, pixels
 };
 
+// Not reported: the band around the face (its outline, the neck, the hair, the background next
+// to it), through which anything in front of the face must come: a hand over an eye or the
+// mouth also crosses the face's outline (the wrist and forearm come from outside the face),
+// while an eye that closes or a mouth that opens leaves the band as it was.
+constexpr int band_region = face_region_count;
+
 const RegionSpec& spec(FaceRegion r) {
-    static const RegionSpec specs[face_region_count] = {
+    static const RegionSpec specs[face_region_count + 1] = {
         {1.00, 0.65, 0.00, {32, 20}},  // mouth: around the outer lip
         {0.55, 0.35, 0.00, {24, 16}},  // left eye
         {0.55, 0.35, 0.00, {24, 16}},  // right eye
         {0.65, 0.30, 0.05, {26, 12}},  // left brow, a little toward the eye
         {0.65, 0.30, 0.05, {26, 12}},  // right brow
         {2.00, 2.30, 0.55, {32, 36}},  // face: centred about the nose, from the eye midpoint
+        {3.40, 3.80, 0.55, {34, 38}},  // the band around the face (band_region; the face's inside masked)
     };
     return specs[int(r)];
 }
@@ -103,10 +108,27 @@ struct Descriptor {
     float sd = 0;       // its standard deviation before standardising (contrast)
     float r = 0, g = 0; // mean chromaticity R/(R+G+B), G/(R+G+B) of the patch's central half
     bool seen = false;  // false when the patch fell outside the image
+    double n = 1;       // pixels the patch's statistics are over (the mask's)
+    cv::Mat grey, valid;  // band_region only: the blurred grey patch and where it is inside the image and the mask
 };
 
+// The band's patches reach outside the image where the face is near its border: they are
+// compared over the pixels both have.
+double masked_ncc(const Descriptor& a, const Descriptor& b) {
+    cv::Mat both;
+    cv::bitwise_and(a.valid, b.valid, both);
+    const int n = cv::countNonZero(both);
+    if (n < 0.25 * double(both.total())) return 0.0;
+    cv::Scalar ma, sa, mb, sb;
+    cv::meanStdDev(a.grey, ma, sa, both);
+    cv::meanStdDev(b.grey, mb, sb, both);
+    cv::Mat za = (a.grey - ma[0]) / std::max(2.0, sa[0]), zb = (b.grey - mb[0]) / std::max(2.0, sb[0]);
+    za.setTo(0, both == 0);
+    return za.dot(zb) / double(n);
+}
+
 double distance(const Descriptor& a, const Descriptor& b) {
-    const double ncc = a.z.dot(b.z) / double(a.z.total());
+    const double ncc = a.valid.empty() ? a.z.dot(b.z) / a.n : masked_ncc(a, b);
     return (1.0 - ncc) + 0.5 * std::fabs(std::log(std::max(a.sd, 1.0f) / std::max(b.sd, 1.0f))) +
            8.0 * (std::fabs(a.r - b.r) + std::fabs(a.g - b.g));
 }
@@ -126,6 +148,8 @@ struct RegionState {
     std::vector<Exemplar> bank;
     std::deque<float> history;  // nearest-exemplar distances on frames called visible
     std::deque<float> support;  // edge supports on frames called visible
+    std::deque<float> recent;   // the last onset_frames z-scores
+    bool covered = false;
     int seen = 0;               // frames the region was seen (fed the bank)
 };
 
@@ -189,6 +213,9 @@ double edge_support(const cv::Mat& grey, const FaceLandmarks& lm, FaceRegion r, 
 }
 
 constexpr std::size_t history_size = 300;
+constexpr std::size_t onset_frames = 6;  // a region turns covered only if it looked like itself within these frames
+constexpr double band_threshold = 3.0;
+constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)  // band z above which something has come over the face's outline
 constexpr long admission_delay = 12;  // frames a candidate exemplar waits before it joins its bank
 constexpr double work_d = 40.0;       // the eye distance the face is resampled to, pixels
 
@@ -196,10 +223,12 @@ constexpr double work_d = 40.0;       // the eye distance the face is resampled 
 
 struct VisibilityModel::Impl {
     VisibilityOptions options;
-    std::array<RegionState, face_region_count> regions;
+    std::array<RegionState, face_region_count + 1> regions;  // the last: band_region
     std::deque<Candidate> candidates;
     long frame = 0;
     long last_doubt = -1000000;  // the last frame where any region looked doubtful
+    double band_z = 0;       // this frame's band z (band_region)
+    bool band_seen = false;
 
     // The face resampled so that the eye distance is work_d (cheap patches without aliasing),
     // and the transform from the frame to it.
@@ -228,7 +257,43 @@ struct VisibilityModel::Impl {
         return w;
     }
 
-    static Descriptor describe(const Work& w, Point2 centre, double d, double angle, const RegionSpec& s) {
+    // The band's mask: the patch without the ellipse of the face's inside.
+    static const cv::Mat& band_mask() {
+        static const cv::Mat mask = [] {
+            const RegionSpec& s = spec(FaceRegion(band_region));
+            cv::Mat m(s.size, CV_8U, cv::Scalar(255));
+            const double ax = 0.5 * 2.0 / s.width * s.size.width, ay = 0.5 * 2.3 / s.height * s.size.height;
+            cv::ellipse(m, cv::Point(s.size.width / 2, s.size.height / 2), cv::Size(int(ax), int(ay)), 0, 0, 360, cv::Scalar(0), -1);
+            return m;
+        }();
+        return mask;
+    }
+
+    static Descriptor describe_band(const Work& w, const cv::Matx23d& m, const RegionSpec& s, const cv::Mat& mask) {
+        Descriptor out;
+        cv::Mat patch, inside;
+        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+        cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                       cv::BORDER_CONSTANT);
+        cv::bitwise_and(inside, mask, out.valid);
+        if (cv::countNonZero(out.valid) < 0.25 * double(mask.total())) return out;
+        cv::Mat f;
+        patch.convertTo(f, CV_32FC3);
+        cv::cvtColor(f, out.grey, cv::COLOR_BGR2GRAY);
+        cv::GaussianBlur(out.grey, out.grey, cv::Size(3, 3), 0.8);
+        cv::Scalar mean, sd;
+        cv::meanStdDev(out.grey, mean, sd, out.valid);
+        out.sd = float(sd[0]);
+        const cv::Scalar m3 = cv::mean(f, out.valid);
+        const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
+        out.r = float(m3[2] / sum);
+        out.g = float(m3[1] / sum);
+        out.seen = true;
+        return out;
+    }
+
+    static Descriptor describe(const Work& w, Point2 centre, double d, double angle, const RegionSpec& s,
+                               const cv::Mat& mask = cv::Mat()) {
         Descriptor out;
         if (w.bgr.empty()) return out;
         const double c = std::cos(angle), sn = std::sin(angle);
@@ -239,6 +304,7 @@ struct VisibilityModel::Impl {
         const double u0 = -s.size.width / 2.0 + 0.5, v0 = -s.size.height / 2.0 + 0.5;
         cv::Matx23d m(c * sx, -sn * sy, cx + c * sx * u0 - sn * sy * v0,  //
                       sn * sx, c * sy, cy + sn * sx * u0 + c * sy * v0);
+        if (!mask.empty()) return describe_band(w, m, s, mask);
         // Seen only when the patch's corners are inside the resampled face.
         for (double u : {0.0, double(s.size.width - 1)})
             for (double v : {0.0, double(s.size.height - 1)}) {
@@ -252,11 +318,13 @@ struct VisibilityModel::Impl {
         cv::cvtColor(f, grey, cv::COLOR_BGR2GRAY);
         cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0.8);
         cv::Scalar mean, sd;
-        cv::meanStdDev(grey, mean, sd);
+        cv::meanStdDev(grey, mean, sd, mask);
         out.sd = float(sd[0]);
         out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
+        if (!mask.empty()) out.z.setTo(0, mask == 0);
+        out.n = double(mask.empty() ? out.z.total() : std::size_t(cv::countNonZero(mask)));
         const cv::Rect inner(s.size.width / 4, s.size.height / 4, s.size.width / 2, s.size.height / 2);
-        const cv::Scalar m3 = cv::mean(f(inner));
+        const cv::Scalar m3 = mask.empty() ? cv::mean(f(inner)) : cv::mean(f, mask);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
@@ -301,14 +369,18 @@ struct VisibilityModel::Impl {
     }
 
     // The probability that a region is visible, from how unlike the signer's own look of it
-    // the patch is (z, robust spreads) and how much of its contour the image shows where the
-    // points put it (ratio to the region's usual support). Weak contour support alone is
-    // enough; an unusual look needs weakened support too (a mouth opening looks unusual but
-    // keeps its contour).
-    double covered_score(double z, double ratio) const {
-        const double weak = (0.6 - ratio) / 0.08;
-        const double unusual = std::min(z - options.threshold, (0.8 - ratio) / 0.08);
-        return std::max(weak, unusual);
+    // the patch is (z, in robust spreads) and, for the mouth and the brows, how much of its
+    // contour the image shows where the points put it (ratio to the region's usual support:
+    // the shape predictor snaps eye points onto finger edges, so the eyes use looks only).
+    double covered_score(int r, double z, double ratio) const {
+        if (r == band_region) return z - options.threshold;
+        const double intrusion = band_seen ? band_z - band_threshold : 10.0;
+        if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye) || r == int(FaceRegion::face))
+            return std::min(z - options.threshold - eye_margin, intrusion);
+        const double weak = (0.55 - ratio) / 0.08;
+        if (r == int(FaceRegion::mouth)) return std::max(weak, std::min(z - options.threshold, intrusion));
+        // A brow's look changes much with the brow's own movement: it also needs weakened contour.
+        return std::max(weak, std::min({z - options.threshold, intrusion, (0.8 - ratio) / 0.08}));
     }
 
     RegionVisibility judge(int r, const Descriptor& d, double ratio, double& z_out) {
@@ -330,7 +402,7 @@ struct VisibilityModel::Impl {
         }
         const double z = score(st, dmin);
         z_out = z;
-        const float visible = float(1.0 / (1.0 + std::exp(covered_score(z, ratio))));
+        const float visible = float(1.0 / (1.0 + std::exp(covered_score(r, z, ratio))));
         if (visible >= 0.5f) {
             st.history.push_back(float(dmin));
             if (st.history.size() > history_size) st.history.pop_front();
@@ -369,8 +441,13 @@ struct VisibilityModel::Impl {
             grey.convertTo(grey, CV_32F);
             cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0.8);
         }
-        static const bool debug = std::getenv("SLFACE_VIS_DEBUG") != nullptr;
         bool doubtful = false;
+        {
+            double z = 0;
+            const RegionVisibility b = judge(band_region, describe(w, centres[5], d, angle, spec(FaceRegion(band_region)), band_mask()), 1.0, z);
+            band_z = z;
+            band_seen = b.visible > 0.0f || z != 0.0;
+        }
         for (int r = 0; r < face_region_count; ++r) {
             RegionState& st = regions[std::size_t(r)];
             const double support = grey.empty() ? -1.0 : edge_support(grey, lm, FaceRegion(r), w.scale, w.origin);
@@ -382,9 +459,6 @@ struct VisibilityModel::Impl {
                 st.support.push_back(float(support));
                 if (st.support.size() > history_size) st.support.pop_front();
             }
-            if (debug)
-                std::fprintf(stderr, "VIS %ld %d z=%.2f sup=%.2f ratio=%.2f v=%.2f\n", frame, r, z, support, ratio,
-                             out[std::size_t(r)].visible);
             doubtful = doubtful || out[std::size_t(r)].visible < 0.9f;
         }
         if (doubtful) last_doubt = frame;

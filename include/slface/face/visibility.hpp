@@ -4,12 +4,19 @@
 // covered element is reported as covered (and its state unknown) instead of being classified
 // from invented points.
 //
-// Method (docs/OCCLUSION.md has the measurements): each region's patch, taken in the face's
-// own frame from the 68 points, is compared with the signer's own appearance of that region,
-// learnt from this video's frames as they come (a small bank of exemplars per region, so that
-// an open and a closed mouth, or a blink, are both the signer's own). A patch far from every
-// exemplar of its region, relative to the spread the region shows on its visible frames, is
-// covered. The model is per video (per FrameStream); it never looks at later frames.
+// Method (docs/OCCLUSION.md has the measurements). Each region's patch, taken in the face's own
+// frame from the 68 points (origin at the region, axes along the eye line, unit = the eye
+// distance), is compared with the signer's own looks of that region, learnt from this video's
+// frames as they come: a bank of exemplars per region, so that an open and a closed mouth, or
+// a blink, are the signer's own. A region is covered when
+//  - its patch is far from every exemplar (relative to the spread its visible frames show), and
+//    something has come over the face's outline at the same time (the band around the face is
+//    unlike its own exemplars: a hand comes with its wrist and forearm from outside the face,
+//    while an eye that closes leaves the band as it was); the mouth and the brows also count
+//    the contour: the image shows little of the lip or brow contour where the points put it;
+//    a brow needs both its look and its contour to have changed.
+// New looks join a bank a few frames later, once no region looked doubtful around them. The
+// model is per video (per FrameStream); it never looks at later frames.
 #pragma once
 
 #include <array>
@@ -58,11 +65,13 @@ SLFACE_API std::string occlusion_label(const Visibility& visibility);
 SLFACE_API const std::vector<std::string>& occlusion_vocabulary();
 
 struct VisibilityOptions {
-    /// Frames a region's bank needs (visible frames seen) before it can call the region
-    /// covered; until then every region is visible with probability 1.
-    int warmup_frames = 10;
-    /// A region is covered when its distance to its nearest exemplar exceeds the region's
-    /// typical distance (a running median over visible frames) by this many robust spreads.
+    /// Frames with a face the model learns from before it can call a region covered (every
+    /// region's look joins its bank, and every region is visible with probability 1): the
+    /// first 2 s at 25 fps. A hand in front of the face in these frames is not seen as such.
+    int warmup_frames = 50;
+    /// A region's look is unusual when its distance to its nearest exemplar exceeds the region's
+    /// typical distance (a running median over visible frames) by this many robust spreads
+    /// (the eyes and the face: 2 more).
     double threshold = 6.0;
     /// Exemplars kept per region.
     int bank_size = 24;
