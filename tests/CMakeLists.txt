@@ -233,3 +233,8 @@ add_dependencies(test_csv_text slface_cli)
 add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})
 # The one still-image face finder (slface/face/still_faces.hpp).
 slface_catch_test(still_faces)
+
+# Issue 11 material (slface-synth track --motion farturn, slface-synth hands, eval-occlusion).
+if(TARGET test_synth)
+  add_dependencies(test_synth slface_synth)
+endif()

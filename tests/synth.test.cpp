@@ -2,6 +2,7 @@
 // are found by the library's detector and give poses of the right sign and size.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -100,4 +101,48 @@ TEST_CASE("rendered yaw, pitch and roll have the library's signs", "[synth]") {
         INFO("roll at +15: " << tilt->pose.roll);
         CHECK(std::fabs(tilt->pose.roll - 15) < 3);
     }
+}
+
+TEST_CASE("farturn swings to +-max_yaw and back, slowly", "[synth]") {
+    using slface_synth::trajectory;
+    const double fps = 25;
+    double lo = 0, hi = 0, max_step = 0, prev = 0;
+    for (int i = 0; i <= 250; ++i) {
+        const auto p = trajectory("farturn", i / fps, 0, 1, 2);
+        CHECK(p.pitch == 0);
+        CHECK(p.roll == 0);
+        lo = std::min(lo, p.yaw);
+        hi = std::max(hi, p.yaw);
+        if (i) max_step = std::max(max_step, std::fabs(p.yaw - prev));
+        prev = p.yaw;
+    }
+    CHECK(hi == Approx(80).margin(0.1));   // reached at 2.5 s (frame 62.5)
+    CHECK(lo == Approx(-80).margin(0.1));  // reached at 7.5 s
+    CHECK(std::fabs(prev) < 1e-6);         // back to frontal after 10 s
+    CHECK(max_step < 2.1);                 // at most ~2 degrees per frame at 25 fps
+    // --max-yaw 75 scales the swing, and the same time gives the same pose (deterministic).
+    CHECK(trajectory("farturn", 2.5, 0, 0, 0, 75).yaw == Approx(75));
+    CHECK(trajectory("farturn", 1.3, 0, 0, 0).yaw == trajectory("farturn", 1.3, 0, 0, 0).yaw);
+    CHECK_THROWS(trajectory("spin", 0, 0, 0, 0));
+}
+
+TEST_CASE("slface-synth track --motion farturn writes the video and the truth", "[synth]") {
+    const auto dir = slface_test::scratch_dir("synth_farturn");
+    const auto q = [](const std::filesystem::path& p) { return "'" + p.string() + "'"; };
+    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) +
+                                      " --motion farturn --max-yaw 75 --frames 8 --fps 2 --size 160x120", dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(std::filesystem::exists(dir / "makehuman_farturn.mp4"));
+    const std::string truth = slface_test::slurp(dir / "truth.csv");
+    // 2 fps: frame 1 is t = 0.5 s, yaw 75 sin(0.1 pi) = 23.176; frame 5 is 2.5 s, +75.
+    CHECK(truth.rfind("frame,yaw,pitch,roll\n0,0.000,0.000,0.000\n1,23.176,0.000,0.000\n", 0) == 0);
+    CHECK(truth.find("\n5,75.000,0.000,0.000\n") != std::string::npos);
+    // --max-yaw belongs to farturn, and out of range is refused, both with a one-line reason.
+    r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion turn --max-yaw 75 --frames 2", dir);
+    CHECK(r.status == 2);
+    CHECK(r.err.find("--max-yaw is for --motion farturn only") != std::string::npos);
+    r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn --max-yaw 95 --frames 2", dir);
+    CHECK(r.status == 2);
+    CHECK(r.err.find("bad --max-yaw") != std::string::npos);
 }

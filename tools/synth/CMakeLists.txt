@@ -3,7 +3,7 @@
 find_package(assimp REQUIRED)   # Debian libassimp-dev: imported target assimp::assimp
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 
-add_library(slface_synth_core STATIC heads.cpp render.cpp synth.hpp)
+add_library(slface_synth_core STATIC heads.cpp render.cpp motion.cpp synth.hpp)
 target_compile_features(slface_synth_core PUBLIC cxx_std_17)
 target_include_directories(slface_synth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slface_synth_core

@@ -34,10 +34,13 @@ const char* const kHelp =
     "      head 25-45% of the image height, position jitter +-4%, angle jitter +-2 deg).\n"
     "      Writes DIR/images/<identity>_<nnnnn>.png and DIR/truth.csv (file,identity,yaw,pitch,roll;\n"
     "      the true, jittered angles). Ranges: A:STEP:B, a comma list, or one value.\n"
-    "  slface-synth track --out DIR --head makehuman --motion nod|shake|tilt|turn|mixed --frames N\n"
-    "                    [--fps 25] [--seed S] [--size 640x480]\n"
+    "  slface-synth track --out DIR --head makehuman --motion nod|shake|tilt|turn|farturn|mixed\n"
+    "                    --frames N [--fps 25] [--seed S] [--size 640x480] [--max-yaw 80]\n"
     "      a video DIR/<head>_<motion>.mp4 (mp4v) of the head on a smooth known trajectory, and\n"
-    "      DIR/truth.csv (frame,yaw,pitch,roll).\n"
+    "      DIR/truth.csv (frame,yaw,pitch,roll). nod: pitch 18 sin(0.5 Hz); shake: yaw 28\n"
+    "      sin(0.6 Hz); tilt: roll 15 sin(0.4 Hz); turn: yaw 40 sin(0.12 Hz); farturn: yaw\n"
+    "      MAX sin(0.1 Hz), MAX = --max-yaw (default 80; farturn only): 250 frames at 25 fps\n"
+    "      reach +MAX and -MAX and come back; mixed: all three, incommensurate frequencies.\n"
     "  slface-synth render --out FILE.png [--head makehuman] [--yaw Y] [--pitch P] [--roll R]\n"
     "                    [--size 640x480] [--scale 0.4] [--seed S]   one picture (grey background\n"
     "                    unless --seed is given)\n"
@@ -200,29 +203,21 @@ int cmd_grid(const Args& a) {
     return 0;
 }
 
-Pose trajectory(const std::string& motion, double t, double p0, double p1, double p2) {
-    const double tau = 2 * M_PI;
-    Pose p;
-    if (motion == "nod") p.pitch = 18 * std::sin(tau * 0.5 * t + p0);
-    else if (motion == "shake") p.yaw = 28 * std::sin(tau * 0.6 * t + p0);
-    else if (motion == "tilt") p.roll = 15 * std::sin(tau * 0.4 * t + p0);
-    else if (motion == "turn") p.yaw = 40 * std::sin(tau * 0.12 * t + p0);
-    else {  // mixed: all three, incommensurate frequencies, like signing
-        p.yaw = 25 * std::sin(tau * 0.23 * t + p0) + 6 * std::sin(tau * 0.71 * t + p1);
-        p.pitch = 12 * std::sin(tau * 0.37 * t + p1) + 4 * std::sin(tau * 0.93 * t + p2);
-        p.roll = 10 * std::sin(tau * 0.29 * t + p2);
-    }
-    return p;
-}
-
 int cmd_track(const Args& a) {
     if (!a.count("out")) throw UsageError("track needs --out DIR");
     if (!a.count("frames")) throw UsageError("track needs --frames N");
     const fs::path out = a.at("out");
     const std::string head_name = canonical_head(a.count("head") ? a.at("head") : "makehuman");
     const std::string motion = a.count("motion") ? a.at("motion") : "mixed";
-    if (motion != "nod" && motion != "shake" && motion != "tilt" && motion != "turn" && motion != "mixed")
-        throw UsageError("bad --motion '" + motion + "' (nod, shake, tilt, turn, mixed)");
+    bool known = false;
+    for (const auto& m : motion_names()) known = known || m == motion;
+    if (!known) throw UsageError("bad --motion '" + motion + "' (nod, shake, tilt, turn, farturn, mixed)");
+    double max_yaw = 80;
+    if (a.count("max-yaw")) {
+        if (motion != "farturn") throw UsageError("--max-yaw is for --motion farturn only");
+        max_yaw = to_double(a.at("max-yaw"), "--max-yaw");
+        if (max_yaw <= 0 || max_yaw > 90) throw UsageError("bad --max-yaw (0 < DEG <= 90)");
+    }
     const long frames = to_int(a.at("frames"), "--frames", 1, 1000000);
     const double fps = a.count("fps") ? to_double(a.at("fps"), "--fps") : 25.0;
     if (fps <= 0 || fps > 240) throw UsageError("bad --fps (0 < fps <= 240)");
@@ -245,7 +240,7 @@ int cmd_track(const Args& a) {
     if (!writer.isOpened()) throw std::runtime_error("cannot open " + video.string() + " for writing (mp4v)");
     std::string csv = "frame,yaw,pitch,roll\n";
     for (long i = 0; i < frames; ++i) {
-        s.pose = trajectory(motion, double(i) / fps, p0, p1, p2);
+        s.pose = trajectory(motion, double(i) / fps, p0, p1, p2, max_yaw);
         writer.write(render_shot(head, cam, s));
         csv += std::to_string(i) + "," + fmt(s.pose.yaw) + "," + fmt(s.pose.pitch) + "," + fmt(s.pose.roll) + "\n";
     }
@@ -307,7 +302,7 @@ int main(int argc, char** argv) {
         if (cmd == "grid")
             a = parse(argc, argv, 2, {"--out", "--heads", "--yaw", "--pitch", "--roll", "--per-cell", "--seed", "--size"});
         else if (cmd == "track")
-            a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size"});
+            a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size", "--max-yaw"});
         else if (cmd == "render")
             a = parse(argc, argv, 2, {"--out", "--head", "--yaw", "--pitch", "--roll", "--size", "--scale", "--seed"});
         else if (cmd == "info")

@@ -109,6 +109,16 @@ private:
     std::uint64_t s_;
 };
 
+/// The motions of `slface-synth track`: nod, shake, tilt, turn, farturn, mixed.
+std::vector<std::string> motion_names();
+
+/// The pose at time `t` (seconds) of a named motion. nod: pitch 18 sin(0.5 Hz); shake: yaw 28
+/// sin(0.6 Hz); tilt: roll 15 sin(0.4 Hz); turn: yaw 40 sin(0.12 Hz); farturn: yaw `max_yaw`
+/// sin(0.1 Hz) (a full swing to +max_yaw, back, to -max_yaw and back in 10 s; pitch and roll 0);
+/// mixed: all three at incommensurate frequencies. p0..p2 are phases (radians); `max_yaw` is
+/// used by farturn only. Throws std::invalid_argument for an unknown motion.
+Pose trajectory(const std::string& motion, double t, double p0, double p1, double p2, double max_yaw = 80);
+
 /// Real photos without faces (python3-skimage's data folder). Throws if none is there.
 std::vector<std::string> background_paths();
 
