@@ -385,6 +385,88 @@ Head load_cyber(const std::string& name, const std::string& file) {
     return head;
 }
 
+// ------------------------------------------------------------------------------ the hand
+/// MakeHuman's left hand with its forearm, in the hand frame (synth.hpp). Found from the
+/// model's geometry: the arm is the part with x > 0.29 (the torso ends at x ~0.26, checked);
+/// the elbow E is the centroid of its vertices within 0.02 of that cut; the middle fingertip T
+/// is the arm's vertex farthest from E; the wrist centre W is the centroid of the arm's
+/// vertices between 0.17 and 0.19 from T (the hand is 0.18 of the 1.66-unit body, as real
+/// hands are ~0.108 of the stature); fingers = T - W; the palm normal is the hand's (within
+/// 0.17 of T) direction of least spread, made orthogonal to the fingers and signed toward the
+/// palm by the thumb: the thumb is the hand's vertex farthest from the fingers' axis among
+/// those nearer W than T; for a left hand, palm = fingers x thumb side. The forearm is kept to
+/// 0.8 of the way to the elbow and stretched 4x along its axis (see below).
+Head load_hand_mesh() {
+    require(kMakeHuman, "assimp-testmodels");
+    Mesh m = read_assimp(kMakeHuman);
+    for (auto& t : m.tex) t = cv::Mat();
+    // drop the eyes (material 1) and everything but the arm
+    crop(m, [](const cv::Vec3f& p) { return p[0] > 0.29f; });
+    cv::Vec3d e(0, 0, 0);
+    int ne = 0;
+    for (const auto& p : m.pos)
+        if (p[0] < 0.31f) { e += cv::Vec3d(p[0], p[1], p[2]); ++ne; }
+    if (ne == 0) fail(std::string("unexpected geometry in ") + kMakeHuman + " (no arm at x > 0.29)");
+    e *= 1.0 / ne;
+    cv::Vec3d tip = e;
+    for (const auto& p : m.pos)
+        if (cv::norm(cv::Vec3d(p[0], p[1], p[2]) - e) > cv::norm(tip - e)) tip = cv::Vec3d(p[0], p[1], p[2]);
+    cv::Vec3d w(0, 0, 0);
+    int nw = 0;
+    std::vector<cv::Vec3d> hand_pts;
+    for (const auto& p : m.pos) {
+        const cv::Vec3d q(p[0], p[1], p[2]);
+        const double d = cv::norm(q - tip);
+        if (d > 0.17 && d < 0.19) { w += q; ++nw; }
+        if (d < 0.17) hand_pts.push_back(q);
+    }
+    if (nw == 0 || hand_pts.size() < 50) fail(std::string("unexpected geometry in ") + kMakeHuman + " (no hand found)");
+    w *= 1.0 / nw;
+    const cv::Vec3d fingers = cv::normalize(tip - w);
+    cv::Mat data(int(hand_pts.size()), 3, CV_64F);
+    for (size_t i = 0; i < hand_pts.size(); ++i)
+        for (int k = 0; k < 3; ++k) data.at<double>(int(i), k) = hand_pts[i][k];
+    cv::PCA pca(data, cv::Mat(), cv::PCA::DATA_AS_ROW);
+    cv::Vec3d normal(pca.eigenvectors.at<double>(2, 0), pca.eigenvectors.at<double>(2, 1), pca.eigenvectors.at<double>(2, 2));
+    normal = cv::normalize(normal - fingers * normal.dot(fingers));
+    cv::Vec3d across = fingers.cross(normal);  // in the palm plane
+    double thumb = 0;
+    for (const auto& q : hand_pts) {
+        const cv::Vec3d r = q - w;
+        if (r.dot(fingers) > 0.5 * cv::norm(tip - w)) continue;
+        const double s = r.dot(across);
+        if (std::fabs(s) > std::fabs(thumb)) thumb = s;
+    }
+    // The forearm: from the wrist to 0.8 of the way to the elbow (the elbow's bend dropped),
+    // then stretched 4x along its axis so that it reaches out of the picture when the hand
+    // enters from an edge (no cut end in view).
+    const cv::Vec3d forearm = cv::normalize(w - e);
+    const double forearm_len = cv::norm(w - e);
+    crop(m, [&](const cv::Vec3f& p) { return (cv::Vec3d(p[0], p[1], p[2]) - w).dot(forearm) > -0.8 * forearm_len; });
+    for (auto& p : m.pos) {
+        const double sa = (cv::Vec3d(p[0], p[1], p[2]) - w).dot(forearm);
+        if (sa < 0) p += cv::Vec3f(forearm * (3.0 * sa));
+    }
+    const cv::Vec3d thumb_side = thumb >= 0 ? across : -across;
+    const cv::Vec3d palm = cv::normalize(fingers.cross(thumb_side));
+    const cv::Vec3d x_axis = fingers.cross(palm);  // hand frame: +Y fingers, +Z palm, +X = Y x Z
+    const double length = cv::norm(tip - w);
+    const cv::Vec3d centre = w + fingers * (0.35 * length);  // the palm's centre
+    const cv::Matx33d to_hand(x_axis[0], x_axis[1], x_axis[2], fingers[0], fingers[1], fingers[2], palm[0], palm[1], palm[2]);
+    transform(m, to_hand, centre);
+    m.compute_normals();
+    Head hand;
+    hand.identity = "hand";
+    hand.mesh = std::move(m);
+    hand.height = length;
+    std::ostringstream os;
+    os << "hand: MakeHuman's left arm (x > 0.29), elbow (" << e[0] << "," << e[1] << "," << e[2] << "), middle fingertip ("
+       << tip[0] << "," << tip[1] << "," << tip[2] << "), wrist (" << w[0] << "," << w[1] << "," << w[2]
+       << "), hand length " << length << ", thumb " << thumb << " across; forearm to 0.8 of the elbow, stretched 4x; origin at the palm centre (0.35 of the length from the wrist)";
+    hand.calibration = os.str();
+    return hand;
+}
+
 }  // namespace
 
 void Mesh::compute_normals() {
@@ -406,6 +488,8 @@ void Mesh::compute_normals() {
     if (out < 0)
         for (auto& n : nrm) n = -n;
 }
+
+Head load_hand() { return load_hand_mesh(); }
 
 std::vector<std::string> head_names() { return {"makehuman", "cyber1", "cyber2", "cyber3"}; }
 

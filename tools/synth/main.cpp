@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "hands_cmd.hpp"
 #include "synth.hpp"
 
 namespace fs = std::filesystem;
@@ -44,7 +45,22 @@ const char* const kHelp =
     "  slface-synth render --out FILE.png [--head makehuman] [--yaw Y] [--pitch P] [--roll R]\n"
     "                    [--size 640x480] [--scale 0.4] [--seed S]   one picture (grey background\n"
     "                    unless --seed is given)\n"
-    "  slface-synth info   the heads and how each was calibrated\n"
+    "  slface-synth hands --video IN --out DIR [--frames N] [--seed S] [--clean-copy 1]\n"
+    "                    [--previews DIR]\n"
+    "      MakeHuman's hand (assimp-testmodels) composited over a real video: DIR/<stem>_hands.mkv\n"
+    "      (FFV1, lossless: a frame without the hand decodes exactly like the input's, checked at\n"
+    "      the end; when it does not, or with --clean-copy 1, DIR/<stem>_clean.mkv holds the same\n"
+    "      frames without hands from the same encoder) and DIR/truth.csv: frame,episode,kind,\n"
+    "      cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n"
+    "      (episode -1 and kind none outside episodes; cov = the covered fraction of each region of\n"
+    "      the clean frame's 68 points: outer lips 48..59, eyes 36..41 / 42..47, brows = a band\n"
+    "      from 17..21 / 22..26 35% of the way to the eye's centre, face = hull of 0..26;\n"
+    "      image-left first). Episodes (0.4-1.6 s, flash 2+3+2 frames) after a 2 s lead, 2.0-2.4 s\n"
+    "      apart, kinds cycled: mouth, left_eye, right_eye, eyes, brow, lower_face, face, flash,\n"
+    "      near (beside the face, never over it). Hand length 0.8-1.0 of the face height (1.3 x\n"
+    "      chin to brows), tinted to the cheeks' colour. Frames without a face get no hand.\n"
+    "      --previews DIR: a PNG of each episode's middle held frame with the regions outlined.\n"
+    "  slface-synth info   the heads and the hand, and how each was calibrated\n"
     "\n"
     "Angles are degrees, against the line of sight, in the image the camera saw: yaw > 0 nose to\n"
     "the image's right, pitch > 0 face tilts up, roll > 0 counter-clockwise (the eye on the\n"
@@ -283,11 +299,35 @@ int cmd_render(const Args& a) {
 }
 
 int cmd_info() {
-    for (const auto& n : head_names()) {
-        const Head h = load_head(n);
-        std::printf("%s: %zu vertices, %zu triangles, height %.4f\n  %s\n", n.c_str(), h.mesh.pos.size(),
+    std::vector<Head> all;
+    for (const auto& n : head_names()) all.push_back(load_head(n));
+    all.push_back(load_hand());
+    for (const Head& h : all)
+        std::printf("%s: %zu vertices, %zu triangles, height %.4f\n  %s\n", h.identity.c_str(), h.mesh.pos.size(),
                     h.mesh.tri.size(), h.height, h.calibration.c_str());
-    }
+    return 0;
+}
+
+int cmd_hands(const Args& a) {
+    if (!a.count("video")) throw UsageError("hands needs --video IN");
+    if (!a.count("out")) throw UsageError("hands needs --out DIR");
+    HandsOptions o;
+    o.video = a.at("video");
+    if (!fs::exists(o.video)) throw UsageError("no such video '" + o.video + "'");
+    o.out = a.at("out");
+    if (a.count("frames")) o.frames = to_int(a.at("frames"), "--frames", 1, 10000000);
+    if (a.count("seed")) o.seed = std::uint64_t(to_int(a.at("seed"), "--seed", 0, 0x7fffffffffffffffL));
+    if (a.count("clean-copy")) o.clean_copy = to_int(a.at("clean-copy"), "--clean-copy", 0, 1) == 1;
+    if (a.count("previews")) o.previews = a.at("previews");
+    const HandsSummary s = make_hands(o);
+    std::printf("%s: %ld frames, %ld episodes, %ld frames with a hand drawn, %ld without a face\n", s.hands_path.c_str(),
+                s.frames, s.episodes, s.rendered, s.no_face);
+    std::printf("hand-free frames decoding identical to the input: %ld of %ld%s\n", s.identical, s.hand_free,
+                s.clean_path.empty() ? " (no clean copy needed: use the input as the clean video)"
+                                     : (" (clean copy: " + s.clean_path.string() + ")").c_str());
+    std::printf("time: %.1f s in all, %.1f s drawing hands (%.1f ms per hand frame), truth in %s\n", s.total_seconds,
+                s.render_seconds, s.rendered ? 1000 * s.render_seconds / double(s.rendered) : 0.0,
+                (o.out / "truth.csv").c_str());
     return 0;
 }
 
@@ -295,7 +335,7 @@ int cmd_info() {
 
 int main(int argc, char** argv) {
     try {
-        if (argc < 2) throw UsageError("missing command (grid, track, render, info; --help)");
+        if (argc < 2) throw UsageError("missing command (grid, track, render, hands, info; --help)");
         const std::string cmd = argv[1];
         if (cmd == "--help" || cmd == "-h" || cmd == "help") { std::fputs(kHelp, stdout); return 0; }
         Args a;
@@ -305,14 +345,17 @@ int main(int argc, char** argv) {
             a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size", "--max-yaw"});
         else if (cmd == "render")
             a = parse(argc, argv, 2, {"--out", "--head", "--yaw", "--pitch", "--roll", "--size", "--scale", "--seed"});
+        else if (cmd == "hands")
+            a = parse(argc, argv, 2, {"--video", "--out", "--frames", "--seed", "--clean-copy", "--previews"});
         else if (cmd == "info")
             a = parse(argc, argv, 2, {});
         else
-            throw UsageError("unknown command '" + cmd + "' (grid, track, render, info)");
+            throw UsageError("unknown command '" + cmd + "' (grid, track, render, hands, info)");
         if (a.count("help")) { std::fputs(kHelp, stdout); return 0; }
         if (cmd == "grid") return cmd_grid(a);
         if (cmd == "track") return cmd_track(a);
         if (cmd == "render") return cmd_render(a);
+        if (cmd == "hands") return cmd_hands(a);
         return cmd_info();
     } catch (const UsageError& e) {
         std::fprintf(stderr, "slface-synth: %s\n", e.what());

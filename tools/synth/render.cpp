@@ -31,6 +31,30 @@ cv::Vec3f sample(const cv::Mat& tex, float u, float v) {
     const cv::Vec3f* r1 = tex.ptr<cv::Vec3f>(y1);
     return (r0[x0] * (1 - fx) + r0[x1] * fx) * (1 - fy) + (r1[x0] * (1 - fx) + r1[x1] * fx) * fy;
 }
+/// Per vertex: screen x, y and 1/z; whether it faces the camera; its shading lit from the
+/// front and from the back.
+void project_vertices(const Mesh& m, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, double f, double cx, double cy,
+                      const Light& light, std::vector<cv::Vec3f>& sv, std::vector<float>& facing,
+                      std::vector<float>& lit_front, std::vector<float>& lit_back) {
+    const cv::Vec3d L = cv::normalize(light.dir);
+    const size_t nv = m.pos.size();
+    sv.resize(nv);
+    facing.resize(nv);
+    lit_front.resize(nv);
+    lit_back.resize(nv);
+    for (size_t i = 0; i < nv; ++i) {
+        const cv::Vec3d pw = r_w * cv::Vec3d(m.pos[i][0], m.pos[i][1], m.pos[i][2]);
+        const cv::Vec3d pc(pw[0] + t_cam[0], -pw[1] + t_cam[1], -pw[2] + t_cam[2]);
+        const double iz = pc[2] > 1e-6 ? 1.0 / pc[2] : 0.0;
+        sv[i] = cv::Vec3f(float(f * pc[0] * iz + cx), float(f * pc[1] * iz + cy), float(iz));
+        const cv::Vec3d nw = r_w * cv::Vec3d(m.nrm[i][0], m.nrm[i][1], m.nrm[i][2]);
+        const cv::Vec3d to_cam_w(-pc[0], pc[1], pc[2]);
+        facing[i] = float(nw.dot(to_cam_w));
+        const double nl = nw.dot(L);
+        lit_front[i] = float(light.ambient + light.diffuse * std::max(0.0, nl));
+        lit_back[i] = float(light.ambient + light.diffuse * std::max(0.0, -nl));
+    }
+}
 }  // namespace
 
 cv::Matx33d rotation_w(const Pose& p) {
@@ -48,7 +72,7 @@ cv::Matx33d place_head(const Camera& cam, const Pose& pose, double u, double v, 
 }
 
 void render(const Head& head, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, const Camera& cam,
-            const Light& light, cv::Mat& canvas, int ss) {
+            const Light& light, cv::Mat& canvas, int ss, cv::Mat* coverage) {
     CV_Assert(canvas.type() == CV_8UC3 && canvas.cols == cam.width && canvas.rows == cam.height);
     ss = std::max(1, ss);
     const int W = cam.width * ss, H = cam.height * ss;
@@ -56,26 +80,14 @@ void render(const Head& head, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, co
     if (ss == 1) img = canvas;
     else cv::resize(canvas, img, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
     cv::Mat zbuf(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+    cv::Mat drawn;
+    if (coverage) drawn = cv::Mat::zeros(H, W, CV_32F);
     const double f = cam.f * ss;
     const double cx = (cam.cx + 0.5) * ss - 0.5, cy = (cam.cy + 0.5) * ss - 0.5;
-    const cv::Vec3d L = cv::normalize(light.dir);
-
     const Mesh& m = head.mesh;
-    const size_t nv = m.pos.size();
-    std::vector<cv::Vec3f> sv(nv);           // screen x, y, 1/z
-    std::vector<float> facing(nv), lit_front(nv), lit_back(nv);
-    for (size_t i = 0; i < nv; ++i) {
-        const cv::Vec3d pw = r_w * cv::Vec3d(m.pos[i][0], m.pos[i][1], m.pos[i][2]);
-        const cv::Vec3d pc(pw[0] + t_cam[0], -pw[1] + t_cam[1], -pw[2] + t_cam[2]);
-        const double iz = pc[2] > 1e-6 ? 1.0 / pc[2] : 0.0;
-        sv[i] = cv::Vec3f(float(f * pc[0] * iz + cx), float(f * pc[1] * iz + cy), float(iz));
-        const cv::Vec3d nw = r_w * cv::Vec3d(m.nrm[i][0], m.nrm[i][1], m.nrm[i][2]);
-        const cv::Vec3d to_cam_w(-pc[0], pc[1], pc[2]);
-        facing[i] = float(nw.dot(to_cam_w));
-        const double nl = nw.dot(L);
-        lit_front[i] = float(light.ambient + light.diffuse * std::max(0.0, nl));
-        lit_back[i] = float(light.ambient + light.diffuse * std::max(0.0, -nl));
-    }
+    std::vector<cv::Vec3f> sv;           // screen x, y, 1/z
+    std::vector<float> facing, lit_front, lit_back;
+    project_vertices(m, r_w, t_cam, f, cx, cy, light, sv, facing, lit_front, lit_back);
 
     for (size_t t = 0; t < m.tri.size(); ++t) {
         const cv::Vec3i& tr = m.tri[t];
@@ -124,12 +136,17 @@ void render(const Head& head, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, co
                     albedo = c0 * p0 + c1 * p1 + c2 * p2;
                 }
                 zr[x] = z;
+                if (coverage) drawn.at<float>(y, x) = 1.0f;
                 for (int k = 0; k < 3; ++k)
                     ir[x][k] = cv::saturate_cast<uchar>(albedo[k] * shade * 255.0f);
             }
         }
     }
     if (ss != 1) cv::resize(img, canvas, canvas.size(), 0, 0, cv::INTER_AREA);
+    if (coverage) {
+        if (ss == 1) *coverage = drawn;
+        else cv::resize(drawn, *coverage, canvas.size(), 0, 0, cv::INTER_AREA);
+    }
 }
 
 Camera make_camera(int width, int height) {

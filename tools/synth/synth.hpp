@@ -51,6 +51,13 @@ std::vector<std::string> head_names();
 /// (naming the Debian package to install when a model file is missing).
 Head load_head(const std::string& name);
 
+/// MakeHuman's left hand with its forearm (assimp-testmodels), in the hand frame: origin at the
+/// palm's centre, +Y along the fingers (wrist to middle fingertip), +Z out of the palm, +X =
+/// Y x Z (toward the little finger); Head::height = the hand's length (wrist to middle
+/// fingertip), Head::calibration = how the hand was found. Rendered like a head (render()):
+/// the "pose" is then the hand's rotation. Throws like load_head.
+Head load_hand();
+
 /// Directional light + ambient; direction in W, pointing from the surface toward the light.
 struct Light {
     cv::Vec3d dir{0.3, 0.5, 1.0};
@@ -79,9 +86,11 @@ cv::Matx33d place_head(const Camera& cam, const Pose& pose, double u, double v, 
                        cv::Vec3d& t_cam);
 
 /// Renders `head` with rotation `r_w` (W) and pivot at `t_cam` over `canvas` (CV_8UC3, the
-/// camera's size, already holding the background). Supersamples by `ss` (2 = 2x2 AA).
+/// camera's size, already holding the background). Supersamples by `ss` (2 = 2x2 AA). When
+/// `coverage` is given it receives the fraction of each pixel the mesh covers (CV_32F, the
+/// canvas's size, 0..1: the supersamples drawn, averaged), the exact mask of what was drawn.
 void render(const Head& head, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, const Camera& cam,
-            const Light& light, cv::Mat& canvas, int ss = 2);
+            const Light& light, cv::Mat& canvas, int ss = 2, cv::Mat* coverage = nullptr);
 
 /// One rendered picture: pose against the line of sight, head size, position, light, background.
 struct Shot {
