@@ -8,7 +8,8 @@ add_executable(slface_cli
   cmd_check_eaf.cpp
   cmd_pose_training.cpp
   cmd_landmarks.cpp
-  cmd_states.cpp)
+  cmd_states.cpp
+  cmd_occlusion.cpp)
 set_target_properties(slface_cli PROPERTIES OUTPUT_NAME slface)
 target_link_libraries(slface_cli PRIVATE slface::slface opencv_imgcodecs opencv_videoio opencv_imgproc)
 slface_warnings(slface_cli)

@@ -9,6 +9,10 @@
 #include "slface/core/types.hpp"
 #include "slface/core/version.hpp"
 
+namespace slface::cli {
+int cmd_eval_occlusion(const std::vector<std::string>& argv);  // cmd_occlusion.cpp
+}
+
 namespace {
 
 const char* usage =
@@ -28,6 +32,7 @@ const char* usage =
   "  eval-landmarks              landmark errors against hand-placed points\n"
   "  train-states ... -o DIR     train the facial-state classifiers from ELAN tiers\n"
   "  eval-states ...             leave-one-video-out MCC of the facial-state classifiers\n"
+  "  eval-occlusion ...          hands over the face and far turns against their truth\n"
     "  version                     print the version\n"
     "\n"
     "Run 'slface <command> --help' for a command's options.\n";
@@ -62,6 +67,7 @@ int main(int argc, char** argv) {
         if (command == "eval-landmarks") return slface::cli::cmd_eval_landmarks(args);
         if (command == "train-states") return slface::cli::cmd_train_states(args);
         if (command == "eval-states") return slface::cli::cmd_eval_states(args);
+        if (command == "eval-occlusion") return slface::cli::cmd_eval_occlusion(args);
         std::cerr << "slface: unknown command '" << command << "' (see slface --help)\n";
         return 2;
     } catch (const slface::cli::UsageError& e) {
