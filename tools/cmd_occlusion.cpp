@@ -48,7 +48,8 @@ const char* occlusion_help =
     "             every frame and its box centre within 0.25 box widths of CLEAN's; recovery =\n"
     "             frames after the episode's last until the 68 points are back within 5% of the\n"
     "             inter-ocular distance (outer eye corners 36-45 of CLEAN) of CLEAN's points\n"
-    "             (mean over the 68); the max over episodes;\n"
+    "             (every one of the 68); the max over episodes; pts off = the episode's frames\n"
+    "             whose points are not within that distance;\n"
     "  events     Track::head_events of CLEAN and OCC: counts, and OCC's events matching one of\n"
     "             CLEAN's by kind with overlapping times (one to one).\n"
     "With --turn-video and --turn-truth (slface-synth track: frame,yaw,pitch,roll): the face present\n"
@@ -296,17 +297,20 @@ double centre_offset(const TrackFrame& occ, const TrackFrame& clean) {
     return std::hypot(a.x - b.x, a.y - b.y) / clean.box->width;
 }
 
-/// Whether the occluded frame's 68 points lie within 5% of the inter-ocular distance of the
-/// clean frame's (mean over the points); true when the clean frame has none.
+/// Whether each of the occluded frame's 68 points lies within 5% of the inter-ocular distance
+/// of the clean frame's; true when the clean frame has none. (The mean over the 68 does not see
+/// a hand over one eye: measured on cap13_edit2, its 6 points moved 8-19% of the distance while
+/// the mean stayed at 2-5%; after the hand, every point is within 4%.)
 bool points_back(const TrackFrame* occ, const TrackFrame* clean) {
     if (!clean || !clean->shape) return true;
     if (!occ || !occ->shape) return false;
     const auto& c = *clean->shape;
     const auto& o = *occ->shape;
     const double iod = std::hypot(c[45].x - c[36].x, c[45].y - c[36].y);
-    double sum = 0;
-    for (int k = 0; k < shape_point_count; ++k) sum += std::hypot(o[size_t(k)].x - c[size_t(k)].x, o[size_t(k)].y - c[size_t(k)].y);
-    return sum / shape_point_count <= 0.05 * std::max(1.0, iod);
+    double worst = 0;
+    for (int k = 0; k < shape_point_count; ++k)
+        worst = std::max(worst, double(std::hypot(o[size_t(k)].x - c[size_t(k)].x, o[size_t(k)].y - c[size_t(k)].y)));
+    return worst <= 0.05 * std::max(1.0, iod);
 }
 
 struct EpisodeSpan {
@@ -327,17 +331,19 @@ std::vector<EpisodeSpan> episodes_of(const std::vector<TruthRow>& truth) {
 
 void report_episodes(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, Report& rep) {
     std::printf("\nTrack continuity per episode\n");
-    std::printf("%3s %-11s %6s %6s %6s %5s %8s %10s\n", "ep", "kind", "first", "frames", "held", "lost", "max off", "recovery");
+    std::printf("%3s %-11s %6s %6s %6s %5s %8s %7s %10s\n", "ep", "kind", "first", "frames", "held", "lost", "max off", "pts off",
+                "recovery");
     long held_n = 0, max_recovery = 0;
     const auto eps = episodes_of(truth);
     for (size_t k = 0; k < eps.size(); ++k) {
         const EpisodeSpan& e = eps[k];
-        long lost = 0;
+        long lost = 0, moved = 0;
         double max_off = 0;
         bool held = true;
         for (long i = e.first; i <= e.last; ++i) {
             const TrackFrame* o = frame_at(occ, size_t(i));
             const TrackFrame* c = frame_at(clean, size_t(i));
+            moved += !points_back(o, c);
             if (!face_present(o)) { ++lost; held = false; continue; }
             if (c) max_off = std::max(max_off, centre_offset(*o, *c));
         }
@@ -355,9 +361,10 @@ void report_episodes(const Track& occ, const Track& clean, const std::vector<Tru
         rep.add("episode", item, "held", held ? 1 : 0, frames);
         rep.add("episode", item, "frames_lost", double(lost), frames);
         rep.add("episode", item, "max_centre_offset", max_off, frames);
+        rep.add("episode", item, "frames_points_off", double(moved), frames);
         rep.add("episode", item, "recovery_frames", recovered ? double(recovery) : std::nan(""), recovery);
-        std::printf("%3d %-11s %6ld %6ld %6s %5ld %8.3f %10s\n", e.index, e.kind.c_str(), e.first, frames, held ? "yes" : "NO",
-                    lost, max_off, recovered ? std::to_string(recovery).c_str() : ("never (" + std::to_string(recovery) + ")").c_str());
+        std::printf("%3d %-11s %6ld %6ld %6s %5ld %8.3f %7ld %10s\n", e.index, e.kind.c_str(), e.first, frames, held ? "yes" : "NO",
+                    lost, max_off, moved, recovered ? std::to_string(recovery).c_str() : ("never (" + std::to_string(recovery) + ")").c_str());
     }
     rep.add("episodes", "all", "held", double(held_n), long(eps.size()));
     rep.add("episodes", "all", "max_recovery_frames", double(max_recovery), long(eps.size()));

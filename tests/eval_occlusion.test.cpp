@@ -1,0 +1,212 @@
+// slface-synth hands and slface eval-occlusion as a user runs them (issue 11): hands over
+// 200 frames of cap13_edit2.mp4, the truth they come with, the evaluation's CSV; a video
+// evaluated against itself; the far-turn figures; bad input.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+std::vector<std::vector<std::string>> read_csv(const fs::path& p) {
+    std::vector<std::vector<std::string>> rows;
+    std::istringstream in(slface_test::slurp(p));
+    for (std::string line; std::getline(in, line);) {
+        std::vector<std::string> cells;
+        std::stringstream ss(line);
+        for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+        if (!line.empty() && line.back() == ',') cells.emplace_back();
+        rows.push_back(cells);
+    }
+    return rows;
+}
+
+/// section,item,metric -> value of an eval-occlusion CSV.
+std::map<std::string, std::string> figures(const fs::path& csv) {
+    std::map<std::string, std::string> out;
+    const auto rows = read_csv(csv);
+    REQUIRE(!rows.empty());
+    CHECK(rows[0] == std::vector<std::string>{"section", "item", "metric", "value", "frames"});
+    for (size_t i = 1; i < rows.size(); ++i) {
+        REQUIRE(rows[i].size() == 5);
+        out[rows[i][0] + "," + rows[i][1] + "," + rows[i][2]] = rows[i][3];
+    }
+    return out;
+}
+
+const char* const kRegions[] = {"mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face"};
+const char* const kElements[] = {"eyebrow", "eye", "v_mouth", "h_mouth"};
+
+}  // namespace
+
+TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluation", "[occlusion]") {
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    auto r = slface_test::run_program("slface-synth", "hands --video " + q(video) + " --out " + q(dir / "m") + " --frames 200 --seed 1", dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.out.find("hand-free frames decoding identical to the input") != std::string::npos);
+    const fs::path occluded = dir / "m" / "cap13_edit2_hands.mkv";
+    REQUIRE(fs::exists(occluded));
+
+    // The truth: one row per frame, two episodes (seed 1: left_eye, then right_eye), covered
+    // where the episode says, nothing outside the episodes.
+    const auto truth = read_csv(dir / "m" / "truth.csv");
+    REQUIRE(truth.size() == 201);
+    CHECK(truth[0].size() == 10);
+    std::map<std::string, double> max_cov;
+    int eye_frames = 0;
+    for (size_t i = 1; i < truth.size(); ++i) {
+        REQUIRE(truth[i].size() == 10);
+        CHECK(std::stol(truth[i][0]) == long(i - 1));
+        const int ep = std::stoi(truth[i][1]);
+        if (ep < 0) {
+            CHECK(truth[i][2] == "none");
+            for (int k = 3; k < 10; ++k) CHECK(std::stod(truth[i][size_t(k)]) == 0.0);
+            continue;
+        }
+        CHECK(ep <= 1);
+        CHECK(truth[i][2] == (ep == 0 ? "left_eye" : "right_eye"));
+        const double cov = std::stod(truth[i][ep == 0 ? 4 : 5]);
+        max_cov[truth[i][2]] = std::max(max_cov[truth[i][2]], cov);
+        eye_frames += cov >= 0.5;
+        CHECK(std::stod(truth[i][3]) < 0.05);  // the mouth is not under an eye's hand
+    }
+    CHECK(max_cov["left_eye"] > 0.9);
+    CHECK(max_cov["right_eye"] > 0.9);
+    CHECK(eye_frames >= 10);
+
+    // Lossless: a frame without the hand decodes exactly like the input's; a held one does not.
+    cv::VideoCapture a(video), b(occluded.string());
+    cv::Mat fa, fb;
+    int same = 0, differ = 0;
+    for (size_t i = 1; i < truth.size() && a.read(fa) && b.read(fb); ++i) {
+        const bool hand = truth[i][9] == "1";
+        const double d = cv::norm(fa, fb, cv::NORM_INF);
+        if (!hand && d == 0) ++same;
+        if (hand && d > 0) ++differ;
+        if (!hand) CHECK(d == 0);
+    }
+    CHECK(same > 100);
+    CHECK(differ > 20);
+
+    // The evaluation: every section's rows.
+    r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(occluded) + " --truth " +
+                                               q(dir / "m" / "truth.csv") + " --labels " +
+                                               q(std::string(SLFACE_TEST_SOURCE_DIR) + "/../data/annotations/cap13_edit2.labels.csv") +
+                                               " --csv " + q(dir / "eval.csv"),
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.out.find("Track continuity per episode") != std::string::npos);
+    const auto f = figures(dir / "eval.csv");
+    for (const char* reg : kRegions) {
+        CHECK(f.count(std::string("covered,") + reg + ",recall"));
+        CHECK(f.count(std::string("false_alarm,") + reg + ",clean_video"));
+        CHECK(f.count(std::string("false_alarm,") + reg + ",occluded_clean_frames"));
+    }
+    for (const char* el : kElements) {
+        CHECK(f.count(std::string("unknown,") + el + ",rate"));
+        CHECK(f.count(std::string("mcc,") + el + ",clean_all_labelled"));
+        CHECK(f.count(std::string("mcc,") + el + ",delta"));
+    }
+    CHECK(f.count("episode,0:left_eye,held"));
+    CHECK(f.count("episode,1:right_eye,recovery_frames"));
+    CHECK(f.at("episodes,all,held").size() > 0);
+    CHECK(f.count("events,head,matched"));
+    CHECK(read_csv(dir / "eval.csv").size() == 1 + 18 + 12 + 5 + 16 + 10 + 2 + 3);
+    // The measure of the points sees the hand: a hand over an eye moves the 68 points in some
+    // of the episode's frames (dlib fits the hand's edge), never in more frames than it has.
+    CHECK(std::stod(f.at("episode,0:left_eye,frames_points_off")) > 0);
+}
+
+TEST_CASE("a video evaluated against itself without hands has the clean run's figures", "[occlusion]") {
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_self");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    {
+        std::ofstream t(dir / "truth.csv");
+        t << "frame,episode,kind,cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n";
+        for (int i = 0; i < 60; ++i) t << i << ",-1,none,0,0,0,0,0,0,0\n";
+    }
+    const auto r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(video) + " --truth " +
+                                                          q(dir / "truth.csv") + " --labels " +
+                                                          q(std::string(SLFACE_TEST_SOURCE_DIR) + "/../data/annotations/cap13_edit2.labels.csv") +
+                                                          " --csv " + q(dir / "eval.csv"),
+                                            dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto f = figures(dir / "eval.csv");
+    for (const char* reg : kRegions)
+        CHECK(f.at(std::string("false_alarm,") + reg + ",occluded_clean_frames") == f.at(std::string("false_alarm,") + reg + ",clean_video"));
+    for (const char* el : kElements) {
+        CHECK(f.at(std::string("mcc,") + el + ",occluded_uncovered") == f.at(std::string("mcc,") + el + ",clean_same_frames"));
+        CHECK(f.at(std::string("mcc,") + el + ",clean_same_frames") == f.at(std::string("mcc,") + el + ",clean_all_labelled"));
+    }
+    CHECK(f.at("events,head,matched") == f.at("events,head,clean"));
+}
+
+TEST_CASE("eval-occlusion reports far turns by yaw bin", "[occlusion]") {
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_turn");
+    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn --frames 25 --fps 5 --size 320x240", dir);
+    REQUIRE(r.status == 0);
+    r = slface_test::run_program("slface", "eval-occlusion --turn-video " + q(dir / "makehuman_farturn.mp4") + " --turn-truth " +
+                                               q(dir / "truth.csv") + " --csv " + q(dir / "turn.csv"),
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto f = figures(dir / "turn.csv");
+    for (const char* bin : {"0-30", "30-60", "60-75", "75-90", "all"}) {
+        CHECK(f.count(std::string("turn,") + bin + ",present"));
+        CHECK(f.count(std::string("turn,") + bin + ",sign_right"));
+        CHECK(f.count(std::string("turn,") + bin + ",yaw_mae"));
+    }
+    // 5 fps over 5 s: frames at |yaw| < 30 are a frontal-ish rendered head, found.
+    CHECK(std::stod(f.at("turn,0-30,present")) > 0.5);
+}
+
+TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion]") {
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_bad");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    {
+        std::ofstream(dir / "bad.csv") << "frame,yaw\n0,1\n";
+        std::ofstream t(dir / "truth.csv");
+        t << "frame,episode,kind,cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n0,-1,none,0,0,0,0,0,0,0\n";
+        std::ofstream(dir / "labels.csv") << "tier,first_frame,last_frame,value\nNoses,0,3,long\n";
+    }
+    struct Case {
+        std::string args, message;
+    };
+    const std::vector<Case> cases = {
+        {"", "give --clean, --occluded and --truth"},
+        {"--clean " + q(video) + " --truth " + q(dir / "truth.csv"), "go together"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "bad.csv"), "not a slface-synth hands truth"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --labels " + q(dir / "labels.csv"),
+         "labels.csv:2: unknown tier 'Noses'"},
+        {"--turn-video " + q(video) + " --turn-truth " + q(dir / "bad.csv"), "not a slface-synth track truth"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "none.csv"), "cannot read --truth"},
+    };
+    for (const auto& c : cases) {
+        const auto r = slface_test::run_program("slface", "eval-occlusion " + c.args, dir);
+        INFO(c.args << "\n" << r.err);
+        CHECK(r.status == 2);
+        CHECK(r.err.find(c.message) != std::string::npos);
+        CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    }
+    const auto r = slface_test::run_program("slface-synth", "hands --video " + q(dir / "missing.mp4") + " --out " + q(dir / "x"), dir);
+    CHECK(r.status == 2);
+    CHECK(r.err.find("no such video") != std::string::npos);
+}
