@@ -234,6 +234,9 @@ add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DI
 # The one still-image face finder (slface/face/still_faces.hpp).
 slface_catch_test(still_faces)
 
+# What is seen of the face (issue 11): the Occlusion vocabulary, the VisibilityModel on real
+# video, covered elements unknown, flagged poses kept out of the whole-video analysis.
+slface_catch_test(visibility)
 # Issue 11 material (slface-synth track --motion farturn, slface-synth hands, eval-occlusion).
 if(TARGET test_synth)
   add_dependencies(test_synth slface_synth)
