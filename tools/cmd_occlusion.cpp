@@ -41,7 +41,8 @@ const char* occlusion_help =
     "             eyebrow where EITHER brow >= 0.5; all four where cov_face >= 0.5. Also the\n"
     "             share of known eye states where exactly one eye is >= 0.5;\n"
     "  mcc        with --labels (data/annotations/X.labels.csv: tier,first_frame,last_frame,\n"
-    "             value): each element's state MCC (ConfusionMatrix, unknowns not counted) on\n"
+    "             value): each element's state MCC (ConfusionMatrix, unknowns not counted; n/a\n"
+    "             when the frames counted are labelled with one state only) on\n"
     "             OCC's uncovered frames (cov_face 0 and every cov < 0.05), CLEAN's on the same\n"
     "             frames, and CLEAN's on every labelled frame;\n"
     "  episodes   per episode of TRUTH: held = a face (any TrackFrame::face_source, or a box) in\n"
@@ -61,12 +62,6 @@ const char* occlusion_help =
     "--max-frames N analyses only the first N frames of each video.\n";
 
 constexpr int kRegions = face_region_count;
-
-/// FaceRegion's names, in its pinned order (as region_name gives them).
-const char* region_key(int r) {
-    static const char* const names[kRegions] = {"mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face"};
-    return names[r];
-}
 
 struct TruthRow {
     long frame = 0;
@@ -205,7 +200,7 @@ void report_covered(const Track& occ, const Track& clean, const std::vector<Trut
             ++seen;
             fa_clean += covered_at(f, r);
         }
-        const std::string name = region_key(r);
+        const std::string name = region_name(FaceRegion(r));
         rep.add("covered", name, "precision", ratio(tp, tp + fp), tp + fp);
         rep.add("covered", name, "recall", ratio(tp, tp + fn), tp + fn);
         rep.add("covered", name, "truth_no_visibility", ratio(novis, tp + fn), tp + fn);
@@ -262,14 +257,19 @@ std::pair<double, long> element_mcc(const Track& track, const Labels& labels, Fa
     const auto set = track.state_labels[size_t(e)];
     if (!set) return {std::nan(""), 0};
     ConfusionMatrix m(state_count(e, *set));
+    std::vector<char> seen(size_t(state_count(e, *set)), 0);
     for (size_t i = 0; i < labels[size_t(e)].size(); ++i) {
         int truth = labels[size_t(e)][i];
         if (truth == unknown_state || !use(i)) continue;
         if (*set == LabelSet::absolute) truth = absolute_state(e, truth);
         const TrackFrame* f = frame_at(track, i);
-        m.add(truth, f ? f->states[size_t(e)].state : unknown_state);
+        const int said = f ? f->states[size_t(e)].state : unknown_state;
+        m.add(truth, said);
+        if (said != unknown_state) seen[size_t(truth)] = 1;
     }
-    return {m.total() ? m.mcc() : std::nan(""), m.total()};
+    // undefined (n/a) when nothing is counted or the labels counted hold one state only
+    const bool defined = std::count(seen.begin(), seen.end(), 1) >= 2;
+    return {defined ? m.mcc() : std::nan(""), m.total()};
 }
 
 void report_mcc(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, const Labels& labels, Report& rep) {
