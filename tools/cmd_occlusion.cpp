@@ -170,6 +170,13 @@ std::string pct(double v) {
     return b;
 }
 
+std::string num(double v, bool sign = false) {
+    char b[32];
+    if (!std::isfinite(v)) return "n/a";
+    std::snprintf(b, sizeof b, sign ? "%+.3f" : "%.3f", v);
+    return b;
+}
+
 bool covered_at(const TrackFrame& f, int r) { return f.visibility && (*f.visibility)[size_t(r)].covered(); }
 
 const TrackFrame* frame_at(const Track& t, size_t i) { return i < t.frames.size() ? &t.frames[i] : nullptr; }
@@ -286,8 +293,8 @@ void report_mcc(const Track& occ, const Track& clean, const std::vector<TruthRow
         rep.add("mcc", element_name(el), "clean_same_frames", c.first, c.second);
         rep.add("mcc", element_name(el), "delta", o.first - c.first, o.second);
         rep.add("mcc", element_name(el), "clean_all_labelled", a.first, a.second);
-        std::printf("%-9s %8.3f (%5ld) %8.3f (%5ld) %+8.3f %8.3f (%5ld)\n", element_name(el), o.first, o.second, c.first,
-                    c.second, o.first - c.first, a.first, a.second);
+        std::printf("%-9s %8s (%5ld) %8s (%5ld) %8s %8s (%5ld)\n", element_name(el), num(o.first).c_str(), o.second,
+                    num(c.first).c_str(), c.second, num(o.first - c.first, true).c_str(), num(a.first).c_str(), a.second);
     }
 }
 
