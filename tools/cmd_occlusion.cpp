@@ -450,8 +450,8 @@ void report_turns(const Track& track, const std::vector<double>& yaw, Report& re
         rep.add("turn", bins[b], "present", ratio(t[b].present, t[b].frames), t[b].frames);
         rep.add("turn", bins[b], "sign_right", ratio(t[b].sign_right, t[b].signed_frames), t[b].signed_frames);
         rep.add("turn", bins[b], "yaw_mae", mae, t[b].mae_frames);
-        std::printf("%-6s %7ld %8s %8s %8.2f\n", bins[b], t[b].frames, pct(ratio(t[b].present, t[b].frames)).c_str(),
-                    pct(ratio(t[b].sign_right, t[b].signed_frames)).c_str(), mae);
+        std::printf("%-6s %7ld %8s %8s %8s\n", bins[b], t[b].frames, pct(ratio(t[b].present, t[b].frames)).c_str(),
+                    pct(ratio(t[b].sign_right, t[b].signed_frames)).c_str(), num(mae).c_str());
     }
 }
 
