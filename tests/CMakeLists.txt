@@ -237,3 +237,13 @@ slface_catch_test(still_faces)
 # What is seen of the face (issue 11): the Occlusion vocabulary, the VisibilityModel on real
 # video, covered elements unknown, flagged poses kept out of the whole-video analysis.
 slface_catch_test(visibility)
+# Issue 11 material (slface-synth track --motion farturn, slface-synth hands, eval-occlusion).
+if(TARGET test_synth)
+  add_dependencies(test_synth slface_synth)
+endif()
+if(TARGET slface_synth_core)
+  slface_catch_test(synth_hands)
+  target_link_libraries(test_synth_hands PRIVATE slface_synth_core)
+  slface_catch_test(eval_occlusion)
+  add_dependencies(test_eval_occlusion slface_cli slface_synth)
+endif()

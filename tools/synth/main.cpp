@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "hands_cmd.hpp"
 #include "synth.hpp"
 
 namespace fs = std::filesystem;
@@ -34,14 +35,32 @@ const char* const kHelp =
     "      head 25-45% of the image height, position jitter +-4%, angle jitter +-2 deg).\n"
     "      Writes DIR/images/<identity>_<nnnnn>.png and DIR/truth.csv (file,identity,yaw,pitch,roll;\n"
     "      the true, jittered angles). Ranges: A:STEP:B, a comma list, or one value.\n"
-    "  slface-synth track --out DIR --head makehuman --motion nod|shake|tilt|turn|mixed --frames N\n"
-    "                    [--fps 25] [--seed S] [--size 640x480]\n"
+    "  slface-synth track --out DIR --head makehuman --motion nod|shake|tilt|turn|farturn|mixed\n"
+    "                    --frames N [--fps 25] [--seed S] [--size 640x480] [--max-yaw 80]\n"
     "      a video DIR/<head>_<motion>.mp4 (mp4v) of the head on a smooth known trajectory, and\n"
-    "      DIR/truth.csv (frame,yaw,pitch,roll).\n"
+    "      DIR/truth.csv (frame,yaw,pitch,roll). nod: pitch 18 sin(0.5 Hz); shake: yaw 28\n"
+    "      sin(0.6 Hz); tilt: roll 15 sin(0.4 Hz); turn: yaw 40 sin(0.12 Hz); farturn: yaw\n"
+    "      MAX sin(0.1 Hz), MAX = --max-yaw (default 80; farturn only): 250 frames at 25 fps\n"
+    "      reach +MAX and -MAX and come back; mixed: all three, incommensurate frequencies.\n"
     "  slface-synth render --out FILE.png [--head makehuman] [--yaw Y] [--pitch P] [--roll R]\n"
     "                    [--size 640x480] [--scale 0.4] [--seed S]   one picture (grey background\n"
     "                    unless --seed is given)\n"
-    "  slface-synth info   the heads and how each was calibrated\n"
+    "  slface-synth hands --video IN --out DIR [--frames N] [--seed S] [--clean-copy 1]\n"
+    "                    [--previews DIR]\n"
+    "      MakeHuman's hand (assimp-testmodels) composited over a real video: DIR/<stem>_hands.mkv\n"
+    "      (FFV1, lossless: a frame without the hand decodes exactly like the input's, checked at\n"
+    "      the end; when it does not, or with --clean-copy 1, DIR/<stem>_clean.mkv holds the same\n"
+    "      frames without hands from the same encoder) and DIR/truth.csv: frame,episode,kind,\n"
+    "      cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n"
+    "      (episode -1 and kind none outside episodes; cov = the covered fraction of each region of\n"
+    "      the clean frame's 68 points: outer lips 48..59, eyes 36..41 / 42..47, brows = a band\n"
+    "      from 17..21 / 22..26 35% of the way to the eye's centre, face = hull of 0..26;\n"
+    "      image-left first). Episodes (0.4-1.6 s, flash 2+3+2 frames) after a 2 s lead, 2.0-2.4 s\n"
+    "      apart, kinds cycled: mouth, left_eye, right_eye, eyes, brow, lower_face, face, flash,\n"
+    "      near (beside the face, never over it). Hand length 0.8-1.0 of the face height (1.3 x\n"
+    "      chin to brows), tinted to the cheeks' colour. Frames without a face get no hand.\n"
+    "      --previews DIR: a PNG of each episode's middle held frame with the regions outlined.\n"
+    "  slface-synth info   the heads and the hand, and how each was calibrated\n"
     "\n"
     "Angles are degrees, against the line of sight, in the image the camera saw: yaw > 0 nose to\n"
     "the image's right, pitch > 0 face tilts up, roll > 0 counter-clockwise (the eye on the\n"
@@ -200,29 +219,21 @@ int cmd_grid(const Args& a) {
     return 0;
 }
 
-Pose trajectory(const std::string& motion, double t, double p0, double p1, double p2) {
-    const double tau = 2 * M_PI;
-    Pose p;
-    if (motion == "nod") p.pitch = 18 * std::sin(tau * 0.5 * t + p0);
-    else if (motion == "shake") p.yaw = 28 * std::sin(tau * 0.6 * t + p0);
-    else if (motion == "tilt") p.roll = 15 * std::sin(tau * 0.4 * t + p0);
-    else if (motion == "turn") p.yaw = 40 * std::sin(tau * 0.12 * t + p0);
-    else {  // mixed: all three, incommensurate frequencies, like signing
-        p.yaw = 25 * std::sin(tau * 0.23 * t + p0) + 6 * std::sin(tau * 0.71 * t + p1);
-        p.pitch = 12 * std::sin(tau * 0.37 * t + p1) + 4 * std::sin(tau * 0.93 * t + p2);
-        p.roll = 10 * std::sin(tau * 0.29 * t + p2);
-    }
-    return p;
-}
-
 int cmd_track(const Args& a) {
     if (!a.count("out")) throw UsageError("track needs --out DIR");
     if (!a.count("frames")) throw UsageError("track needs --frames N");
     const fs::path out = a.at("out");
     const std::string head_name = canonical_head(a.count("head") ? a.at("head") : "makehuman");
     const std::string motion = a.count("motion") ? a.at("motion") : "mixed";
-    if (motion != "nod" && motion != "shake" && motion != "tilt" && motion != "turn" && motion != "mixed")
-        throw UsageError("bad --motion '" + motion + "' (nod, shake, tilt, turn, mixed)");
+    bool known = false;
+    for (const auto& m : motion_names()) known = known || m == motion;
+    if (!known) throw UsageError("bad --motion '" + motion + "' (nod, shake, tilt, turn, farturn, mixed)");
+    double max_yaw = 80;
+    if (a.count("max-yaw")) {
+        if (motion != "farturn") throw UsageError("--max-yaw is for --motion farturn only");
+        max_yaw = to_double(a.at("max-yaw"), "--max-yaw");
+        if (max_yaw <= 0 || max_yaw > 90) throw UsageError("bad --max-yaw (0 < DEG <= 90)");
+    }
     const long frames = to_int(a.at("frames"), "--frames", 1, 1000000);
     const double fps = a.count("fps") ? to_double(a.at("fps"), "--fps") : 25.0;
     if (fps <= 0 || fps > 240) throw UsageError("bad --fps (0 < fps <= 240)");
@@ -245,7 +256,7 @@ int cmd_track(const Args& a) {
     if (!writer.isOpened()) throw std::runtime_error("cannot open " + video.string() + " for writing (mp4v)");
     std::string csv = "frame,yaw,pitch,roll\n";
     for (long i = 0; i < frames; ++i) {
-        s.pose = trajectory(motion, double(i) / fps, p0, p1, p2);
+        s.pose = trajectory(motion, double(i) / fps, p0, p1, p2, max_yaw);
         writer.write(render_shot(head, cam, s));
         csv += std::to_string(i) + "," + fmt(s.pose.yaw) + "," + fmt(s.pose.pitch) + "," + fmt(s.pose.roll) + "\n";
     }
@@ -288,11 +299,35 @@ int cmd_render(const Args& a) {
 }
 
 int cmd_info() {
-    for (const auto& n : head_names()) {
-        const Head h = load_head(n);
-        std::printf("%s: %zu vertices, %zu triangles, height %.4f\n  %s\n", n.c_str(), h.mesh.pos.size(),
+    std::vector<Head> all;
+    for (const auto& n : head_names()) all.push_back(load_head(n));
+    all.push_back(load_hand());
+    for (const Head& h : all)
+        std::printf("%s: %zu vertices, %zu triangles, height %.4f\n  %s\n", h.identity.c_str(), h.mesh.pos.size(),
                     h.mesh.tri.size(), h.height, h.calibration.c_str());
-    }
+    return 0;
+}
+
+int cmd_hands(const Args& a) {
+    if (!a.count("video")) throw UsageError("hands needs --video IN");
+    if (!a.count("out")) throw UsageError("hands needs --out DIR");
+    HandsOptions o;
+    o.video = a.at("video");
+    if (!fs::exists(o.video)) throw UsageError("no such video '" + o.video + "'");
+    o.out = a.at("out");
+    if (a.count("frames")) o.frames = to_int(a.at("frames"), "--frames", 1, 10000000);
+    if (a.count("seed")) o.seed = std::uint64_t(to_int(a.at("seed"), "--seed", 0, 0x7fffffffffffffffL));
+    if (a.count("clean-copy")) o.clean_copy = to_int(a.at("clean-copy"), "--clean-copy", 0, 1) == 1;
+    if (a.count("previews")) o.previews = a.at("previews");
+    const HandsSummary s = make_hands(o);
+    std::printf("%s: %ld frames, %ld episodes, %ld frames with a hand drawn, %ld without a face\n", s.hands_path.c_str(),
+                s.frames, s.episodes, s.rendered, s.no_face);
+    std::printf("hand-free frames decoding identical to the input: %ld of %ld%s\n", s.identical, s.hand_free,
+                s.clean_path.empty() ? " (no clean copy needed: use the input as the clean video)"
+                                     : (" (clean copy: " + s.clean_path.string() + ")").c_str());
+    std::printf("time: %.1f s in all, %.1f s drawing hands (%.1f ms per hand frame), truth in %s\n", s.total_seconds,
+                s.render_seconds, s.rendered ? 1000 * s.render_seconds / double(s.rendered) : 0.0,
+                (o.out / "truth.csv").c_str());
     return 0;
 }
 
@@ -300,24 +335,27 @@ int cmd_info() {
 
 int main(int argc, char** argv) {
     try {
-        if (argc < 2) throw UsageError("missing command (grid, track, render, info; --help)");
+        if (argc < 2) throw UsageError("missing command (grid, track, render, hands, info; --help)");
         const std::string cmd = argv[1];
         if (cmd == "--help" || cmd == "-h" || cmd == "help") { std::fputs(kHelp, stdout); return 0; }
         Args a;
         if (cmd == "grid")
             a = parse(argc, argv, 2, {"--out", "--heads", "--yaw", "--pitch", "--roll", "--per-cell", "--seed", "--size"});
         else if (cmd == "track")
-            a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size"});
+            a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size", "--max-yaw"});
         else if (cmd == "render")
             a = parse(argc, argv, 2, {"--out", "--head", "--yaw", "--pitch", "--roll", "--size", "--scale", "--seed"});
+        else if (cmd == "hands")
+            a = parse(argc, argv, 2, {"--video", "--out", "--frames", "--seed", "--clean-copy", "--previews"});
         else if (cmd == "info")
             a = parse(argc, argv, 2, {});
         else
-            throw UsageError("unknown command '" + cmd + "' (grid, track, render, info)");
+            throw UsageError("unknown command '" + cmd + "' (grid, track, render, hands, info)");
         if (a.count("help")) { std::fputs(kHelp, stdout); return 0; }
         if (cmd == "grid") return cmd_grid(a);
         if (cmd == "track") return cmd_track(a);
         if (cmd == "render") return cmd_render(a);
+        if (cmd == "hands") return cmd_hands(a);
         return cmd_info();
     } catch (const UsageError& e) {
         std::fprintf(stderr, "slface-synth: %s\n", e.what());

@@ -51,6 +51,13 @@ std::vector<std::string> head_names();
 /// (naming the Debian package to install when a model file is missing).
 Head load_head(const std::string& name);
 
+/// MakeHuman's left hand with its forearm (assimp-testmodels), in the hand frame: origin at the
+/// palm's centre, +Y along the fingers (wrist to middle fingertip), +Z out of the palm, +X =
+/// Y x Z (toward the little finger); Head::height = the hand's length (wrist to middle
+/// fingertip), Head::calibration = how the hand was found. Rendered like a head (render()):
+/// the "pose" is then the hand's rotation. Throws like load_head.
+Head load_hand();
+
 /// Directional light + ambient; direction in W, pointing from the surface toward the light.
 struct Light {
     cv::Vec3d dir{0.3, 0.5, 1.0};
@@ -79,9 +86,11 @@ cv::Matx33d place_head(const Camera& cam, const Pose& pose, double u, double v, 
                        cv::Vec3d& t_cam);
 
 /// Renders `head` with rotation `r_w` (W) and pivot at `t_cam` over `canvas` (CV_8UC3, the
-/// camera's size, already holding the background). Supersamples by `ss` (2 = 2x2 AA).
+/// camera's size, already holding the background). Supersamples by `ss` (2 = 2x2 AA). When
+/// `coverage` is given it receives the fraction of each pixel the mesh covers (CV_32F, the
+/// canvas's size, 0..1: the supersamples drawn, averaged), the exact mask of what was drawn.
 void render(const Head& head, const cv::Matx33d& r_w, const cv::Vec3d& t_cam, const Camera& cam,
-            const Light& light, cv::Mat& canvas, int ss = 2);
+            const Light& light, cv::Mat& canvas, int ss = 2, cv::Mat* coverage = nullptr);
 
 /// One rendered picture: pose against the line of sight, head size, position, light, background.
 struct Shot {
@@ -108,6 +117,16 @@ public:
 private:
     std::uint64_t s_;
 };
+
+/// The motions of `slface-synth track`: nod, shake, tilt, turn, farturn, mixed.
+std::vector<std::string> motion_names();
+
+/// The pose at time `t` (seconds) of a named motion. nod: pitch 18 sin(0.5 Hz); shake: yaw 28
+/// sin(0.6 Hz); tilt: roll 15 sin(0.4 Hz); turn: yaw 40 sin(0.12 Hz); farturn: yaw `max_yaw`
+/// sin(0.1 Hz) (a full swing to +max_yaw, back, to -max_yaw and back in 10 s; pitch and roll 0);
+/// mixed: all three at incommensurate frequencies. p0..p2 are phases (radians); `max_yaw` is
+/// used by farturn only. Throws std::invalid_argument for an unknown motion.
+Pose trajectory(const std::string& motion, double t, double p0, double p1, double p2, double max_yaw = 80);
 
 /// Real photos without faces (python3-skimage's data folder). Throws if none is there.
 std::vector<std::string> background_paths();
