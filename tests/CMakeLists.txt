@@ -233,3 +233,9 @@ add_dependencies(test_csv_text slface_cli)
 add_test(NAME function_length COMMAND ${SLFACE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test ${PROJECT_SOURCE_DIR})
 # The one still-image face finder (slface/face/still_faces.hpp).
 slface_catch_test(still_faces)
+
+# Issue 11: far turns through the tracker and the profile detector, on rendered heads.
+if(TARGET slface_synth_core)
+  slface_catch_test(far_turn)
+  target_link_libraries(test_far_turn PRIVATE slface_synth_core)
+endif()

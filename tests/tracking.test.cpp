@@ -6,6 +6,7 @@
 
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/landmarks.hpp"
+#include "slface/face/profile_detector.hpp"
 #include "test_support.hpp"
 
 using namespace slface;
@@ -16,14 +17,48 @@ const LandmarkDetector& landmarks() {
     return d;
 }
 
-// One frame through the tracker as VideoAnalyzer does it.
+// One frame through the tracker as VideoAnalyzer does it (no 68 points on a profile box).
 std::optional<TrackedFace> track_frame(FaceTracker& tracker, const cv::Mat& frame) {
     auto face = tracker.next(frame);
-    if (face && !tracker.update(landmarks().detect(frame, face->box))) {
+    if (face && face->source != TrackSource::profile && !tracker.update(landmarks().detect(frame, face->box))) {
         face = tracker.next(frame);
-        if (face) tracker.update(landmarks().detect(frame, face->box));
+        if (face && face->source != TrackSource::profile) tracker.update(landmarks().detect(frame, face->box));
     }
     return face;
+}
+
+// A hand-sized skin-coloured blob over `box`: an ellipse a third larger than the face, lit from
+// one side (a shading gradient) with fine skin-like noise, so that it has the texture of a hand
+// and not that of a flat card.
+void cover_face(cv::Mat& frame, const Box& box, int seed) {
+    const cv::Point2f c = {box.centre().x, box.centre().y};
+    const cv::Size axes(int(box.width * 0.7), int(box.height * 0.75));
+    cv::Mat mask(frame.size(), CV_8U, cv::Scalar(0));
+    cv::ellipse(mask, c, axes, 0, 0, 360, cv::Scalar(255), cv::FILLED);
+    cv::Mat blob(frame.size(), CV_8UC3);
+    for (int y = 0; y < blob.rows; ++y)
+        for (int x = 0; x < blob.cols; ++x) {
+            const double shade = 0.75 + 0.5 * (x - c.x + box.width) / (3.0 * box.width);
+            blob.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(120 * shade), cv::saturate_cast<uchar>(150 * shade),
+                                                 cv::saturate_cast<uchar>(205 * shade));
+        }
+    cv::Mat noise(frame.size(), CV_8UC3);
+    cv::RNG rng(std::uint64_t(seed) + 1);
+    rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(6));
+    cv::add(blob, noise, blob);
+    cv::GaussianBlur(blob, blob, cv::Size(3, 3), 0);
+    blob.copyTo(frame, mask);
+}
+
+// The first `count` frames of a video.
+std::vector<cv::Mat> read_frames(const std::string& name, int count) {
+    cv::VideoCapture cap(slface_test::media(name));
+    REQUIRE(cap.isOpened());
+    std::vector<cv::Mat> frames;
+    cv::Mat f;
+    while (int(frames.size()) < count && cap.read(f)) frames.push_back(f.clone());
+    REQUIRE(int(frames.size()) == count);
+    return frames;
 }
 }  // namespace
 
@@ -106,4 +141,131 @@ TEST_CASE("with two faces the tracker stays on the one it started with") {
         REQUIRE(face);
         CHECK(face->box.x < 520);
     }
+}
+
+TEST_CASE("a hand over the whole face for 40 frames: the box is held in place, and the face is back within 5 frames") {
+    // cap13_edit2.mp4, clean: the face's box in every frame (the reference).
+    const int start = 60, covered = 40, after = 30;
+    const std::vector<cv::Mat> clean = read_frames("cap13_edit2.mp4", start + covered + after);
+    std::vector<Box> reference;
+    {
+        FaceTracker tracker;
+        for (const auto& f : clean) {
+            const auto face = track_frame(tracker, f);
+            REQUIRE(face);
+            reference.push_back(face->box);
+        }
+    }
+    // Again with a hand-like blob over the face (where the clean pass saw it) for 40 frames.
+    FaceTracker tracker;
+    std::optional<Box> before;
+    int held = 0, back_at = -1;
+    for (int i = 0; i < int(clean.size()); ++i) {
+        cv::Mat frame = clean[std::size_t(i)].clone();
+        const bool hand = i >= start && i < start + covered;
+        if (hand) cover_face(frame, reference[std::size_t(i)], i);
+        const auto face = track_frame(tracker, frame);
+        INFO("frame " << i);
+        REQUIRE(face);
+        if (i == start - 1) before = face->box;
+        if (hand) {
+            // Never lost, never moved by the points placed under the hand.
+            held += face->source == TrackSource::held;
+            CHECK(iou(face->box, *before) > 0.8);
+        } else if (i >= start + covered && back_at < 0 && face->source != TrackSource::held &&
+                   iou(face->box, reference[std::size_t(i)]) > 0.6) {
+            back_at = i - (start + covered);
+        }
+    }
+    CHECK(held >= covered - 3);  // the first frame or two may still follow the points
+    CHECK(back_at >= 0);
+    CHECK(back_at < 5);
+    CHECK(tracker.region_detections() < long(clean.size()));
+}
+
+TEST_CASE("during a hold the tracker never jumps to a second face elsewhere in the frame") {
+    const int start = 40, covered = 45;
+    const std::vector<cv::Mat> clean = read_frames("franck.mp4", start + covered + 20);
+    std::vector<Box> reference;
+    {
+        FaceTracker tracker;
+        for (const auto& f : clean) {
+            const auto face = track_frame(tracker, f);
+            REQUIRE(face);
+            reference.push_back(face->box);
+        }
+    }
+    // A second real face (a photo) pasted away from the signer while the signer is covered.
+    cv::Mat other = cv::imread(slface_test::grace_hopper());
+    REQUIRE(!other.empty());
+    const Box& signer = reference[std::size_t(start)];
+    const double k = 0.9 * signer.height / other.rows;
+    cv::resize(other, other, cv::Size(), k, k);
+    const int frame_w = clean.front().cols;
+    const int ox = signer.centre().x < frame_w / 2.0 ? frame_w - other.cols - 5 : 5;
+    const cv::Rect paste(ox, clean.front().rows - other.rows - 5, other.cols, other.rows);
+    REQUIRE(iou(Box{float(paste.x), float(paste.y), float(paste.width), float(paste.height)}, signer) == 0.0);
+    {
+        const auto photo_faces = FaceDetector().detect(other);
+        REQUIRE(photo_faces.size() == 1);  // the pasted face is one the detector finds
+    }
+    FaceTracker tracker;
+    for (int i = 0; i < int(clean.size()); ++i) {
+        cv::Mat frame = clean[std::size_t(i)].clone();
+        if (i >= start && i < start + covered) {
+            cover_face(frame, reference[std::size_t(i)], i);
+            other(cv::Rect(0, 0, paste.width, paste.height)).copyTo(frame(paste));
+        }
+        const auto face = track_frame(tracker, frame);
+        INFO("frame " << i);
+        REQUIRE(face);
+        CHECK(iou(face->box, reference[std::size_t(i)]) > 0.3);  // on the signer, never on the photo
+    }
+}
+
+TEST_CASE("a hold ends after max_hold frames without a confirmation") {
+    const int start = 30;
+    const std::vector<cv::Mat> clean = read_frames("franck.mp4", start + 30);
+    TrackerOptions options;
+    options.max_hold = 10;
+    FaceTracker tracker(options);
+    Box box;
+    for (int i = 0; i < start; ++i) box = track_frame(tracker, clean[std::size_t(i)])->box;
+    int reported = 0, held = 0;
+    for (int i = start; i < int(clean.size()); ++i) {
+        cv::Mat frame = clean[std::size_t(i)].clone();
+        cover_face(frame, box, i);
+        const auto face = track_frame(tracker, frame);
+        reported += face.has_value();
+        held += face && face->source == TrackSource::held;
+    }
+    CHECK(held >= 5);
+    CHECK(held <= options.max_hold);
+    CHECK(reported <= options.max_hold + 2);
+}
+
+TEST_CASE("a visibility hint with a covered region keeps the points from moving the box") {
+    const std::vector<cv::Mat> frames = read_frames("franck.mp4", 12);
+    FaceTracker tracker;
+    for (int i = 0; i < 10; ++i) track_frame(tracker, frames[std::size_t(i)]);
+    auto face = tracker.next(frames[10]);
+    REQUIRE(face);
+    // Points placed 12 px off the box (as if dragged by a hand): with the mouth reported
+    // covered, the next box does not follow them.
+    FaceLandmarks lm = landmarks().detect(frames[10], face->box);
+    for (auto& p : lm.shape) p.x += 12;
+    Visibility vis;
+    vis[int(FaceRegion::mouth)].visible = 0.1f;
+    REQUIRE(tracker.update(lm, vis));
+    const auto again = tracker.next(frames[11]);
+    REQUIRE(again);
+    CHECK(std::abs(again->box.x - face->box.x) < 6);
+}
+
+TEST_CASE("the profile detector: none in a blank image, a clear error for a missing cascade") {
+    const ProfileDetector profiles;
+    CHECK(profiles.detect(cv::Mat(300, 400, CV_8UC3, cv::Scalar(128, 128, 128))).empty());
+    CHECK_THROWS_AS(ProfileDetector("/nonexistent/profile.xml"), Error);
+    CHECK_THROWS_AS(FaceTracker(TrackerOptions{96, 8, true, 720, 0.0, 50, "/nonexistent/profile.xml"}), Error);
+    CHECK_NOTHROW(FaceTracker(TrackerOptions{96, 8, true, 720, 0.0, 50, "none"}));
 }

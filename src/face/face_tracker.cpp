@@ -6,6 +6,7 @@
 #include "core/image.hpp"
 
 #include "slface/face/face_tracker.hpp"
+#include "slface/face/profile_detector.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -61,6 +62,15 @@ std::optional<FaceDetection> same_face(const std::vector<FaceDetection>& faces, 
 // that what is in the box has changed (a hand in front of the face, a cut in the video).
 constexpr int patch_side = 24;
 
+// A face the profile detector finds but the frontal one does not is turned 45 degrees or more;
+// 68 points that show less turn than this (shape_turn) to the profile's side have not followed
+// it (on MakeHuman renders the predictor stays near its frontal mean past 30 degrees).
+constexpr double min_fitted_turn = 0.35;
+
+// The profile cascade's box is about this much larger than the frontal detector's box of the
+// same face (measured on rendered turns: 150-160 px against 120 px).
+constexpr double profile_box_scale = 1.3;
+
 cv::Mat face_patch(const cv::Mat& gray, const Box& box) {
     const cv::Rect r = cv::Rect(int(box.x), int(box.y), int(box.width), int(box.height)) & cv::Rect(0, 0, gray.cols, gray.rows);
     if (r.width < 8 || r.height < 8) return {};
@@ -79,38 +89,127 @@ double similarity(const cv::Mat& a, const cv::Mat& b) {
     return a.dot(b) / double(a.total());
 }
 
+// What the tracker is doing between frames.
+//  lost: no track, next() searches the whole frame;
+//  tracking: the box follows the landmarks (checked by the detectors now and then);
+//  held: the box stays where it was while something covers the face;
+//  profile: the face is turned too far for the 68 points; the profile detector gives the box.
+enum class Mode { lost, tracking, held, profile };
+
+bool any_covered(const Visibility& v) {
+    return std::any_of(v.begin(), v.end(), [](const RegionVisibility& r) { return r.covered(); });
+}
+
+// The yaw sign the 68 points show: where the nose tip (30) lies between the outer eye
+// corners (36, 45), -1..1 of half their distance; 0 for a frontal shape.
+double shape_turn(const FaceLandmarks& lm) {
+    const Point2 a = lm.shape[36], b = lm.shape[45], nose = lm.shape[30];
+    const double half = std::max(1.0, std::hypot(double(b.x - a.x), double(b.y - a.y)) / 2);
+    return (nose.x - (a.x + b.x) / 2) / half;
+}
+
+std::optional<ProfileDetector> load_profiles(const TrackerOptions& o) {
+    if (o.profile_cascade == "none") return std::nullopt;
+    return ProfileDetector(o.profile_cascade);
+}
+
 }  // namespace
 
 struct FaceTracker::Impl {
     TrackerOptions options;
     FaceDetector detector;
+    std::optional<ProfileDetector> profiles;
     BoxCalibration calibration;
 
-    bool tracking = false;
+    Mode mode = Mode::lost;
     std::optional<Box> last_seen;  // the signer's last box, kept after a loss to re-find them
-    Box predicted;                 // this frame's box when tracking
+    long since_seen = 0;           // frames since the track was lost (for the profile search)
+    Box predicted;                 // this frame's box: from landmarks, held, or the profile's
     Box issued;                    // the box next() returned
     TrackSource issued_source = TrackSource::none;
+    int side = 0;                  // the profile's yaw sign
     bool awaiting_update = false;
+    bool refit = false;            // update() found the landmarks off the box: look around it
     int since_verify = 0, since_full = 0, failed_verifications = 0;
+    int unconfirmed = 0;           // frames since a detector last confirmed the face
+    bool covered = false;          // the last update's visibility had a covered region
+    bool changed = false;          // this frame's patch is unlike the template
+    bool flat = false;             // this frame's box holds no texture: no face there
+    double turn = 0;               // the last fitted shape's shape_turn
     cv::Mat template_patch;         // the face as the detector last confirmed it
     bool refresh_template = false;  // take a new template from the next confirmed frame
     cv::Mat frame_gray;             // the frame of the last next(), for the template
-    long full_runs = 0, region_runs = 0;
+    long full_runs = 0, region_runs = 0, profile_runs = 0;
 
-    explicit Impl(const TrackerOptions& o) : options(o), detector(o) {}
+    explicit Impl(const TrackerOptions& o) : options(o), detector(o), profiles(load_profiles(o)) {}
 
     std::optional<TrackedFace> issue(const Box& box, TrackSource source) {
         issued = box;
         issued_source = source;
-        awaiting_update = true;
-        return TrackedFace{box, source};
+        awaiting_update = source != TrackSource::profile;
+        return TrackedFace{box, source, source == TrackSource::profile ? side : 0};
     }
 
     std::optional<TrackedFace> confirmed(const Box& box) {
-        failed_verifications = 0;
+        mode = Mode::tracking;
+        failed_verifications = unconfirmed = 0;
+        since_seen = 0;
         refresh_template = true;
         return issue(box, TrackSource::detected);
+    }
+
+    std::optional<TrackedFace> lost() {
+        mode = Mode::lost;
+        awaiting_update = false;
+        return std::nullopt;
+    }
+
+    // The frontal detector on a region around `around`: the detection most like it.
+    std::optional<FaceDetection> frontal_near(const cv::Mat& frame, const Box& around, double factor, double min_iou) {
+        ++region_runs;
+        return same_face(detector.detect_in(frame, expand(around, factor)), around, min_iou);
+    }
+
+    // The profile detector on a region around `around`: the profile most like it.
+    std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou) {
+        if (!profiles) return std::nullopt;
+        ++profile_runs;
+        std::optional<ProfileDetection> best;
+        double best_iou = min_iou;
+        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8))) {
+            const double o = iou(p.box, around);
+            if (o >= best_iou) {
+                best_iou = o;
+                best = p;
+            }
+        }
+        return best;
+    }
+
+    std::optional<TrackedFace> profile_face(const ProfileDetection& p) {
+        mode = Mode::profile;
+        failed_verifications = unconfirmed = 0;
+        since_seen = 0;
+        side = p.side;
+        predicted = p.box;
+        last_seen = p.box;
+        return issue(p.box, TrackSource::profile);
+    }
+
+    std::optional<TrackedFace> hold(const Box& box) {
+        if (mode != Mode::held) unconfirmed = 1;  // max_hold counts from the hold's first frame
+        mode = Mode::held;
+        predicted = box;
+        return issue(box, TrackSource::held);
+    }
+
+    bool may_hold() const { return options.max_hold > 0 && !flat && unconfirmed <= options.max_hold; }
+
+    // Looks at the patch of `box` in this frame: is it flat, has it changed from the template.
+    void look_at(const cv::Mat& frame, const Box& box) {
+        const cv::Mat patch = face_patch(frame, box);
+        flat = patch.empty();
+        changed = similarity(patch, template_patch) < 0.6;
     }
 
     std::optional<TrackedFace> acquire(const cv::Mat& frame) {
@@ -120,63 +219,127 @@ struct FaceTracker::Impl {
         std::optional<FaceDetection> pick;
         if (last_seen) pick = same_face(faces, *last_seen, 0.2);
         if (!pick) pick = pick_signer(faces, frame.cols, frame.rows);
-        if (!pick) {
-            tracking = false;
-            awaiting_update = false;
-            return std::nullopt;
-        }
-        tracking = true;
-        return confirmed(pick->box);
+        if (pick) return confirmed(pick->box);
+        // A profile only continues a track lost a moment ago, where it was: the cascade is not
+        // sure enough to start one.
+        if (last_seen && since_seen <= std::max(1, options.max_hold))
+            if (auto p = profile_near(frame, *last_seen, 0.2)) return profile_face(*p);
+        return lost();
     }
 
-    std::optional<TrackedFace> next(const cv::Mat& image) {
-        awaiting_update = false;
-        frame_gray = detail::to_gray(image);
-        const cv::Mat& frame = frame_gray;
-        if (!tracking) return acquire(frame);
+    // The detectors could not confirm the tracked face: hold it if it may be covered, keep
+    // following the landmarks while they fit, or look for it on the whole frame.
+    std::optional<TrackedFace> unconfirmed_track(const cv::Mat& frame) {
+        if (may_hold() && (changed || covered)) return hold(predicted);
+        if (may_hold()) return issue(predicted, TrackSource::tracked);
+        return acquire(frame);
+    }
+
+    std::optional<TrackedFace> follow_track(const cv::Mat& frame) {
         ++since_full;
         ++since_verify;
+        ++unconfirmed;
         if (options.redetect_interval > 0 && since_full >= options.redetect_interval) {
             ++full_runs;
             since_full = since_verify = 0;
             if (auto f = same_face(detector.detect(frame), predicted, 0.3)) return confirmed(f->box);
             ++failed_verifications;
         }
-        const double likeness = similarity(face_patch(frame, predicted), template_patch);
-        const bool changed = likeness < 0.6;
+        look_at(frame, predicted);
         // Check with the detector at the interval, when the face looks different from the last
-        // confirmed one, and right after a failed check.
+        // confirmed one, and right after a failed check. At a far turn the profile detector
+        // confirms the box the landmarks give.
         if (since_verify > 0 && ((options.verify_interval > 0 && since_verify >= options.verify_interval) || changed ||
                                  failed_verifications > 0)) {
-            ++region_runs;
             since_verify = 0;
-            if (auto f = same_face(detector.detect_in(frame, expand(predicted, 1.6)), predicted, 0.3))
-                return confirmed(f->box);
+            if (auto f = frontal_near(frame, predicted, 1.6, 0.3)) return confirmed(f->box);
+            if (auto p = profile_near(frame, predicted, 0.25)) {
+                // Turned beyond the frontal detector: the points hold only if they show the
+                // turn, to the same side; a shape left frontal (the predictor's mean) does not.
+                if (p->side * turn < min_fitted_turn) return profile_face(*p);
+                failed_verifications = unconfirmed = 0;
+                refresh_template = true;
+                return issue(predicted, TrackSource::tracked);
+            }
             ++failed_verifications;
         }
-        // The detector missed the face twice in a row, or missed it while it looks different:
-        // the track is not to be trusted any more; look at the whole frame.
-        if (failed_verifications >= 2 || (failed_verifications >= 1 && changed)) return acquire(frame);
+        if (failed_verifications >= 2 || (failed_verifications >= 1 && changed)) return unconfirmed_track(frame);
         return issue(predicted, TrackSource::tracked);
     }
 
-    bool update(const FaceLandmarks& landmarks) {
-        if (!awaiting_update) return false;
+    // The landmarks of this frame did not fit the tracked box (update() returned false).
+    std::optional<TrackedFace> refit_track(const cv::Mat& frame) {
+        refit = false;
+        look_at(frame, issued);
+        if (auto f = frontal_near(frame, issued, 1.6, 0.3)) return confirmed(f->box);
+        if (auto p = profile_near(frame, issued, 0.2)) return profile_face(*p);
+        if (may_hold() && (changed || covered)) return hold(issued);
+        return acquire(frame);
+    }
+
+    // Only a detection overlapping the held box takes the track back.
+    std::optional<TrackedFace> follow_hold(const cv::Mat& frame) {
+        ++unconfirmed;
+        look_at(frame, predicted);
+        if (auto f = frontal_near(frame, predicted, 1.8, 0.25)) return confirmed(f->box);
+        if (auto p = profile_near(frame, predicted, 0.25)) return profile_face(*p);
+        if (!may_hold()) return acquire(frame);
+        return hold(predicted);
+    }
+
+    std::optional<TrackedFace> follow_profile(const cv::Mat& frame) {
+        ++unconfirmed;
+        look_at(frame, predicted);
+        // The cascade's box is about 1.3 times the frontal detector's (on rendered turns).
+        const Box frontal = expand(predicted, 1 / profile_box_scale);
+        if (auto f = frontal_near(frame, frontal, 1.6, 0.2)) return confirmed(f->box);
+        if (auto p = profile_near(frame, predicted, 0.2)) return profile_face(*p);
+        // Turned beyond the profile detector too: still there while nothing says otherwise.
+        if (!may_hold()) return acquire(frame);
+        return issue(predicted, TrackSource::profile);
+    }
+
+    std::optional<TrackedFace> next(const cv::Mat& image) {
         awaiting_update = false;
+        frame_gray = detail::to_gray(image);
+        const cv::Mat& frame = frame_gray;
+        if (refit) return refit_track(frame);
+        switch (mode) {
+            case Mode::lost:
+                ++since_seen;
+                return acquire(frame);
+            case Mode::held: return follow_hold(frame);
+            case Mode::profile: return follow_profile(frame);
+            case Mode::tracking: break;
+        }
+        return follow_track(frame);
+    }
+
+    bool update(const FaceLandmarks& landmarks, const Visibility* visibility) {
+        if (!awaiting_update) return issued_source == TrackSource::profile && mode == Mode::profile;
+        awaiting_update = false;
+        covered = visibility && any_covered(*visibility);
+        if (issued_source == TrackSource::held) return true;  // the box stays; the points drift
         const Box bounds = landmarks.shape_bounds();
-        if (issued_source == TrackSource::detected) calibration.learn(issued, bounds);
+        const double previous_turn = turn;
+        turn = shape_turn(landmarks);
+        // A shape that showed a clear turn and falls back toward frontal (or beyond) from one
+        // frame to the next has lost the face: the predictor's mean shape, not the head.
+        const bool collapsed = std::fabs(previous_turn) >= 0.3 && (previous_turn - turn) * (previous_turn > 0 ? 1 : -1) > 0.3;
+        if (issued_source == TrackSource::detected && !covered) calibration.learn(issued, bounds);
         const Box derived = calibration.apply(bounds);
         // The predictor always returns a shape; when the face has gone from the box, the shape
-        // collapses or wanders off it. Then the track is lost.
+        // collapses or wanders off it. Then the face is looked for again (next()).
         const double size_ratio = std::sqrt(std::max(1e-6f, derived.area()) / std::max(1e-6f, issued.area()));
         const bool fits = iou(derived, issued) >= 0.45 && size_ratio >= 0.7 && size_ratio <= 1.4 && bounds.width >= 8;
-        if (!fits && issued_source == TrackSource::tracked) {
-            tracking = false;
+        if ((!fits || collapsed) && issued_source == TrackSource::tracked) {
+            refit = true;
             return false;
         }
-        predicted = derived;
-        last_seen = derived;
-        if (refresh_template) {
+        // Points placed under a cover drift with it: they do not move the box.
+        predicted = covered ? issued : derived;
+        last_seen = predicted;
+        if (refresh_template && !covered) {
             template_patch = face_patch(frame_gray, derived);
             refresh_template = false;
         }
@@ -190,13 +353,17 @@ FaceTracker::FaceTracker(FaceTracker&&) noexcept = default;
 FaceTracker& FaceTracker::operator=(FaceTracker&&) noexcept = default;
 
 std::optional<TrackedFace> FaceTracker::next(const cv::Mat& frame) { return impl_->next(frame); }
-bool FaceTracker::update(const FaceLandmarks& landmarks) { return impl_->update(landmarks); }
+bool FaceTracker::update(const FaceLandmarks& landmarks) { return impl_->update(landmarks, nullptr); }
+bool FaceTracker::update(const FaceLandmarks& landmarks, const Visibility& visibility) {
+    return impl_->update(landmarks, &visibility);
+}
 void FaceTracker::reset() {
     const TrackerOptions options = impl_->options;
     impl_ = std::make_unique<Impl>(options);
 }
 long FaceTracker::full_detections() const { return impl_->full_runs; }
 long FaceTracker::region_detections() const { return impl_->region_runs; }
+long FaceTracker::profile_detections() const { return impl_->profile_runs; }
 
 }  // namespace v1
 }  // namespace slface

@@ -5,11 +5,13 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
 #include "slface/face/landmarks.hpp"
+#include "slface/face/visibility.hpp"
 #include "slface/core/types.hpp"
 
 namespace slface {
@@ -34,6 +36,16 @@ struct TrackerOptions {
     int small_frame_side = 720;
     /// Detections below this score are ignored.
     double min_score = 0.0;
+    /// Frames the tracker keeps the face's box in place (TrackSource::held) while no detector
+    /// confirms the face but nothing says it has left: something covers it (the template
+    /// likeness dropped, or update() was told so by the visibility), or the shape still fits.
+    /// After this many frames without a confirmation the track is lost. 50 is 2 s at 25 fps;
+    /// the pipeline may set it from the video's frame rate. 0 = no hold (the face is looked for
+    /// on the whole frame as soon as the detector misses it twice).
+    int max_hold = 50;
+    /// OpenCV's profile cascade for far turns (ProfileDetector): empty = the default path
+    /// (ProfileDetector::default_cascade_path), "none" = no profile detection.
+    std::string profile_cascade;
 };
 
 /// FaceDetector::detect looks for faces in at most this many pixels (16 megapixels, twice 4K
@@ -74,19 +86,34 @@ enum class TrackSource { none = 0, detected = 1, tracked = 2, held = 3, profile 
 struct TrackedFace {
     Box box;
     TrackSource source = TrackSource::none;
+    /// For TrackSource::profile: the yaw sign of the face (ProfileDetection::side, +1 = nose to
+    /// the image's right); 0 otherwise. No 68 points are to be placed on a profile box.
+    int side = 0;
 };
 
 /// Follows one face (the signer) through a video.
 ///
-/// Per frame, call `next(frame)`; if it returns a box, place landmarks on it and pass them to
-/// `update(landmarks)`: the next frame's box is then derived from them, without running the
-/// detector. The detector runs when there is no track, when `update` finds the landmarks
-/// inconsistent with the box, at TrackerOptions::verify_interval (on a region around the face),
-/// and at redetect_interval (on the whole frame). With several faces it keeps the one that
-/// overlaps the previous track most; it starts with the largest and most central.
+/// Per frame, call `next(frame)`; if it returns a box other than TrackSource::profile, place
+/// landmarks on it and pass them to `update`: the next frame's box is then derived from them,
+/// without running the detector. The detector runs when there is no track, when `update` finds
+/// the landmarks inconsistent with the box, at TrackerOptions::verify_interval (on a region
+/// around the face), and at redetect_interval (on the whole frame). With several faces it
+/// keeps the one that overlaps the previous track most; it starts with the largest and most
+/// central.
+///
+/// When the frontal detector cannot confirm the face:
+///  - far turns: the profile detector (TrackerOptions::profile_cascade), on a region around the
+///    face, confirms the tracked box while the 68-point fit holds; when the fit fails it gives
+///    the box itself (TrackSource::profile, with the yaw sign in TrackedFace::side);
+///  - something in front of the face (a hand): the box is held where it was (TrackSource::held)
+///    for up to TrackerOptions::max_hold frames; landmarks placed on a held box do not move it
+///    (they drift under the hand), and only a detection overlapping the held box takes the
+///    track back: it never jumps to another face during a hold. A flat (featureless) box means
+///    the face has gone: no hold.
 /// Not thread-safe.
 class SLFACE_API FaceTracker {
 public:
+    /// Throws slface::Error (ErrorCode::model) when the profile cascade cannot be loaded.
     explicit FaceTracker(const TrackerOptions& options = {});
     ~FaceTracker();
     FaceTracker(FaceTracker&&) noexcept;
@@ -96,16 +123,24 @@ public:
     std::optional<TrackedFace> next(const cv::Mat& frame);
 
     /// Feeds back the landmarks placed on the box the last `next` returned. Returns false when
-    /// they do not fit a tracked box (the face has left it): the track is then dropped, and
-    /// calling `next` again on the same frame looks for the face with the detector.
+    /// they do not fit a tracked box (the face has left it, or turned too far for the 68
+    /// points): calling `next` again on the same frame then looks for the face around it (and
+    /// on the whole frame), or holds the box when the face may be covered.
     bool update(const FaceLandmarks& landmarks);
+
+    /// As update(landmarks), with the frame's visibility of the face regions (VisibilityModel)
+    /// as a hint: when any region is covered the landmarks do not move the box (the covered
+    /// points drift), and a failed check holds the box instead of losing the face.
+    bool update(const FaceLandmarks& landmarks, const Visibility& visibility);
 
     /// Forgets the track (e.g. after a seek).
     void reset();
 
-    /// How many times the full-frame and the regional detector ran since construction.
+    /// How many times the full-frame and the regional detector ran since construction, and
+    /// the profile detector (regional and full-frame runs together).
     long full_detections() const;
     long region_detections() const;
+    long profile_detections() const;
 
 private:
     struct Impl;
