@@ -44,7 +44,7 @@ include(SlfaceWarnings)
 include(SlfaceSanitize)
 include(SlfaceModels)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d objdetect)
 find_package(dlib REQUIRED)
 find_package(pugixml REQUIRED)
 find_package(Threads REQUIRED)
@@ -110,6 +110,7 @@ slface_layer_library(slface_core
     src/face/landmark_detector.cpp
     src/face/face_landmarks.cpp
     src/face/still_faces.cpp
+    src/face/profile_detector.cpp
     src/headpose/roll.cpp
     src/headpose/mean_face.cpp
     src/headpose/pnp_head_pose.cpp
@@ -139,7 +140,7 @@ slface_layer_library(slface_core
     src/pipeline/video_analyzer.cpp
     src/pipeline/track_analysis.cpp
   PUBLIC_DEPS opencv_core
-  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d dlib::dlib Eigen3::Eigen
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d opencv_objdetect dlib::dlib Eigen3::Eigen
                Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
 target_compile_definitions(slface_core PRIVATE SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
 add_dependencies(slface_core slface_models)
