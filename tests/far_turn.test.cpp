@@ -11,6 +11,7 @@
 #include <slface/face/face_tracker.hpp>
 #include <slface/face/landmarks.hpp>
 #include <slface/headpose/head_pose.hpp>
+#include <slface/pipeline/analyzer.hpp>
 
 #include "synth.hpp"
 #include "test_support.hpp"
@@ -110,4 +111,43 @@ TEST_CASE("far-turn figures for every rendered head", "[.figures]") {
             std::printf("%s +-%g: %s\n", head.c_str(), max_yaw, describe(f).c_str());
             std::fflush(stdout);
         }
+}
+
+TEST_CASE("the pipeline reports a far turn's profile frames as present, with the turn's sign and nothing fitted", "[synth]") {
+    slface::VideoAnalyzer analyzer;
+    int present = 0, profile = 0, profile_sign_right = 0, frames = 0;
+    slface::FrameStream stream(analyzer, [&](const slface::FrameResult& f) {
+        ++frames;
+        if (!f.face) return;
+        ++present;
+        const slface::TrackFrame t = slface::track_frame(f);
+        if (f.face->source != slface::TrackSource::profile) {
+            CHECK(f.face->fitted);
+            CHECK(t.shape.has_value());
+            return;
+        }
+        ++profile;
+        CHECK_FALSE(f.face->fitted);
+        CHECK_FALSE(t.shape.has_value());
+        CHECK_FALSE(t.features.has_value());
+        CHECK_FALSE(t.visibility.has_value());
+        CHECK(t.pose_confidence == Approx(0.3));
+        REQUIRE(t.pose);
+        CHECK(std::fabs(t.pose->yaw) == Approx(slface::profile_yaw));
+        // The render turns right in the first half, left in the second.
+        profile_sign_right += (t.pose->yaw > 0) == (f.index < 60);
+    });
+    const slface_synth::Head head = slface_synth::load_head("makehuman");
+    const slface_synth::Camera cam = slface_synth::make_camera(640, 480);
+    slface_synth::Shot shot;
+    shot.head_frac = 0.38;
+    for (int i = 0; i < 120; ++i) {
+        shot.pose = {75 * std::sin(2 * M_PI * i / 120), 0, 0};
+        stream.push(slface_synth::render_shot(head, cam, shot), i * 40.0);
+    }
+    stream.finish();
+    CHECK(frames == 120);
+    CHECK(present >= 0.95 * frames);
+    CHECK(profile > 0);
+    CHECK(profile_sign_right == profile);
 }

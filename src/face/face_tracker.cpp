@@ -135,7 +135,7 @@ struct FaceTracker::Impl {
     bool covered = false;          // the last update's visibility had a covered region
     bool changed = false;          // this frame's patch is unlike the template
     bool flat = false;             // this frame's box holds no texture: no face there
-    double turn = 0;               // the last fitted shape's shape_turn
+    double fitted_turn = 0;        // the shape_turn of the last points accepted
     cv::Mat template_patch;         // the face as the detector last confirmed it
     bool refresh_template = false;  // take a new template from the next confirmed frame
     cv::Mat frame_gray;             // the frame of the last next(), for the template
@@ -170,27 +170,29 @@ struct FaceTracker::Impl {
         return same_face(detector.detect_in(frame, expand(around, factor)), around, min_iou);
     }
 
-    // The profile detector on a region around `around`: the profile most like it.
-    std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou) {
+    // The profile detector on a region around `around`.
+    // Of those overlapping it, the surest, on the `prefer` side if any is (0: either side). The
+    // mirror image can fire too at a far turn, on the back of the head (on plain backgrounds
+    // with more votes than the face itself).
+    std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou, int prefer = 0) {
         if (!profiles) return std::nullopt;
         ++profile_runs;
         std::optional<ProfileDetection> best;
-        double best_iou = min_iou;
-        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8))) {
-            const double o = iou(p.box, around);
-            if (o >= best_iou) {
-                best_iou = o;
-                best = p;
-            }
-        }
+        auto rank = [prefer](const ProfileDetection& p) { return (p.side == prefer ? 1000 : 0) + p.votes; };
+        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8)))
+            if (iou(p.box, around) >= min_iou && (!best || rank(p) > rank(*best))) best = p;
         return best;
     }
 
+    // A profile episode keeps the side it starts with (a head cannot go from one side to the
+    // other without passing the frontal detector): the turn the last fitted points showed, when
+    // they showed one, else the detection's.
     std::optional<TrackedFace> profile_face(const ProfileDetection& p) {
+        if (mode != Mode::profile)
+            side = mode != Mode::lost && std::fabs(fitted_turn) >= 0.2 ? (fitted_turn > 0 ? 1 : -1) : p.side;
         mode = Mode::profile;
         failed_verifications = unconfirmed = 0;
         since_seen = 0;
-        side = p.side;
         predicted = p.box;
         last_seen = p.box;
         return issue(p.box, TrackSource::profile);
@@ -256,7 +258,7 @@ struct FaceTracker::Impl {
             if (auto p = profile_near(frame, predicted, 0.25)) {
                 // Turned beyond the frontal detector: the points hold only if they show the
                 // turn, to the same side; a shape left frontal (the predictor's mean) does not.
-                if (p->side * turn < min_fitted_turn) return profile_face(*p);
+                if (p->side * fitted_turn < min_fitted_turn) return profile_face(*p);
                 failed_verifications = unconfirmed = 0;
                 refresh_template = true;
                 return issue(predicted, TrackSource::tracked);
@@ -293,7 +295,7 @@ struct FaceTracker::Impl {
         // The cascade's box is about 1.3 times the frontal detector's (on rendered turns).
         const Box frontal = expand(predicted, 1 / profile_box_scale);
         if (auto f = frontal_near(frame, frontal, 1.6, 0.2)) return confirmed(f->box);
-        if (auto p = profile_near(frame, predicted, 0.2)) return profile_face(*p);
+        if (auto p = profile_near(frame, predicted, 0.2, side)) return profile_face(*p);
         // Turned beyond the profile detector too: still there while nothing says otherwise.
         if (!may_hold()) return acquire(frame);
         return issue(predicted, TrackSource::profile);
@@ -321,11 +323,10 @@ struct FaceTracker::Impl {
         covered = visibility && any_covered(*visibility);
         if (issued_source == TrackSource::held) return true;  // the box stays; the points drift
         const Box bounds = landmarks.shape_bounds();
-        const double previous_turn = turn;
-        turn = shape_turn(landmarks);
+        const double turn = shape_turn(landmarks);
         // A shape that showed a clear turn and falls back toward frontal (or beyond) from one
         // frame to the next has lost the face: the predictor's mean shape, not the head.
-        const bool collapsed = std::fabs(previous_turn) >= 0.3 && (previous_turn - turn) * (previous_turn > 0 ? 1 : -1) > 0.3;
+        const bool collapsed = std::fabs(fitted_turn) >= 0.3 && (fitted_turn - turn) * (fitted_turn > 0 ? 1 : -1) > 0.3;
         if (issued_source == TrackSource::detected && !covered) calibration.learn(issued, bounds);
         const Box derived = calibration.apply(bounds);
         // The predictor always returns a shape; when the face has gone from the box, the shape
@@ -338,6 +339,7 @@ struct FaceTracker::Impl {
         }
         // Points placed under a cover drift with it: they do not move the box.
         predicted = covered ? issued : derived;
+        fitted_turn = turn;
         last_seen = predicted;
         if (refresh_template && !covered) {
             template_patch = face_patch(frame_gray, derived);

@@ -131,10 +131,12 @@ TrackFrame track_frame(const FrameResult& f) {
         t.visibility = f.face->visibility;
         t.pose_confidence = f.face->pose_confidence;
         t.pose = f.face->pose;
-        t.shape = f.face->landmarks.shape;
-        t.extended = f.face->landmarks.extended;
-        t.point_source = f.face->point_source;
-        t.features = f.face->features;
+        if (f.face->fitted) {
+            t.shape = f.face->landmarks.shape;
+            t.extended = f.face->landmarks.extended;
+            t.point_source = f.face->point_source;
+            t.features = f.face->features;
+        }
     }
     t.smoothed = f.smoothed;
     return t;
@@ -170,6 +172,17 @@ struct FrameStream::Impl {
 
     VisibilityModel visibility;
 
+    // A far turn only the profile detector found: present, the turn's sign, nothing fitted.
+    static FaceObservation profile_observation(const TrackedFace& face) {
+        FaceObservation obs;
+        obs.box = face.box;
+        obs.source = TrackSource::profile;
+        obs.fitted = false;
+        obs.pose.yaw = face.side * profile_yaw;
+        obs.pose_confidence = 0.3;
+        return obs;
+    }
+
     void emit_ready(bool flush) {
         while (next_emit < long(buffer.size()) && (flush || long(buffer.size()) - 1 - next_emit >= half)) {
             FrameResult& f = buffer[std::size_t(next_emit)];
@@ -189,23 +202,24 @@ struct FrameStream::Impl {
         FrameResult result;
         result.index = pushed++;
         result.time_ms = time_ms;
+        const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
         std::optional<TrackedFace> face = tracker.next(gray);
         std::optional<FaceLandmarks> lm;
-        if (face) {
+        std::optional<Visibility> seen;
+        // The points, what is seen of them, and the tracker told both (a covered region keeps
+        // the box from following the points; a held box keeps its points, marked covered).
+        auto fit = [&] {
             lm = analyzer.landmarks.detect(gray, face->box);
-            if (!tracker.update(*lm)) {
-                face = tracker.next(gray);  // the tracked box lost the face: look for it again
-                lm.reset();
-                if (face) {
-                    lm = analyzer.landmarks.detect(gray, face->box);
-                    tracker.update(*lm);
-                }
-            }
+            seen = visibility.observe(bgr, *lm);
+            return tracker.update(*lm, *seen);
+        };
+        if (face && face->source != TrackSource::profile && !fit()) {
+            face = tracker.next(gray);  // the tracked box lost the face: look for it again
+            lm.reset();
+            if (face && face->source != TrackSource::profile) fit();
         }
-        if (face && lm) {
-            const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
-            result.face = analyzer.observe(bgr, face->box, face->source, *lm, visibility.observe(bgr, *lm));
-        }
+        if (face && face->source == TrackSource::profile) result.face = profile_observation(*face);
+        else if (face && lm) result.face = analyzer.observe(bgr, face->box, face->source, *lm, seen);
         buffer.push_back(std::move(result));
         emit_ready(false);
     }

@@ -43,7 +43,15 @@ struct FaceObservation {
     /// unmeasured. nullopt when no landmarks were fitted.
     std::optional<Visibility> visibility;
     double pose_confidence = 1.0;  ///< see TrackFrame::pose_confidence and pose_trusted
+    /// False for a face only the profile detector found (source profile, a far turn): no 68
+    /// points were fitted, so landmarks, point_source and features are unset and visibility is
+    /// nullopt; pose.yaw is profile_yaw with the turn's sign, pitch and roll 0, pose_confidence 0.3.
+    bool fitted = true;
 };
+
+/// The approximate |yaw| reported for a profile frame (FaceObservation::fitted false): the
+/// profile cascade finds heads turned about 45 to 90 degrees.
+constexpr double profile_yaw = 70.0;
 
 /// Everything found in one video frame.
 struct FrameResult {
