@@ -5,6 +5,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <map>
 #include <string>
 
@@ -150,4 +154,48 @@ TEST_CASE("the pipeline reports a far turn's profile frames as present, with the
     CHECK(present >= 0.95 * frames);
     CHECK(profile > 0);
     CHECK(profile_sign_right == profile);
+}
+
+// The same figures through the whole pipeline (VideoAnalyzer::run: tracker, points, visibility,
+// PnP) on the videos of `slface-synth track --motion farturn`: every DIR/<head>_farturn.mp4
+// with its DIR/truth.csv, for DIR in $SLFACE_FARTURN_DIRS (colon-separated). The pose is the
+// unsmoothed one; profile frames count with their approximate yaw. Hidden, like the above.
+TEST_CASE("far-turn figures of the pipeline on slface-synth farturn videos", "[.figures]") {
+    const char* dirs = std::getenv("SLFACE_FARTURN_DIRS");
+    if (!dirs) return;
+    std::stringstream list(dirs);
+    for (std::string dir; std::getline(list, dir, ':');) {
+        std::map<long, double> truth;
+        std::ifstream csv(dir + "/truth.csv");
+        std::string line;
+        std::getline(csv, line);
+        while (std::getline(csv, line)) truth[std::stol(line)] = std::stod(line.substr(line.find(',') + 1));
+        std::string video;
+        for (const auto& e : std::filesystem::directory_iterator(dir))
+            if (e.path().extension() == ".mp4") video = e.path().string();
+        REQUIRE(!video.empty());
+        TurnFigures f;
+        slface::VideoAnalyzer analyzer;
+        analyzer.run(video, [&](const slface::FrameResult& r) {
+            const double yaw = truth.at(long(r.index));
+            ++f.frames;
+            if (!r.face) return;
+            ++f.present;
+            f.profile += !r.face->fitted;
+            const double measured = r.face->pose.yaw;
+            if (std::getenv("SLFACE_FARTURN_VERBOSE"))
+                std::printf("%ld truth %.1f source %d yaw %.1f\n", long(r.index), yaw, int(r.face->source), measured);
+            if (r.face->fitted && std::fabs(yaw) <= 60) {
+                auto& bin = f.abs_error[int(std::fabs(yaw) / 15)];
+                bin.first += std::fabs(measured - yaw);
+                ++bin.second;
+            }
+            if (std::fabs(yaw) >= 10) {
+                ++f.signed_frames;
+                f.sign_right += (measured > 0) == (yaw > 0);
+            }
+        });
+        std::printf("%s: %s\n", video.c_str(), describe(f).c_str());
+        std::fflush(stdout);
+    }
 }

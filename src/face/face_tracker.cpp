@@ -171,25 +171,28 @@ struct FaceTracker::Impl {
     }
 
     // The profile detector on a region around `around`.
-    // Of those overlapping it, the surest, on the `prefer` side if any is (0: either side). The
-    // mirror image can fire too at a far turn, on the back of the head (on plain backgrounds
-    // with more votes than the face itself).
-    std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou, int prefer = 0) {
+    // Of those overlapping it, the surest; the surest on the `prefer` side instead (0: none)
+    // when it has at least half its votes. The mirror image can fire too at a far turn, on the
+    // back of the head (on a plain background with more votes than the face itself).
+    std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou, int prefer) {
         if (!profiles) return std::nullopt;
         ++profile_runs;
-        std::optional<ProfileDetection> best;
-        auto rank = [prefer](const ProfileDetection& p) { return (p.side == prefer ? 1000 : 0) + p.votes; };
-        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8)))
-            if (iou(p.box, around) >= min_iou && (!best || rank(p) > rank(*best))) best = p;
-        return best;
+        std::optional<ProfileDetection> best, preferred;
+        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8))) {
+            if (iou(p.box, around) < min_iou) continue;
+            if (!best || p.votes > best->votes) best = p;
+            if (p.side == prefer && (!preferred || p.votes > preferred->votes)) preferred = p;
+        }
+        return preferred && 2 * preferred->votes >= best->votes ? preferred : best;
     }
 
-    // A profile episode keeps the side it starts with (a head cannot go from one side to the
-    // other without passing the frontal detector): the turn the last fitted points showed, when
-    // they showed one, else the detection's.
+    // The side the last fitted points turned to, if they showed a turn (0 otherwise).
+    int fitted_side() const { return mode == Mode::lost || std::fabs(fitted_turn) < 0.1 ? 0 : fitted_turn > 0 ? 1 : -1; }
+
+    // A profile episode keeps the side it starts with: a head cannot go from one side to the
+    // other without passing the frontal detector.
     std::optional<TrackedFace> profile_face(const ProfileDetection& p) {
-        if (mode != Mode::profile)
-            side = mode != Mode::lost && std::fabs(fitted_turn) >= 0.2 ? (fitted_turn > 0 ? 1 : -1) : p.side;
+        if (mode != Mode::profile) side = p.side;
         mode = Mode::profile;
         failed_verifications = unconfirmed = 0;
         since_seen = 0;
@@ -225,7 +228,7 @@ struct FaceTracker::Impl {
         // A profile only continues a track lost a moment ago, where it was: the cascade is not
         // sure enough to start one.
         if (last_seen && since_seen <= std::max(1, options.max_hold))
-            if (auto p = profile_near(frame, *last_seen, 0.2)) return profile_face(*p);
+            if (auto p = profile_near(frame, *last_seen, 0.2, 0)) return profile_face(*p);
         return lost();
     }
 
@@ -255,7 +258,7 @@ struct FaceTracker::Impl {
                                  failed_verifications > 0)) {
             since_verify = 0;
             if (auto f = frontal_near(frame, predicted, 1.6, 0.3)) return confirmed(f->box);
-            if (auto p = profile_near(frame, predicted, 0.25)) {
+            if (auto p = profile_near(frame, predicted, 0.25, fitted_side())) {
                 // Turned beyond the frontal detector: the points hold only if they show the
                 // turn, to the same side; a shape left frontal (the predictor's mean) does not.
                 if (p->side * fitted_turn < min_fitted_turn) return profile_face(*p);
@@ -274,7 +277,7 @@ struct FaceTracker::Impl {
         refit = false;
         look_at(frame, issued);
         if (auto f = frontal_near(frame, issued, 1.6, 0.3)) return confirmed(f->box);
-        if (auto p = profile_near(frame, issued, 0.2)) return profile_face(*p);
+        if (auto p = profile_near(frame, issued, 0.2, fitted_side())) return profile_face(*p);
         if (may_hold() && (changed || covered)) return hold(issued);
         return acquire(frame);
     }
@@ -284,7 +287,7 @@ struct FaceTracker::Impl {
         ++unconfirmed;
         look_at(frame, predicted);
         if (auto f = frontal_near(frame, predicted, 1.8, 0.25)) return confirmed(f->box);
-        if (auto p = profile_near(frame, predicted, 0.25)) return profile_face(*p);
+        if (auto p = profile_near(frame, predicted, 0.25, fitted_side())) return profile_face(*p);
         if (!may_hold()) return acquire(frame);
         return hold(predicted);
     }
