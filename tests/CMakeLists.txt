@@ -247,3 +247,9 @@ if(TARGET slface_synth_core)
   slface_catch_test(eval_occlusion)
   add_dependencies(test_eval_occlusion slface_cli slface_synth)
 endif()
+
+# Issue 11: far turns through the tracker and the profile detector, on rendered heads.
+if(TARGET slface_synth_core)
+  slface_catch_test(far_turn)
+  target_link_libraries(test_far_turn PRIVATE slface_synth_core)
+endif()
