@@ -601,7 +601,11 @@ int slface_track_write_eaf(const slface_track* track, const char* eaf_path, cons
             slface::analyze_track(*reanalysed, analysis);
             source = &*reanalysed;
         }
-        const slface::EafDocument doc = slface::track_document(*source, slface::TrackDocumentOptions{});
+        // The tiers this function has written since 0.1 (the Occlusion tier came in 0.3, with
+        // slface_track_write_eaf2).
+        slface::TrackDocumentOptions document;
+        document.occlusion = false;
+        const slface::EafDocument doc = slface::track_document(*source, document);
         slface::write_eaf(doc, eaf_path, overwrite);
         return SLFACE_OK;
     });
@@ -1070,6 +1074,87 @@ int slface_track_write_eaf2(const slface_track* track, const char* eaf_path, con
         }
         return SLFACE_OK;
     });
+}
+
+}  // extern "C"
+
+// ================================================================= added in 0.3 (see the header)
+
+static_assert(SLFACE_FACE_SOURCE_NONE == int(slface::TrackSource::none) &&
+                  SLFACE_FACE_SOURCE_DETECTED == int(slface::TrackSource::detected) &&
+                  SLFACE_FACE_SOURCE_TRACKED == int(slface::TrackSource::tracked) &&
+                  SLFACE_FACE_SOURCE_HELD == int(slface::TrackSource::held) &&
+                  SLFACE_FACE_SOURCE_PROFILE == int(slface::TrackSource::profile),
+              "slface_face_source is slface::TrackSource");
+static_assert(SLFACE_REGION_COUNT == slface::face_region_count && SLFACE_REGION_MOUTH == int(slface::FaceRegion::mouth) &&
+                  SLFACE_REGION_LEFT_EYE == int(slface::FaceRegion::left_eye) &&
+                  SLFACE_REGION_RIGHT_EYE == int(slface::FaceRegion::right_eye) &&
+                  SLFACE_REGION_LEFT_BROW == int(slface::FaceRegion::left_brow) &&
+                  SLFACE_REGION_RIGHT_BROW == int(slface::FaceRegion::right_brow) &&
+                  SLFACE_REGION_FACE == int(slface::FaceRegion::face),
+              "slface_region is slface::FaceRegion");
+static_assert(SLFACE_POSE_TRUSTED == slface::pose_trusted, "");
+
+extern "C" {
+
+int slface_track_face_source(const slface_track* track, size_t i, int* source) {
+    static const char* const fn = "slface_track_face_source";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!source) return null_argument(fn, "source");
+        *source = static_cast<int>(frame_at(fn, *track, i).face_source);
+        return SLFACE_OK;
+    });
+}
+
+int slface_track_pose_confidence(const slface_track* track, size_t i, double* confidence) {
+    static const char* const fn = "slface_track_pose_confidence";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!confidence) return null_argument(fn, "confidence");
+        const slface::TrackFrame& f = frame_at(fn, *track, i);
+        *confidence = f.pose ? f.pose_confidence : 0.0;
+        return SLFACE_OK;
+    });
+}
+
+int slface_track_visibility(const slface_track* track, size_t i, float* visible, int* has) {
+    static const char* const fn = "slface_track_visibility";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!visible) return null_argument(fn, "visible");
+        const slface::TrackFrame& f = frame_at(fn, *track, i);
+        for (int r = 0; r < SLFACE_REGION_COUNT; ++r)
+            visible[r] = f.visibility ? (*f.visibility)[std::size_t(r)].visible : std::numeric_limits<float>::quiet_NaN();
+        if (has) *has = f.visibility ? 1 : 0;
+        return SLFACE_OK;
+    });
+}
+
+size_t slface_track_occlusion_count(const slface_track* track) { return track ? track->track.occlusions.size() : 0; }
+
+int slface_track_occlusion(const slface_track* track, size_t k, slface_segment* out) {
+    static const char* const fn = "slface_track_occlusion";
+    return guarded(fn, [&]() -> int {
+        if (!track) return null_argument(fn, "track");
+        if (!out) return null_argument(fn, "out");
+        const auto& segments = track->track.occlusions;
+        if (k >= segments.size())
+            refuse(fn, "segment " + std::to_string(k) + " is past the track's " + std::to_string(segments.size()) +
+                           " occlusion segments");
+        const slface::Segment& s = segments[k];
+        *out = slface_segment{s.start_ms, s.end_ms, s.value.c_str()};
+        return SLFACE_OK;
+    });
+}
+
+const char* slface_occlusion_vocabulary(size_t k) {
+    try {
+        const auto& values = slface::occlusion_vocabulary();
+        return k < values.size() ? values[k].c_str() : nullptr;
+    } catch (...) {
+        return nullptr;
+    }
 }
 
 }  // extern "C"

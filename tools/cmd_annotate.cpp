@@ -28,9 +28,12 @@ const char* annotate_help =
     "extended landmarks, classifies the states of eyebrows, eyes and mouth (paper Table 4,\n"
     "5-frame median filter) and writes ELAN tiers: HeadYaw (left / frontal / right), HeadPitch\n"
     "(down / level / up), HeadRoll (right / upright / left), HeadMovement (nod, shake, tilt,\n"
-    "turn), Eyebrows, Eyes, MouthVertical, MouthHorizontal and Blink; sides as seen in the\n"
-    "image. The continuous angles and features go to OUT_timeseries.csv, linked from the .eaf,\n"
-    "with OUT_tsconf.xml for ELAN's time-series viewer.\n"
+    "turn), Eyebrows, Eyes, MouthVertical, MouthHorizontal, Blink and Occlusion (what covers\n"
+    "the face: mouth, left eye, eyes, brows, face, ... joined with \" + \"); sides as seen in the\n"
+    "image. A covered element's state is unknown (with one eye covered, the eye state comes\n"
+    "from the other eye). The continuous angles and features, the pose confidence and the\n"
+    "visibility of each region (vis_mouth ... vis_face) go to OUT_timeseries.csv, linked from\n"
+    "the .eaf, with OUT_tsconf.xml for ELAN's time-series viewer.\n"
     "\n"
     "Nothing of yours is overwritten: no output (OUT.eaf, its two time-series files, --csv,\n"
     "--timeline, --overlay) may be an input (VIDEO, the --merge file unless merged in place,\n"
@@ -52,12 +55,21 @@ const char* annotate_help =
     "                           that tier was written by libslface\n"
     "  --replace-ours           with --merge: replace tiers an earlier slface run added\n"
     "  --csv FRAMES.csv         also one row per frame: frame,time_ms,face,yaw,pitch,roll,\n"
-    "                           eyebrow,eye,mouth_v,mouth_h,head_movement,blink (smoothed\n"
-    "                           angles in degrees; the events as the .eaf has them)\n"
+    "                           eyebrow,eye,mouth_v,mouth_h,head_movement,blink,face_source,\n"
+    "                           pose_confidence,vis_mouth,vis_left_eye,vis_right_eye,\n"
+    "                           vis_left_brow,vis_right_brow,vis_face,occlusion (smoothed\n"
+    "                           angles in degrees; face_source detected / tracked / held /\n"
+    "                           profile; pose_confidence and vis_* (the probability that the\n"
+    "                           region is visible, covered below 0.5) in 0..1; the events and\n"
+    "                           the occlusion as the .eaf has them)\n"
     "  --timeline OUT.png       the states over time (paper Figure 5), with --truth below\n"
     "  --truth A.eaf            hand-annotated state tiers to draw under the timeline\n"
-    "  --overlay OUT.mp4        the video with the landmarks and states drawn on it\n"
+    "  --overlay OUT.mp4        the video with the landmarks and states drawn on it (covered\n"
+    "                           regions outlined in red; the face box green detected, yellow\n"
+    "                           tracked, orange held through an occlusion, magenta profile)\n"
     "  --no-timeseries          do not write the linked time-series CSV and its _tsconf.xml\n"
+    "  --no-occlusion           leave out the Occlusion tier (the CSV and the time series keep\n"
+    "                           their visibility columns)\n"
     "  --states FILE            facial-state models (default MODELS/states.txt; 'none': no states)\n"
     "  --landmarks METHOD       the 22 points: ensemble (default), lem or dlib\n"
     "  --force                  replace existing files at the output paths (an earlier run's\n"
@@ -185,6 +197,7 @@ AnnotateJob parse_annotate(const Args& args) {
     job.truth = args.value("--truth");
     job.overlay = args.value("--overlay");
     job.timeseries = !args.flag("--no-timeseries");
+    job.document.occlusion = !args.flag("--no-occlusion");
     job.force = args.flag("--force");
     job.replace_ours = args.flag("--replace-ours");
     if (job.truth && !job.timeline) throw UsageError("--truth draws under the timeline: give --timeline OUT.png too");
@@ -334,7 +347,8 @@ int cmd_annotate(const std::vector<std::string>& argv) {
                      "--max-frames", "--models", "--shape-predictor", "--merge", "--timeline", "--truth", "--overlay",
                      "--states", "--landmarks", "--nod-swing", "--shake-swing", "--min-swings", "--tilt-threshold",
                      "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window"},
-                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries"},
+                    {"--force", "--no-smoothing", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries",
+                     "--no-occlusion"},
                     {{"-o", "--output"}, {"-h", "--help"}, {"-f", "--force"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {
         std::cout << annotate_help;

@@ -34,6 +34,29 @@ std::string time_cell(double ms) {
 
 std::string angle_cell(double deg) { return std::isfinite(deg) ? fixed(deg, 2) : std::string(); }
 
+const char* source_name(TrackSource source) {
+    switch (source) {
+        case TrackSource::none: return "";
+        case TrackSource::detected: return "detected";
+        case TrackSource::tracked: return "tracked";
+        case TrackSource::held: return "held";
+        case TrackSource::profile: return "profile";
+    }
+    return "";
+}
+
+// face_source, pose_confidence, vis_mouth .. vis_face: each cell after a ','.
+void append_confidence_cells(std::string& row, const TrackFrame& f) {
+    row += ',';
+    row += source_name(f.face_source);
+    row += ',';
+    if (f.pose && std::isfinite(f.pose_confidence)) row += fixed(f.pose_confidence, 3);
+    for (int r = 0; r < face_region_count; ++r) {
+        row += ',';
+        if (f.visibility) row += fixed(double((*f.visibility)[std::size_t(r)].visible), 3);
+    }
+}
+
 // The value of the segment that covers each frame's time ([start, end)), in one pass over
 // segments ordered by start and not overlapping; "" where none does.
 class SegmentCursor {
@@ -55,9 +78,11 @@ private:
 
 void write_frames_csv(const Track& track, const std::string& path, bool overwrite) {
     detail::AtomicFileWriter out(path, overwrite);
-    out.write("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n");
+    out.write("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink,face_source,pose_confidence,"
+              "vis_mouth,vis_left_eye,vis_right_eye,vis_left_brow,vis_right_brow,vis_face,occlusion\n");
     SegmentCursor head(head_event_segments(track.head_events, true));
     SegmentCursor blink(track.blinks);
+    SegmentCursor occlusion(track.occlusions);
     std::string row;
     for (const TrackFrame& f : track.frames) {
         row.clear();
@@ -89,6 +114,9 @@ void write_frames_csv(const Track& track, const std::string& path, bool overwrit
         row += detail::csv_field(head.at(f.time_ms));
         row += ',';
         row += detail::csv_field(blink.at(f.time_ms));
+        append_confidence_cells(row, f);
+        row += ',';
+        row += detail::csv_field(occlusion.at(f.time_ms));
         row += '\n';
         out.write(row);
     }

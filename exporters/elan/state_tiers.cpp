@@ -1,5 +1,6 @@
 // The facial-state tiers: one per element, values from paper Table 4 as a closed vocabulary.
 #include <algorithm>
+#include <string>
 
 #include "slface/io/track_eaf.hpp"
 
@@ -45,6 +46,32 @@ std::string tier_title(FacialElement e) {
         case FacialElement::horizontal_mouth: return "MouthHorizontal";
     }
     return "State";
+}
+
+// pose_confidence and the visible probability of each FaceRegion (vis_mouth .. vis_face), as
+// the frames CSV has them: no value without a pose / without visibility.
+void add_confidence_columns(TimeSeries& series, const Track& track) {
+    TimeSeriesColumn pose{"pose_confidence", {}, "", "how far the head pose can be trusted (below 0.5 it is flagged: "
+                          "estimated under a hand or approximated in a far turn)", 0.0, 1.0, {90, 90, 90}};
+    for (const auto& f : track.frames) pose.values.push_back(f.pose ? std::optional<double>(f.pose_confidence) : std::nullopt);
+    series.columns.push_back(std::move(pose));
+    static const char* const what[face_region_count] = {"the mouth", "the eye on the image's left", "the eye on the image's right",
+                                                        "the brow on the image's left", "the brow on the image's right",
+                                                        "the whole face"};
+    static const Rgb colours[face_region_count] = {{200, 40, 200}, {40, 160, 40}, {40, 200, 200},
+                                                   {230, 140, 20}, {220, 200, 20}, {220, 40, 40}};
+    for (int r = 0; r < face_region_count; ++r) {
+        TimeSeriesColumn c;
+        c.name = std::string("vis_") + region_name(FaceRegion(r));
+        c.description = std::string("probability that ") + what[r] + " is visible (covered below 0.5: its states are then unknown)";
+        c.min = 0.0;
+        c.max = 1.0;
+        c.colour = colours[r];
+        c.values.reserve(track.frames.size());
+        for (const auto& f : track.frames)
+            c.values.push_back(f.visibility ? std::optional<double>((*f.visibility)[std::size_t(r)].visible) : std::nullopt);
+        series.columns.push_back(std::move(c));
+    }
 }
 
 }  // namespace
@@ -97,6 +124,42 @@ ControlledVocabulary head_movement_vocabulary(bool with_directions) {
     return cv;
 }
 
+ControlledVocabulary occlusion_tier_vocabulary() {
+    // The words of occlusion_label, each part of a value described; a part not listed here (a
+    // value added to the vocabulary later) is described by its own words.
+    static const std::pair<const char*, const char*> parts[] = {
+        {"mouth", "the mouth"},
+        {"eyes", "both eyes"},
+        {"left eye", "the eye on the image's left (the signer's right; the eye state comes from the other eye)"},
+        {"right eye", "the eye on the image's right (the signer's left; the eye state comes from the other eye)"},
+        {"brows", "both brows"},
+        {"left brow", "the brow on the image's left (the signer's right)"},
+        {"right brow", "the brow on the image's right (the signer's left)"},
+    };
+    ControlledVocabulary cv;
+    cv.id = "occlusion";
+    cv.description =
+        "What covers the signer's face (a hand, an arm, an object), frame by frame, as libslface's visibility model "
+        "sees it. A covered element's state is unknown in the state tiers; with one eye covered the eye state comes "
+        "from the other eye. Sides as seen in the video image.";
+    for (const std::string& value : occlusion_vocabulary()) {
+        if (value == "face") {
+            cv.entries.push_back({value, "the whole face is covered: no element is seen, every state is unknown"});
+            continue;
+        }
+        std::string text = "covered: ";
+        for (std::size_t at = 0, n = 0; at <= value.size(); ++n) {
+            const std::size_t end = std::min(value.find(" + ", at), value.size());
+            const std::string part = value.substr(at, end - at);
+            const auto it = std::find_if(std::begin(parts), std::end(parts), [&](const auto& p) { return part == p.first; });
+            text += (n ? ", " : "") + (it != std::end(parts) ? std::string(it->second) : part);
+            at = end + 3;
+        }
+        cv.entries.push_back({value, text + "; the states of what is covered are unknown"});
+    }
+    return cv;
+}
+
 TimeSeries track_time_series(const Track& track) {
     TimeSeries series = head_pose_time_series(track);
     struct Pick {
@@ -130,6 +193,7 @@ TimeSeries track_time_series(const Track& track) {
                                    : std::nullopt);
         series.columns.push_back(std::move(c));
     }
+    add_confidence_columns(series, track);
     return series;
 }
 
@@ -155,6 +219,11 @@ EafDocument track_document(const Track& track, const TrackDocumentOptions& optio
             cv.entries.push_back({blink.closed_label, "the eyes stay closed longer than a blink"});
         doc.vocabularies.push_back(cv);
         doc.tiers.push_back({"Blink", "BlinkEvent", track.blinks});
+    }
+    if (options.occlusion) {
+        ControlledVocabulary cv = occlusion_tier_vocabulary();
+        doc.tiers.push_back({"Occlusion", cv.id, track.occlusions});
+        doc.vocabularies.push_back(std::move(cv));
     }
     // How much of the video the tiers cover: a truncated or damaged file says so in the header.
     doc.properties["slface:frames-decoded"] = std::to_string(track.frames.size());

@@ -1,5 +1,5 @@
-// The timeline figure of a Track (paper Figure 5): estimated states, head movements and blinks,
-// and optionally the annotated states of an .eaf below.
+// The timeline figure of a Track (paper Figure 5): estimated states, head movements, blinks and
+// occlusions, and optionally the annotated states of an .eaf below.
 #include "slface/io/track_eaf.hpp"
 #include "slface/views/track_views.hpp"
 
@@ -78,7 +78,8 @@ TimelinePlot track_timeline(const Track& track, const EafContents* truth, const 
     }
     TimelineSegmentRow head{"Head", head_event_segments(track.head_events, true), {}};
     TimelineSegmentRow blink{"Blink", track.blinks, {}};
-    plot.segment_rows = {head, blink};
+    TimelineSegmentRow occlusion{"Occlusion", track.occlusions, {}};
+    plot.segment_rows = {head, blink, occlusion};
     return plot;
 }
 

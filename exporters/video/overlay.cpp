@@ -1,8 +1,10 @@
 // The overlay video: the analysis drawn on the frames it came from.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -21,18 +23,70 @@ void put_text(cv::Mat& img, const std::string& text, int line, double scale) {
     cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.45 * scale, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
 }
 
+// The box's colour (BGR) and label by how the tracker found it.
+struct BoxStyle {
+    cv::Scalar colour;
+    const char* label;
+};
+BoxStyle box_style(TrackSource source) {
+    switch (source) {
+        case TrackSource::tracked: return {cv::Scalar(0, 220, 220), nullptr};    // yellow
+        case TrackSource::held: return {cv::Scalar(0, 140, 255), "held"};        // orange
+        case TrackSource::profile: return {cv::Scalar(255, 0, 255), "profile"};  // magenta
+        case TrackSource::detected:
+        case TrackSource::none: break;
+    }
+    return {cv::Scalar(0, 200, 0), nullptr};  // green
+}
+
+// The first and last of dlib's 68 points outlining each FaceRegion but the face (mouth 48..67,
+// image-left eye 36..41, image-right eye 42..47, image-left brow 17..21, image-right brow 22..26).
+constexpr int region_points[face_region_count - 1][2] = {{48, 67}, {36, 41}, {42, 47}, {17, 21}, {22, 26}};
+
+// Each covered region outlined in red with "covered" beside it; a covered face: its box.
+void draw_covered(cv::Mat& img, const TrackFrame& f, double scale) {
+    if (!f.visibility) return;
+    const cv::Scalar red(0, 0, 255);
+    const int thick = std::max(2, int(scale + 0.5));
+    auto label = [&](const cv::Point& at) {
+        cv::putText(img, "covered", at, cv::FONT_HERSHEY_SIMPLEX, 0.4 * scale, red, 1, cv::LINE_AA);
+    };
+    if ((*f.visibility)[std::size_t(FaceRegion::face)].covered() && f.box) {
+        const cv::Rect r(int(f.box->x), int(f.box->y), int(f.box->width), int(f.box->height));
+        cv::rectangle(img, r, red, thick, cv::LINE_AA);
+        label(cv::Point(r.x, r.y + r.height + int(14 * scale)));
+    }
+    if (!f.shape) return;
+    for (int region = 0; region < face_region_count - 1; ++region) {
+        if (!(*f.visibility)[std::size_t(region)].covered()) continue;
+        std::vector<cv::Point> points, hull;
+        for (int k = region_points[region][0]; k <= region_points[region][1]; ++k)
+            points.emplace_back(int((*f.shape)[std::size_t(k)].x), int((*f.shape)[std::size_t(k)].y));
+        cv::convexHull(points, hull);
+        cv::polylines(img, hull, true, red, thick, cv::LINE_AA);
+        const cv::Rect around = cv::boundingRect(hull);
+        label(cv::Point(around.x + around.width + 3, around.y + around.height / 2));
+    }
+}
+
 void draw_frame(cv::Mat& img, const Track& track, const TrackFrame& f, const OverlayOptions& o) {
     const double scale = std::max(1.0, img.cols / 480.0);
-    if (o.box && f.box)
-        cv::rectangle(img, cv::Rect(int(f.box->x), int(f.box->y), int(f.box->width), int(f.box->height)),
-                      cv::Scalar(0, 200, 0), 1, cv::LINE_AA);
+    if (o.box && f.box) {
+        const BoxStyle style = box_style(f.face_source);
+        const cv::Rect r(int(f.box->x), int(f.box->y), int(f.box->width), int(f.box->height));
+        cv::rectangle(img, r, style.colour, style.label ? 2 : 1, cv::LINE_AA);
+        if (style.label)
+            cv::putText(img, style.label, cv::Point(r.x, r.y - 4), cv::FONT_HERSHEY_SIMPLEX, 0.45 * scale, style.colour, 1,
+                        cv::LINE_AA);
+    }
     if (o.landmarks && f.extended) draw_landmarks(img, *f.extended);
+    if (o.occlusion) draw_covered(img, f, scale);
     if (!o.states) return;
     int line = 0;
     if (f.smoothed) {
-        char buf[96];
-        std::snprintf(buf, sizeof buf, "yaw %+.0f  pitch %+.0f  roll %+.0f", f.smoothed->yaw, f.smoothed->pitch,
-                      f.smoothed->roll);
+        char buf[128];
+        std::snprintf(buf, sizeof buf, "yaw %+.0f  pitch %+.0f  roll %+.0f%s", f.smoothed->yaw, f.smoothed->pitch,
+                      f.smoothed->roll, f.pose && f.pose_confidence < pose_trusted ? "  (pose flagged)" : "");
         put_text(img, buf, line++, scale);
     } else {
         put_text(img, "no face", line++, scale);

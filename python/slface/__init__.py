@@ -19,14 +19,18 @@ checks itself raise TypeError / ValueError naming them.
 from ._cdefs import (  # noqa: F401
     OK, E_INVALID_ARGUMENT, E_IO, E_DECODE, E_MODEL, E_EXISTS, E_CANCELLED, E_VERSION, E_NOMEM,
     E_INTERNAL, PIXEL_GRAY8, PIXEL_RGB24, PIXEL_BGR24, PIXEL_RGBA32, PIXEL_BGRA32,
-    SHAPE_POINT_COUNT, BASE_POINT_COUNT, EXTENDED_POINT_COUNT, SOURCE_DLIB, SOURCE_LEM)
+    SHAPE_POINT_COUNT, BASE_POINT_COUNT, EXTENDED_POINT_COUNT, SOURCE_DLIB, SOURCE_LEM,
+    FACE_SOURCE_NONE, FACE_SOURCE_DETECTED, FACE_SOURCE_TRACKED, FACE_SOURCE_HELD, FACE_SOURCE_PROFILE,
+    COVERED_BELOW, POSE_TRUSTED)
 from ._lib import last_error, lib, status_name  # noqa: F401
 from .analyzer import Analyzer, Faces  # noqa: F401
 from .errors import (  # noqa: F401
     Error, InvalidArgumentError, IoError, DecodeError, ModelError, ExistsError, CancelledError,
     VersionError, NoMemoryError, InternalError, LibraryNotFoundError)
 from .pnm import read_pnm, read_pnm_stream, write_pnm  # noqa: F401
-from .track import ANGLES, ELEMENTS, DecodeInfo, Frames, States, Track, VideoInfo, feature_names  # noqa: F401
+from .track import (  # noqa: F401
+    ANGLES, ELEMENTS, FACE_SOURCES, REGIONS, DecodeInfo, Frames, Segment, States, Track, VideoInfo, feature_names,
+    occlusion_vocabulary)
 from .components import FacialFeatures, HeadPose, LandmarkEnsemble, Landmarks, StateClassifier  # noqa: F401
 from .stream import Stream  # noqa: F401
 

@@ -176,3 +176,28 @@ SIGNATURES.update({
     "slface_eaf_options2_init": (c.c_int, [_p(EafOptions2), c.c_uint]),
     "slface_track_write_eaf2": (c.c_int, [_vp, c.c_char_p, _p(EafOptions2)]),
 })
+
+# ------------------------------------------------------------------ added in 0.3 of the C ABI
+
+FACE_SOURCE_NONE = 0
+FACE_SOURCE_DETECTED = 1
+FACE_SOURCE_TRACKED = 2
+FACE_SOURCE_HELD = 3
+FACE_SOURCE_PROFILE = 4
+REGION_COUNT = 6
+COVERED_BELOW = 0.5
+POSE_TRUSTED = 0.5
+
+
+class Segment(c.Structure):
+    _fields_ = [("start_ms", c.c_double), ("end_ms", c.c_double), ("value", c.c_char_p)]
+
+
+SIGNATURES.update({
+    "slface_track_face_source": (c.c_int, [_vp, c.c_size_t, _p(c.c_int)]),
+    "slface_track_pose_confidence": (c.c_int, [_vp, c.c_size_t, _dp]),
+    "slface_track_visibility": (c.c_int, [_vp, c.c_size_t, _vp, _p(c.c_int)]),
+    "slface_track_occlusion_count": (c.c_size_t, [_vp]),
+    "slface_track_occlusion": (c.c_int, [_vp, c.c_size_t, _p(Segment)]),
+    "slface_occlusion_vocabulary": (c.c_char_p, [c.c_size_t]),
+})

@@ -11,6 +11,18 @@ from ._lib import check, lib, path_arg
 
 ELEMENTS = ("eyebrow", "eye", "mouth_v", "mouth_h")  # slface_element order
 ANGLES = ("yaw", "pitch", "roll")
+# slface_region order: the columns of Track.visibility ("left" and "right" as seen in the image)
+REGIONS = ("mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face")
+# slface_face_source order: FACE_SOURCES[track.face_source[i]] names how frame i's face was found
+FACE_SOURCES = ("none", "detected", "tracked", "held", "profile")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A labelled time span of a track (an annotation of one of its tiers): [start_ms, end_ms)."""
+    start_ms: float
+    end_ms: float
+    value: str
 
 
 @dataclass(frozen=True)
@@ -76,6 +88,18 @@ def feature_names():
     return tuple(names)
 
 
+def occlusion_vocabulary():
+    """The values the Occlusion tier can take (its ELAN controlled vocabulary), in order:
+    "face", then what is covered of mouth, eyes and brows joined with " + " ("mouth",
+    "left eye", "eyes + brows", ...)."""
+    values = []
+    while True:
+        value = lib.slface_occlusion_vocabulary(len(values))
+        if value is None:
+            return tuple(values)
+        values.append(value.decode("utf-8"))
+
+
 def _readonly(arrays):
     for a in arrays.values():
         a.flags.writeable = False
@@ -125,20 +149,43 @@ def _read_features(handle, start, n):
     return _readonly(dict(features=features))
 
 
-_GROUPS = {"frames": _read_frames, "points": _read_points, "features": _read_features}
+def _read_confidence(handle, start, n):
+    face_source = np.zeros(n, np.int32)
+    pose_confidence = np.zeros(n, np.float64)
+    visibility = np.full((n, d.REGION_COUNT), np.nan, np.float32)
+    source, conf, has = ctypes.c_int(), ctypes.c_double(), ctypes.c_int()
+    for i in range(n):
+        check(lib.slface_track_face_source(handle, start + i, ctypes.byref(source)))
+        check(lib.slface_track_pose_confidence(handle, start + i, ctypes.byref(conf)))
+        check(lib.slface_track_visibility(handle, start + i, visibility[i].ctypes.data, ctypes.byref(has)))
+        face_source[i], pose_confidence[i] = source.value, conf.value
+    return _readonly(dict(face_source=face_source, pose_confidence=pose_confidence, visibility=visibility))
+
+
+_GROUPS = {"frames": _read_frames, "points": _read_points, "features": _read_features,
+           "confidence": _read_confidence}
 _GROUP_OF = {"index": "frames", "time_ms": "frames", "has_face": "frames", "boxes": "frames", "pose": "frames",
              "smoothed": "frames", "shape": "points", "extended": "points", "sources": "points",
-             "features": "features"}
+             "features": "features", "face_source": "confidence", "pose_confidence": "confidence",
+             "visibility": "confidence"}
+# The group each version of the C ABI added, by its first function: a snapshot of an older
+# library leaves the group out (its attributes then do not exist).
+_GROUP_NEEDS = {"confidence": "slface_track_visibility"}
+
+
+def _groups():
+    return [g for name, g in _GROUPS.items() if name not in _GROUP_NEEDS or lib.has(_GROUP_NEEDS[name])]
 
 
 class Frames:
     """A snapshot of per-frame arrays (what Stream.final() returns): the array attributes of
     Track (index, time_ms, has_face, boxes, pose, smoothed, shape, extended, sources,
-    features) of the track's frames from `start` on, read at once."""
+    features, and with a libslface_c of 0.3 or later face_source, pose_confidence,
+    visibility) of the track's frames from `start` on, read at once."""
 
     def __init__(self, handle, start=0):
         n = max(lib.slface_track_frame_count(handle) - start, 0)
-        for group in _GROUPS.values():
+        for group in _groups():
             self.__dict__.update(group(handle, start, n))
         self.feature_names = feature_names()
 
@@ -186,6 +233,16 @@ class Track(Handle):
       features  float64 N x F: the facial features before the baseline (names: feature_names),
                 NaN where unmeasured
       states    States: per-frame state codes, names and confidences
+      face_source      int32 N: how the face was found, an index into FACE_SOURCES ("none",
+                       "detected", "tracked", "held" through an occlusion, "profile")
+      pose_confidence  float64 N in [0, 1]: how far the pose can be trusted (below
+                       POSE_TRUSTED, 0.5, it is flagged); 0 without a pose
+      visibility       float32 N x 6: per region (REGIONS: mouth, left_eye, right_eye,
+                       left_brow, right_brow, face) the probability that it is visible,
+                       covered below COVERED_BELOW (0.5), where a covered element's state is
+                       unknown; NaN where the frame has no visibility (no face, no landmarks)
+    and occlusions: the Occlusion tier as a list of Segment (start_ms, end_ms, value).
+    The last four need a libslface_c of 0.3 or later (else NotImplementedError).
     """
 
     _destroy_name = "slface_track_destroy"
@@ -213,6 +270,21 @@ class Track(Handle):
     extended = _array("extended")
     sources = _array("sources")
     features = _array("features")
+    face_source = _array("face_source")
+    pose_confidence = _array("pose_confidence")
+    visibility = _array("visibility")
+
+    @property
+    def occlusions(self):
+        """The Occlusion tier: a list of Segment, in time order, as write_eaf writes it."""
+        if "occlusions" not in self._cache:
+            handle, out = self._live(), d.Segment()
+            segments = []
+            for k in range(lib.slface_track_occlusion_count(handle)):
+                check(lib.slface_track_occlusion(handle, k, ctypes.byref(out)))
+                segments.append(Segment(out.start_ms, out.end_ms, out.value.decode("utf-8")))
+            self._cache["occlusions"] = tuple(segments)
+        return list(self._cache["occlusions"])
 
     @property
     def feature_names(self):
@@ -253,8 +325,8 @@ class Track(Handle):
 
     def write_eaf(self, path, overwrite=False, time_series=True, merge_into=None, replace_ours=False):
         """Writes the track as ELAN tiers, as `slface annotate VIDEO -o path` does: HeadYaw,
-        HeadPitch, HeadRoll, HeadMovement, the facial-state tiers (when the track has states)
-        and Blink, linked to the video: the track's own analysis, made with its Analyzer's
+        HeadPitch, HeadRoll, HeadMovement, the facial-state tiers (when the track has states),
+        Blink and (libslface_c 0.3 or later) Occlusion, linked to the video: the track's own analysis, made with its Analyzer's
         options (thresholds, event and blink options are Analyzer options).
 
         overwrite: replace existing outputs (else ExistsError); time_series: also write

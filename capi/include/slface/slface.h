@@ -817,7 +817,7 @@ SLFACE_C_API int slface_eaf_options2_init(slface_eaf_options2 *opts, unsigned in
 
 /* Writes the track as ELAN tiers, as `slface annotate VIDEO -o eaf_path` does with the same
  * options: HeadYaw, HeadPitch, HeadRoll, HeadMovement, the facial-state tiers when the track
- * has states, and Blink (the track's own analysis, as its analyzer made it), with the
+ * has states, Blink and (since 0.3) Occlusion (the track's own analysis, as its analyzer made it), with the
  * time-series pair linked (time_series), into a new file or merged into merge_into. Every check comes before anything is written (an existing output
  * without overwrite, a merge the file would refuse); the files are written atomically, the
  * time series first: when the .eaf then fails, the time-series files written are removed.
@@ -830,6 +830,94 @@ SLFACE_C_API int slface_eaf_options2_init(slface_eaf_options2 *opts, unsigned in
  * SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_track_write_eaf2(const slface_track *track, const char *eaf_path,
                                          const slface_eaf_options2 *opts);
+
+/* ========================================================================================== */
+/* Added in 0.3: how far each frame can be trusted: how the face was found, the pose's        */
+/* confidence, what of the face was seen, and the Occlusion tier.                             */
+
+/* How the tracker found the face of a frame (slface::TrackSource). Values are pinned. */
+typedef enum slface_face_source {
+    SLFACE_FACE_SOURCE_NONE = 0,     /* no face in the frame */
+    SLFACE_FACE_SOURCE_DETECTED = 1, /* the face detector found it */
+    SLFACE_FACE_SOURCE_TRACKED = 2,  /* followed from the previous frame's landmarks */
+    SLFACE_FACE_SOURCE_HELD = 3,     /* kept through an occlusion (a hand in front of the face) */
+    SLFACE_FACE_SOURCE_PROFILE = 4   /* only the profile detector saw it (a far head turn) */
+} slface_face_source;
+
+/* The regions whose visibility a frame reports (slface::FaceRegion), the order of
+ * slface_track_visibility's values. "Left" and "right" are the sides of the image (the left eye
+ * is the one a viewer sees on the left: the signer's right eye). Values are pinned. */
+typedef enum slface_region {
+    SLFACE_REGION_MOUTH = 0,
+    SLFACE_REGION_LEFT_EYE = 1,
+    SLFACE_REGION_RIGHT_EYE = 2,
+    SLFACE_REGION_LEFT_BROW = 3,
+    SLFACE_REGION_RIGHT_BROW = 4,
+    SLFACE_REGION_FACE = 5,
+    SLFACE_REGION_COUNT = 6
+} slface_region;
+
+/* A region is covered when its visible probability is below this (and its states, the eye's
+ * with both eyes covered, are then unknown: slface_track_state gives -1). */
+#define SLFACE_COVERED_BELOW 0.5f
+
+/* A pose whose confidence is below this is flagged: estimated from points placed under a hand,
+ * or approximated in a far turn; it is kept out of the smoothing and the head movements. */
+#define SLFACE_POSE_TRUSTED 0.5
+
+/* How the face of frame `i` was found.
+ *   track   [in]  must not be NULL.
+ *   i       [in]  0 .. slface_track_frame_count(track) - 1.
+ *   source  [out] an slface_face_source (SLFACE_FACE_SOURCE_NONE without a face); must not be
+ *                 NULL. Untouched on failure.
+ * Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_face_source(const slface_track *track, size_t i, int *source);
+
+/* How far the head pose of frame `i` (slface_frame's yaw, pitch, roll) can be trusted.
+ *   track       [in]  must not be NULL.
+ *   i           [in]  0 .. slface_track_frame_count(track) - 1.
+ *   confidence  [out] in [0, 1]; below SLFACE_POSE_TRUSTED the pose is flagged; 0 without a
+ *                     pose. Must not be NULL. Untouched on failure.
+ * Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_pose_confidence(const slface_track *track, size_t i, double *confidence);
+
+/* What of the face was seen in frame `i`: per slface_region, the probability that the region is
+ * visible (covered below SLFACE_COVERED_BELOW).
+ *   track    [in]  must not be NULL.
+ *   i        [in]  0 .. slface_track_frame_count(track) - 1.
+ *   visible  [out] SLFACE_REGION_COUNT values in slface_region order; all NaN when the frame has
+ *                  no visibility (no face, or no landmarks fitted: a far turn), as
+ *                  slface_track_features writes NaN for what was not measured. Must not be
+ *                  NULL. Untouched on failure.
+ *   has      [out] 1 when the frame has a visibility, else 0; may be NULL.
+ * Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT (a frame without visibility is not a failure). */
+SLFACE_C_API int slface_track_visibility(const slface_track *track, size_t i, float *visible, int *has);
+
+/* A labelled time span of a track (an annotation of one of its tiers). */
+typedef struct slface_segment {
+    double start_ms;   /* the first frame's time */
+    double end_ms;     /* the next frame's time (the last frame: the track's duration) */
+    const char *value; /* UTF-8, owned by the track: valid until slface_track_destroy */
+} slface_segment;
+
+/* The number of segments of the track's Occlusion tier (runs of frames in which the same parts
+ * of the face are covered); 0 for NULL, and 0 in a stream's partial track (they come with
+ * slface_stream_finish). */
+SLFACE_C_API size_t slface_track_occlusion_count(const slface_track *track);
+
+/* Segment `k` of the track's Occlusion tier, in time order, as slface_track_write_eaf2 writes
+ * it; its value is one of slface_occlusion_vocabulary's ("mouth", "left eye", "eyes + brows",
+ * "face", ...).
+ *   track  [in]  must not be NULL.
+ *   k      [in]  0 .. slface_track_occlusion_count(track) - 1.
+ *   out    [out] must not be NULL. Untouched on failure.
+ * Returns SLFACE_OK or SLFACE_E_INVALID_ARGUMENT. */
+SLFACE_C_API int slface_track_occlusion(const slface_track *track, size_t k, slface_segment *out);
+
+/* Value `k` of the Occlusion tier's controlled vocabulary (32 values: "face", then what is
+ * covered of mouth, eyes and brows joined with " + "), or NULL when k is past the last. Static
+ * storage: never free it. */
+SLFACE_C_API const char *slface_occlusion_vocabulary(size_t k);
 
 #ifdef __cplusplus
 } /* extern "C" */

@@ -12,7 +12,8 @@ namespace slface {
 inline namespace v1 {
 
 /// The timeline of `track`: one row per element with states (Table 7 colours), rows of the
-/// head movements and blinks (from track_document's rules), and, when `truth` is given, the
+/// head movements, blinks and occlusions ("Head", "Blink", "Occlusion": the segments of the
+/// EAF's HeadMovement, Blink and Occlusion tiers), and, when `truth` is given, the
 /// state tiers of that .eaf (named by `tiers`, progressive Table 4 values) as the reference
 /// block below, mapped to the label set the track's states use.
 SLFACE_API TimelinePlot track_timeline(const Track& track, const EafContents* truth = nullptr,
@@ -20,9 +21,16 @@ SLFACE_API TimelinePlot track_timeline(const Track& track, const EafContents* tr
 
 /// What write_overlay_video draws.
 struct OverlayOptions {
-    bool box = true;        ///< the face box (green detected, yellow tracked)
+    /// The face box by TrackFrame::face_source: green detected, yellow tracked, and, thicker
+    /// with their name above, orange "held" (kept through an occlusion) and magenta "profile".
+    bool box = true;
     bool landmarks = true;  ///< the 22 extended points (draw_landmarks)
-    bool states = true;     ///< the states and the pose as text in the top-left corner
+    /// The states and the pose as text in the top-left corner ("(pose flagged)" after a pose
+    /// whose pose_confidence is below pose_trusted).
+    bool states = true;
+    /// Each covered region (TrackFrame::visibility) outlined in red, the hull of its dlib
+    /// points, with "covered" beside it; a covered face: its box in red.
+    bool occlusion = true;
 };
 
 /// Decodes `video` again and writes `out_path` (MPEG-4 part 2 in the container of its
