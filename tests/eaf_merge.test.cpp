@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "slface/io/eaf.hpp"
+#include "slface/io/track_eaf.hpp"
 #include "test_support.hpp"
 
 using namespace slface;
@@ -284,7 +285,9 @@ void require_contains_original(const std::string& original_text, const fs::path&
         INFO("added " << n->name);
         CHECK(allowed.count(n->name) == 1);
         if (n->name == "TIER") CHECK(our_tiers.count(n->attribute("TIER_ID")) == 1);
-        if (n->name == "PROPERTY") CHECK(n->attribute("NAME").rfind("slface:tier-digest:", 0) == 0);
+        // Our tiers' digests, and the run's own properties (track_document's slface:frames-decoded, ...).
+        if (n->name == "PROPERTY")
+            CHECK((n->attribute("NAME").rfind("slface:tier-digest:", 0) == 0 || added.properties.count(n->attribute("NAME")) == 1));
     }
     CHECK(ids_of(c.added, "TIER", "TIER_ID").size() == added.tiers.size());
 }
@@ -589,6 +592,10 @@ TEST_CASE("merge into a file written by write_eaf (no ../shared needed)", "[eaf_
     require_check_eaf(out);
     require_contains_original(original, out, doc);
     CHECK(read_eaf(out.string()).tiers.size() == 6);
+    // Our renamed vocabulary and its type are found again, not renamed once more.
+    CHECK(read_eaf(out.string()).tier("HeadYaw")->vocabulary_id == "HeadYawDirection-2");
+    CHECK(read_eaf(out.string()).tier("HeadYaw")->linguistic_type == "HeadYawDirection-2");
+    CHECK(read(out).find("HeadYawDirection-3") == std::string::npos);
     // A tier that depends on one of ours keeps it from being replaced.
     std::string with_child = read(out);
     const std::string anchor = "    <LINGUISTIC_TYPE ";
@@ -737,4 +744,108 @@ TEST_CASE("frame labels from a real tier of ELAN's sample match a direct search"
         labelled += expected.has_value();
     }
     CHECK(labelled > 100);
+}
+
+// ---- issue 11: the Occlusion tier goes into a linguist's file, and is replaced, like our others.
+
+namespace {
+
+// sample_track with what covered the face: the mouth in frames 10..19, both eyes in 20..24, the
+// face in 50..52 (the runs the pipeline makes of occlusion_label, written here by hand).
+Track occluded_sample_track(const std::string& video) {
+    Track t = sample_track(video);
+    for (auto& f : t.frames) {
+        if (!f.box) continue;
+        Visibility v;
+        const std::int64_t i = f.index;
+        if (i >= 10 && i < 20) v[std::size_t(FaceRegion::mouth)].visible = 0.1f;
+        if (i >= 20 && i < 25) v[std::size_t(FaceRegion::left_eye)].visible = v[std::size_t(FaceRegion::right_eye)].visible = 0.2f;
+        if (i >= 50 && i < 53) v[std::size_t(FaceRegion::face)].visible = 0.0f;
+        f.visibility = v;
+    }
+    t.occlusions = {{400, 800, "mouth"}, {800, 1000, "eyes"}, {2000, 2120, "face"}};
+    return t;
+}
+
+std::size_t entries_of(const EafContents& c, const std::string& cv) {
+    return c.vocabulary(cv) ? c.vocabulary(cv)->entries.size() : 0;
+}
+
+}  // namespace
+
+TEST_CASE("the Occlusion tier merges into a linguist's file and replace_ours replaces it", "[eaf_merge]") {
+    const auto dir = slface_test::scratch_dir("eaf_merge_occlusion");
+    EafDocument theirs;
+    theirs.media_path = (dir / "franck.mp4").string();
+    theirs.author = "J. Linguist";
+    // Their own "occlusion" vocabulary, other than ours: theirs keeps its ID, ours is renamed.
+    theirs.vocabularies = {{"occlusion", "hands over the face, by hand", {{"hand", "a hand"}}}};
+    theirs.tiers = {{"Hands", "occlusion", {{100, 900, "hand"}}, "J. Linguist"}};
+    const fs::path base = dir / "theirs.eaf";
+    write_eaf(theirs, base.string());
+    const std::string original = read(base);
+
+    const Track track = occluded_sample_track((dir / "franck.mp4").string());
+    const EafDocument doc = track_document(track);
+    const fs::path out = dir / "merged.eaf";
+    const MergeResult r = merge_eaf(base.string(), doc, out.string());
+    CHECK(std::count(r.added_tiers.begin(), r.added_tiers.end(), "Occlusion") == 1);
+    require_check_eaf(out);
+    require_schema_valid(out);
+    require_contains_original(original, out, doc);
+    {
+        const EafContents merged = read_eaf(out.string());
+        const EafReadTier* occlusion = merged.tier("Occlusion");
+        REQUIRE(occlusion);
+        CHECK(occlusion->vocabulary_id == "occlusion-2");
+        CHECK(entries_of(merged, "occlusion-2") == occlusion_vocabulary().size());
+        CHECK(merged.tier("Hands")->vocabulary_id == "occlusion");
+        CHECK(entries_of(merged, "occlusion") == 1);
+        const auto segments = occlusion->segments();
+        REQUIRE(segments.size() == 3);
+        for (std::size_t i = 0; i < 3; ++i) {
+            CHECK(segments[i].value == track.occlusions[i].value);
+            CHECK(segments[i].start_ms == track.occlusions[i].start_ms);
+            CHECK(segments[i].end_ms == track.occlusions[i].end_ms);
+        }
+        for (const auto& a : occlusion->annotations) CHECK(!a.cve_ref.empty());
+    }
+
+    // Refused when it is there (the Occlusion tier too), replaced in place with replace_ours:
+    // a new run's occlusions, the same one vocabulary of ours, the linguist's untouched.
+    std::string message;
+    EafDocument only_occlusion = doc;
+    only_occlusion.tiers.erase(std::remove_if(only_occlusion.tiers.begin(), only_occlusion.tiers.end(),
+                                              [](const EafTier& t) { return t.id != "Occlusion"; }),
+                               only_occlusion.tiers.end());
+    CHECK(code_of([&] { merge_eaf(out.string(), only_occlusion, out.string()); }, &message) == ErrorCode::exists);
+    CHECK(message.find("Occlusion") != std::string::npos);
+    Track again = track;
+    again.occlusions = {{1000, 1200, "mouth + left eye"}};
+    const EafDocument replacing = track_document(again);
+    MergeOptions replace;
+    replace.on_clash = TierClash::replace_ours;
+    const MergeResult replaced = merge_eaf(out.string(), replacing, out.string(), replace);
+    CHECK(std::count(replaced.replaced_tiers.begin(), replaced.replaced_tiers.end(), "Occlusion") == 1);
+    require_check_eaf(out);
+    require_schema_valid(out);
+    require_contains_original(original, out, replacing);
+    const EafContents after = read_eaf(out.string());
+    REQUIRE(after.tier("Occlusion"));
+    const auto segments = after.tier("Occlusion")->segments();
+    REQUIRE(segments.size() == 1);
+    CHECK(segments[0].value == "mouth + left eye");
+    CHECK(after.tier("Occlusion")->vocabulary_id == "occlusion-2");
+    CHECK(!after.vocabulary("occlusion-3"));
+    CHECK(after.tier("Hands")->annotations.size() == 1);
+
+    // Edited since (a value changed by hand): no longer ours to replace.
+    std::string edited = read(out);
+    const auto at = edited.find(">mouth + left eye<");
+    REQUIRE(at != std::string::npos);
+    edited.replace(at, 18, ">mouth + right eye<");
+    write(out, edited);
+    CHECK(code_of([&] { merge_eaf(out.string(), replacing, out.string(), replace); }, &message) == ErrorCode::exists);
+    CHECK(message.find("edited since libslface wrote it") != std::string::npos);
+    CHECK(read(out) == edited);
 }

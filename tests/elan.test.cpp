@@ -519,6 +519,18 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
         }
         track.frames.push_back(f);
     }
+    // Frame 1: found by the tracker, a trusted pose, the mouth and the image-left eye covered
+    // (the Track's occlusion segment says so, until frame 2); frame 3 held, a flagged pose, no
+    // visibility.
+    track.frames[1].face_source = TrackSource::tracked;
+    track.frames[1].pose_confidence = 0.82349;
+    Visibility seen;
+    const float visible[] = {0.2f, 0.49949f, 0.9f, 1.0f, 0.5f, 0.75f};
+    for (int r = 0; r < face_region_count; ++r) seen[std::size_t(r)].visible = visible[r];
+    track.frames[1].visibility = seen;
+    track.frames[3].face_source = TrackSource::held;
+    track.frames[3].pose_confidence = 0.25;
+    track.occlusions = {{track.frames[1].time_ms, track.frames[2].time_ms, "mouth + left eye"}};
     const auto csv = dir / "frames.csv";
     write_frames_csv(track, csv.string());
     const std::string text = read(csv);
@@ -526,19 +538,23 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
     std::istringstream in(text);
     for (std::string line; std::getline(in, line);) lines.push_back(line);
 
+    const std::string header =
+        "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink,face_source,pose_confidence,"
+        "vis_mouth,vis_left_eye,vis_right_eye,vis_left_brow,vis_right_brow,vis_face,occlusion";
     REQUIRE(lines.size() == 5);
-    CHECK(lines[0] == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink");
-    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,,,");
-    CHECK(lines[2].rfind("1,41.667,0,6.00,", 0) == 0);
-    CHECK(lines[3] == "2,83.333,,,,,,,,,,");
-    CHECK(lines[4].rfind("3,125,0,8.00,", 0) == 0);
-    for (const auto& l : lines) CHECK(std::count(l.begin(), l.end(), ',') == 11);
+    CHECK(lines[0] == header);
+    // A pose without face_source or confidence (a Track made by hand): confidence 0.
+    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,,,,,0.000,,,,,,,");
+    CHECK(lines[2] == "1,41.667,0,6.00,-3.00,1.25,,,,,,,tracked,0.823,0.200,0.499,0.900,1.000,0.500,0.750,mouth + left eye");
+    CHECK(lines[3] == "2,83.333,,,,,,,,,,,,,,,,,,,");
+    CHECK(lines[4] == "3,125,0,8.00,-3.00,1.25,,,,,,,held,0.250,,,,,,,");
+    for (const auto& l : lines) CHECK(std::count(l.begin(), l.end(), ',') == 20);
 
     // Refused when it exists, replaced when allowed.
     CHECK_THROWS_AS(write_frames_csv(Track(), csv.string()), Error);
     CHECK(read(csv) == text);
     write_frames_csv(Track(), csv.string(), true);
-    CHECK(read(csv) == "frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n");
+    CHECK(read(csv) == header + "\n");
     CHECK(files_in(dir).size() == 1);
 }
 

@@ -583,23 +583,37 @@ void Merge::find_orphans() {
         if (!cv.empty() && !cv_kept.count(cv) && vocabularies.count(cv)) orphan_vocabularies.insert(cv);
 }
 
+// The ID one of our vocabularies or types goes in under: the first of "<id>", "<id>-2", "<id>-3",
+// ... that is free, or the file's own identical one (reused), or one that only replaced tiers
+// used (taken over), and that no other of ours has. So a tier of ours renamed once (the file
+// had a different "<id>" of its own) finds its "<id>-2" again when a later run replaces it.
+template <class Reuse>
+std::string merged_id(const std::string& id, const std::set<std::string>& ours, const std::set<std::string>& assigned,
+                      const std::map<std::string, pugi::xml_node>& existing, const std::set<std::string>& orphans,
+                      Reuse&& identical, std::set<std::string>& reused) {
+    for (long long k = 1;; ++k) {
+        const std::string name = k == 1 ? id : id + "-" + std::to_string(k);
+        if ((k > 1 && ours.count(name)) || assigned.count(name)) continue;
+        const auto it = existing.find(name);
+        if (it == existing.end() || orphans.count(name)) return name;
+        if (identical(it->second)) {
+            reused.insert(name);
+            return name;
+        }
+    }
+}
+
 // Vocabularies: reuse an identical one, take over an orphaned one's ID, else rename.
 void Merge::rename_vocabularies() {
     std::map<std::string, std::string> cv_rename;
-    std::set<std::string> our_cv_ids;
+    std::set<std::string> our_cv_ids, assigned;
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) our_cv_ids.insert(cv.attribute("CV_ID").value());
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) {
         const std::string id = cv.attribute("CV_ID").value();
-        const auto existing = vocabularies.find(id);
-        std::string name = id;
-        if (existing != vocabularies.end()) {
-            if (same_tree(existing->second, cv, "CV_ID")) {
-                cv_reused.insert(id);
-                orphan_vocabularies.erase(id);
-            } else if (!orphan_vocabularies.count(id)) {
-                for (long long k = 2; vocabularies.count(name) || our_cv_ids.count(name); ++k) name = id + "-" + std::to_string(k);
-            }
-        }
+        const std::string name = merged_id(id, our_cv_ids, assigned, vocabularies, orphan_vocabularies,
+                                           [&](pugi::xml_node e) { return same_tree(e, cv, "CV_ID"); }, cv_reused);
+        if (cv_reused.count(name)) orphan_vocabularies.erase(name);
+        assigned.insert(name);
         cv_rename[id] = name;
     }
     for (auto cv : oroot.children("CONTROLLED_VOCABULARY")) cv.attribute("CV_ID") = cv_rename[cv.attribute("CV_ID").value()].c_str();
@@ -610,25 +624,18 @@ void Merge::rename_vocabularies() {
 // Linguistic types: the same rule.
 void Merge::rename_types() {
     std::map<std::string, std::string> lt_rename;
-    std::set<std::string> our_lt_ids;
+    std::set<std::string> our_lt_ids, assigned;
     for (auto lt : oroot.children("LINGUISTIC_TYPE")) our_lt_ids.insert(lt.attribute("LINGUISTIC_TYPE_ID").value());
     for (auto lt : oroot.children("LINGUISTIC_TYPE")) {
         const std::string id = lt.attribute("LINGUISTIC_TYPE_ID").value();
-        const auto existing = types.find(id);
-        std::string name = id;
-        if (existing != types.end()) {
-            const auto& e = existing->second;
-            const bool same = e.attribute("TIME_ALIGNABLE").as_bool(true) && !e.attribute("CONSTRAINTS") && !e.attribute("EXT_REF") &&
-                              !e.attribute("LEXICON_REF") &&
-                              std::string(e.attribute("CONTROLLED_VOCABULARY_REF").value()) ==
-                                  lt.attribute("CONTROLLED_VOCABULARY_REF").value();
-            if (same) {
-                lt_reused.insert(id);
-                orphan_types.erase(id);
-            } else if (!orphan_types.count(id)) {
-                for (long long k = 2; types.count(name) || our_lt_ids.count(name); ++k) name = id + "-" + std::to_string(k);
-            }
-        }
+        auto same = [&](pugi::xml_node e) {
+            return e.attribute("TIME_ALIGNABLE").as_bool(true) && !e.attribute("CONSTRAINTS") && !e.attribute("EXT_REF") &&
+                   !e.attribute("LEXICON_REF") &&
+                   std::string(e.attribute("CONTROLLED_VOCABULARY_REF").value()) == lt.attribute("CONTROLLED_VOCABULARY_REF").value();
+        };
+        const std::string name = merged_id(id, our_lt_ids, assigned, types, orphan_types, same, lt_reused);
+        if (lt_reused.count(name)) orphan_types.erase(name);
+        assigned.insert(name);
         lt_rename[id] = name;
     }
     // A reused type keeps its vocabulary alive.
