@@ -2,8 +2,9 @@
  * The C ABI's components on their own, from plain C99 (built with -std=c99 -Wall -Wextra
  * -pedantic -Werror): slface_head_pose, slface_landmark_ensemble, slface_facial_features,
  * slface_state_classifier, slface_stream, the track's points and features, the analyzer's
- * options 2 and slface_track_write_eaf2. Each component, given what the full pipeline gave it,
- * must give the pipeline's numbers: exactly, since it is the same code on the same input.
+ * options 2 and slface_track_write_eaf2; (0.3) the face source, pose confidence, visibility and
+ * Occlusion tier of a track. Each component, given what the full pipeline gave it, must give
+ * the pipeline's numbers: exactly, since it is the same code on the same input.
  *
  * Prints one line per check and a closing "N passed, M failed"; exits nonzero on any failure.
  *
@@ -625,6 +626,140 @@ static void test_analysis_options(const struct image *frames, const double *time
     slface_analyzer_destroy(analyzer);
 }
 
+/* ---------------------------------------------------------------- 0.3: confidence per frame */
+
+/* Whether `value` is one of slface_occlusion_vocabulary's. */
+static int in_vocabulary(const char *value) {
+    size_t k;
+    const char *v;
+    for (k = 0; (v = slface_occlusion_vocabulary(k)) != NULL; ++k)
+        if (strcmp(v, value) == 0) return 1;
+    return 0;
+}
+
+static void test_occlusion_vocabulary(void) {
+    size_t k = 0;
+    while (slface_occlusion_vocabulary(k)) ++k;
+    CHECK(k == 32, "occlusion_vocabulary has 32 values, then NULL");
+    CHECK(slface_occlusion_vocabulary(0) && strcmp(slface_occlusion_vocabulary(0), "face") == 0,
+          "occlusion_vocabulary(0) is \"face\"");
+    CHECK(in_vocabulary("mouth") && in_vocabulary("left eye") && in_vocabulary("mouth + eyes + brows") &&
+              !in_vocabulary("") && !in_vocabulary("eyes + mouth"),
+          "occlusion_vocabulary holds the labels in their order of parts, not \"\"");
+    CHECK(slface_occlusion_vocabulary((size_t)-1) == NULL, "occlusion_vocabulary(SIZE_MAX) is NULL");
+}
+
+/* Per frame: the face source, the pose confidence and the visibility agree with has_face and
+ * with each other; the Occlusion segments cover exactly the frames with a covered region. */
+static void check_track_confidence(const slface_track *track, int n) {
+    int i, r, consistent = 1, covered_outside = 0, clean_inside = 0, frames_with_visibility = 0;
+    size_t k, count = slface_track_occlusion_count(track);
+    slface_segment seg, sentinel = {-1.0, -1.0, NULL};
+    double previous_end = -1.0;
+    for (i = 0; i < n; ++i) {
+        slface_frame f;
+        int source = -7, has = -7, any_covered = 0, inside = 0;
+        double confidence = -7.0;
+        float visible[SLFACE_REGION_COUNT];
+        if (slface_track_frame(track, (size_t)i, &f) != SLFACE_OK ||
+            slface_track_face_source(track, (size_t)i, &source) != SLFACE_OK ||
+            slface_track_pose_confidence(track, (size_t)i, &confidence) != SLFACE_OK ||
+            slface_track_visibility(track, (size_t)i, visible, &has) != SLFACE_OK) {
+            consistent = 0;
+            break;
+        }
+        consistent = consistent && source >= SLFACE_FACE_SOURCE_NONE && source <= SLFACE_FACE_SOURCE_PROFILE &&
+                     (source != SLFACE_FACE_SOURCE_NONE) == (f.has_face != 0) && confidence >= 0.0 && confidence <= 1.0 &&
+                     (f.has_face || confidence == 0.0) && (has == 0 || has == 1) && (!has || f.has_face);
+        frames_with_visibility += has;
+        for (r = 0; r < SLFACE_REGION_COUNT; ++r) {
+            consistent = consistent && (has ? (visible[r] >= 0.0f && visible[r] <= 1.0f) : isnan(visible[r]));
+            any_covered = any_covered || (has && visible[r] < SLFACE_COVERED_BELOW);
+        }
+        for (k = 0; k < count; ++k)
+            if (slface_track_occlusion(track, k, &seg) == SLFACE_OK && seg.start_ms <= f.time_ms && f.time_ms < seg.end_ms)
+                inside = 1;
+        covered_outside += any_covered && !inside;
+        clean_inside += !any_covered && inside;
+    }
+    CHECK(consistent, "per frame: face_source is NONE exactly without a face, pose_confidence in [0, 1] (0 without "
+                      "a face), visibility in [0, 1] where the frame has one, NaN where not");
+    CHECK(frames_with_visibility > n / 2, "most frames of cap13_edit2 have a visibility (a face with landmarks)");
+    CHECK(covered_outside == 0 && clean_inside == 0,
+          "the Occlusion segments cover exactly the frames where a region is covered");
+    for (k = 0; k < count; ++k) {
+        consistent = slface_track_occlusion(track, k, &seg) == SLFACE_OK && seg.value && in_vocabulary(seg.value) &&
+                     seg.start_ms < seg.end_ms && seg.start_ms >= previous_end;
+        previous_end = seg.end_ms;
+        if (!consistent) break;
+    }
+    CHECK(k == count, "every Occlusion segment: a vocabulary value, in time order, not overlapping");
+    printf("       (%lu occlusion segments in %d frames)\n", (unsigned long)count, n);
+
+    /* Refusals: out-params untouched. */
+    {
+        int source = 99;
+        double confidence = 99.0;
+        float visible[SLFACE_REGION_COUNT] = {99.0f, 99.0f, 99.0f, 99.0f, 99.0f, 99.0f};
+        int has = 99;
+        CHECK_STATUS(slface_track_face_source(track, (size_t)n, &source), SLFACE_E_INVALID_ARGUMENT,
+                     "track_face_source(i == frame count)");
+        CHECK_STATUS(slface_track_face_source(NULL, 0, &source), SLFACE_E_INVALID_ARGUMENT, "track_face_source(NULL)");
+        CHECK_STATUS(slface_track_face_source(track, 0, NULL), SLFACE_E_INVALID_ARGUMENT, "track_face_source(source NULL)");
+        CHECK_NAMES("source", "track_face_source(source NULL)");
+        CHECK_STATUS(slface_track_pose_confidence(track, (size_t)n, &confidence), SLFACE_E_INVALID_ARGUMENT,
+                     "track_pose_confidence(i == frame count)");
+        CHECK_STATUS(slface_track_pose_confidence(track, 0, NULL), SLFACE_E_INVALID_ARGUMENT,
+                     "track_pose_confidence(confidence NULL)");
+        CHECK_STATUS(slface_track_visibility(track, (size_t)n, visible, &has), SLFACE_E_INVALID_ARGUMENT,
+                     "track_visibility(i == frame count)");
+        CHECK_NAMES("frame", "track_visibility(i == frame count)");
+        CHECK_STATUS(slface_track_visibility(track, 0, NULL, &has), SLFACE_E_INVALID_ARGUMENT, "track_visibility(visible NULL)");
+        CHECK_STATUS(slface_track_visibility(track, 0, visible, NULL), SLFACE_OK, "track_visibility(has NULL)");
+        CHECK(visible[0] != 99.0f, "track_visibility(has NULL) still writes the values");
+        visible[0] = 99.0f;
+        CHECK_STATUS(slface_track_visibility(NULL, 0, visible, &has), SLFACE_E_INVALID_ARGUMENT, "track_visibility(NULL)");
+        CHECK_STATUS(slface_track_occlusion(track, count, &sentinel), SLFACE_E_INVALID_ARGUMENT,
+                     "track_occlusion(k == count)");
+        CHECK_NAMES("occlusion", "track_occlusion(k == count)");
+        CHECK_STATUS(slface_track_occlusion(track, 0, NULL), SLFACE_E_INVALID_ARGUMENT, "track_occlusion(out NULL)");
+        CHECK_STATUS(slface_track_occlusion(NULL, 0, &sentinel), SLFACE_E_INVALID_ARGUMENT, "track_occlusion(NULL)");
+        CHECK(slface_track_occlusion_count(NULL) == 0, "track_occlusion_count(NULL) is 0");
+        CHECK(source == 99 && confidence == 99.0 && visible[0] == 99.0f && has == 99 && sentinel.value == NULL &&
+                  sentinel.start_ms == -1.0,
+              "failed 0.3 accessors leave their outputs untouched");
+    }
+}
+
+/* The complete export has the Occlusion tier with its vocabulary; the 0.1 export keeps the tiers
+ * it always wrote. */
+static void test_occlusion_export(const slface_track *track, const char *scratch) {
+    char eaf[1024], path[1100];
+    slface_eaf_options2 opts = SLFACE_EAF_OPTIONS2_INIT;
+    slface_eaf_options v1 = SLFACE_EAF_OPTIONS_INIT;
+    opts.time_series = 0;
+    snprintf(eaf, sizeof eaf, "%s/occlusion.eaf", scratch);
+    remove(eaf);
+    CHECK_STATUS(slface_track_write_eaf2(track, eaf, &opts), SLFACE_OK, "track_write_eaf2 for the Occlusion tier");
+    CHECK(file_contains(eaf, "TIER_ID=\"Occlusion\"") && file_contains(eaf, "CV_ID=\"occlusion\"") &&
+              file_contains(eaf, ">mouth + left eye + right brow</CVE_VALUE>"),
+          "write_eaf2: the Occlusion tier and its whole vocabulary");
+    if (slface_track_occlusion_count(track) > 0) {
+        slface_segment seg;
+        char needle[300];
+        slface_track_occlusion(track, 0, &seg);
+        snprintf(needle, sizeof needle, "<ANNOTATION_VALUE>%s</ANNOTATION_VALUE>", seg.value);
+        CHECK(file_contains(eaf, needle), "write_eaf2: the first occlusion segment's value is annotated");
+    }
+    remove(eaf);
+    snprintf(path, sizeof path, "%s/occlusion_v1.eaf", scratch);
+    remove(path);
+    CHECK_STATUS(slface_track_write_eaf(track, path, &v1), SLFACE_OK, "track_write_eaf (0.1)");
+    CHECK(file_contains(path, "TIER_ID=\"Blink\"") && !file_contains(path, "Occlusion"),
+          "track_write_eaf (0.1) writes the tiers it always wrote, without Occlusion");
+    remove(path);
+}
+
 int main(void) {
     const char *scratch = SLFACE_TEST_BINARY_DIR "/scratch/capi_components";
     static struct image frames[VIDEO_FRAMES];
@@ -638,12 +773,15 @@ int main(void) {
     printf("libslface %s (compiled against %s)\n", slface_version(), SLFACE_VERSION_STRING);
     test_errors();
     test_photos();
+    test_occlusion_vocabulary();
 
     CHECK_STATUS(slface_analyzer_create2(&analyzer, NULL), SLFACE_OK, "analyzer_create2(defaults) for the video");
     track = analyzer ? stream_video(analyzer, frames, times) : NULL;
     if (track) {
         check_track_frames(track, frames, VIDEO_FRAMES);
         check_track_states(track, VIDEO_FRAMES);
+        check_track_confidence(track, VIDEO_FRAMES);
+        test_occlusion_export(track, scratch);
         test_eaf2(track, scratch);
         test_analysis_options(frames, times, scratch);
         {
