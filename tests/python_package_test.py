@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import unittest
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -296,6 +297,65 @@ class VideoTest(Base):
             slface.annotate(self.video, eaf, analyzer=self.analyzer)
         self.assertEqual(sorted(os.listdir(SCRATCH)), listing, "nothing left behind")
         self.track.write_eaf(eaf, overwrite=True)
+
+    def test_confidence_arrays(self):
+        """face_source, pose_confidence and visibility per frame, the occlusions: as the C ABI
+        gives them, consistent with has_face, and what write_eaf's time series and Occlusion tier
+        hold (a different path through the library)."""
+        t = self.track
+        n = len(t)
+        self.assertEqual((t.face_source.shape, t.face_source.dtype), ((n,), np.int32))
+        self.assertEqual((t.pose_confidence.shape, t.pose_confidence.dtype), ((n,), np.float64))
+        self.assertEqual((t.visibility.shape, t.visibility.dtype), ((n, 6), np.float32))
+        self.assertFalse(t.visibility.flags.writeable)
+        self.assertEqual(slface.REGIONS, ("mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face"))
+        np.testing.assert_array_equal(t.face_source != slface.FACE_SOURCE_NONE, t.has_face)
+        self.assertTrue(set(np.unique(t.face_source)) <= set(range(len(slface.FACE_SOURCES))))
+        self.assertTrue(np.all((t.pose_confidence >= 0) & (t.pose_confidence <= 1)))
+        self.assertTrue(np.all(t.pose_confidence[~t.has_face] == 0))
+        seen = ~np.isnan(t.visibility[:, 0])
+        np.testing.assert_array_equal(np.isnan(t.visibility), np.repeat(~seen[:, None], 6, axis=1))
+        self.assertTrue(np.all(t.has_face[seen]), "a visibility only with a face")
+        self.assertGreater(seen.sum(), n * 0.8)
+        self.assertTrue(np.all((t.visibility[seen] >= 0) & (t.visibility[seen] <= 1)))
+
+        vocabulary = slface.occlusion_vocabulary()
+        self.assertEqual(len(vocabulary), 32)
+        self.assertEqual(vocabulary[0], "face")
+        occlusions = t.occlusions
+        self.assertIsInstance(occlusions, list)
+        covered = np.any(t.visibility[seen] < slface.COVERED_BELOW, axis=1)
+        inside = np.zeros(n, bool)
+        for s in occlusions:
+            self.assertIsInstance(s, slface.Segment)
+            self.assertIn(s.value, vocabulary)
+            self.assertLess(s.start_ms, s.end_ms)
+            inside |= (t.time_ms >= s.start_ms) & (t.time_ms < s.end_ms)
+        np.testing.assert_array_equal(inside[seen], covered, "the segments cover exactly the frames with a covered region")
+        self.assertFalse(np.any(inside[~seen]))
+
+        # The same numbers through write_eaf: the time-series CSV (3 decimals, NaN where none)
+        # and the Occlusion tier.
+        folder = os.path.join(SCRATCH, "confidence")
+        os.makedirs(folder, exist_ok=True)
+        eaf = os.path.join(folder, "cap13.eaf")
+        t.write_eaf(eaf, overwrite=True)
+        with open(os.path.join(folder, "cap13_timeseries.csv"), encoding="utf-8") as f:
+            header = f.readline().lstrip("# ").strip().split(",")
+            rows = np.array([[float(v) for v in line.split(",")] for line in f])
+        self.assertEqual(len(rows), n)
+        columns = ["pose_confidence"] + ["vis_" + r for r in slface.REGIONS]
+        got = rows[:, [header.index(c) for c in columns]]
+        expected = np.column_stack([np.where(t.has_face, t.pose_confidence, np.nan), t.visibility.astype(np.float64)])
+        np.testing.assert_allclose(got, expected, atol=0.0005 + 1e-9)
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+        root = ElementTree.parse(eaf).getroot()
+        slots = {ts.get("TIME_SLOT_ID"): int(ts.get("TIME_VALUE")) for ts in root.iter("TIME_SLOT")}
+        tier = [tr for tr in root.iter("TIER") if tr.get("TIER_ID") == "Occlusion"]
+        self.assertEqual(len(tier), 1)
+        annotations = [(slots[a.get("TIME_SLOT_REF1")], slots[a.get("TIME_SLOT_REF2")], a.findtext("ANNOTATION_VALUE"))
+                       for a in tier[0].iter("ALIGNABLE_ANNOTATION")]
+        self.assertEqual(annotations, [(round(s.start_ms), round(s.end_ms), s.value) for s in occlusions])
 
     def test_cancel_and_bad_options(self):
         with self.assertRaises(slface.CancelledError):
@@ -584,12 +644,13 @@ class StreamTest(Base):
             with stream.finish() as u:
                 self.assertEqual(len(u), len(t))
                 for name in ("index", "time_ms", "has_face", "boxes", "pose", "smoothed", "extended", "sources",
-                             "features"):
+                             "features", "face_source", "pose_confidence", "visibility"):
                     np.testing.assert_array_equal(getattr(u, name), getattr(t, name), err_msg=name)
                 np.testing.assert_array_equal(u.states.codes, t.states.codes)
                 np.testing.assert_array_equal(u.states.confidence, t.states.confidence)
                 self.assertEqual(u.video, t.video)
                 self.assertEqual(u.decode, t.decode)
+                self.assertEqual(u.occlusions, t.occlusions)
                 self.assertEqual(self.eaf_text(u, "eaf_of_stream"), self.eaf_text(t, "eaf_of_file"))
             with self.assertRaises(slface.InvalidArgumentError) as caught:
                 stream.push(np.zeros((300, 400, 3), np.uint8), 1e9)
