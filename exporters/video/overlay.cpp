@@ -48,9 +48,9 @@ void draw_covered(cv::Mat& img, const TrackFrame& f, double scale) {
     if (!f.visibility) return;
     const cv::Scalar red(0, 0, 255);
     const int thick = std::max(2, int(scale + 0.5));
-    auto label = [&](const cv::Point& at) {
-        cv::putText(img, "covered", at, cv::FONT_HERSHEY_SIMPLEX, 0.4 * scale, red, 1, cv::LINE_AA);
-    };
+    const double font = 0.4 * scale;
+    const int text_width = cv::getTextSize("covered", cv::FONT_HERSHEY_SIMPLEX, font, 1, nullptr).width;
+    auto label = [&](const cv::Point& at) { cv::putText(img, "covered", at, cv::FONT_HERSHEY_SIMPLEX, font, red, 1, cv::LINE_AA); };
     if ((*f.visibility)[std::size_t(FaceRegion::face)].covered() && f.box) {
         const cv::Rect r(int(f.box->x), int(f.box->y), int(f.box->width), int(f.box->height));
         cv::rectangle(img, r, red, thick, cv::LINE_AA);
@@ -64,8 +64,15 @@ void draw_covered(cv::Mat& img, const TrackFrame& f, double scale) {
             points.emplace_back(int((*f.shape)[std::size_t(k)].x), int((*f.shape)[std::size_t(k)].y));
         cv::convexHull(points, hull);
         cv::polylines(img, hull, true, red, thick, cv::LINE_AA);
+        // Beside the region, away from the face's middle: below the mouth, outside an eye or a brow.
         const cv::Rect around = cv::boundingRect(hull);
-        label(cv::Point(around.x + around.width + 3, around.y + around.height / 2));
+        const int middle = around.y + around.height / 2 + int(4 * scale);
+        if (region == int(FaceRegion::mouth))
+            label(cv::Point(around.x + around.width / 2 - text_width / 2, around.y + around.height + int(14 * scale)));
+        else if (region == int(FaceRegion::left_eye) || region == int(FaceRegion::left_brow))
+            label(cv::Point(around.x - text_width - 3, middle));
+        else
+            label(cv::Point(around.x + around.width + 3, middle));
     }
 }
 
