@@ -543,8 +543,8 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
         "vis_mouth,vis_left_eye,vis_right_eye,vis_left_brow,vis_right_brow,vis_face,occlusion";
     REQUIRE(lines.size() == 5);
     CHECK(lines[0] == header);
-    // A pose without face_source or confidence (a Track made by hand): confidence 0.
-    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,,,,,0.000,,,,,,,");
+    // A pose without face_source or confidence (a TrackFrame made by hand): trusted, 1.
+    CHECK(lines[1] == "0,0,0,5.00,-3.00,1.25,,,,,,,,1.000,,,,,,,");
     CHECK(lines[2] == "1,41.667,0,6.00,-3.00,1.25,,,,,,,tracked,0.823,0.200,0.499,0.900,1.000,0.500,0.750,mouth + left eye");
     CHECK(lines[3] == "2,83.333,,,,,,,,,,,,,,,,,,,");
     CHECK(lines[4] == "3,125,0,8.00,-3.00,1.25,,,,,,,held,0.250,,,,,,,");

@@ -150,8 +150,7 @@ Track confidence_track(const std::string& video) {
         t.frames.push_back(f);
     }
     t.duration_ms = 16 * 40.0;
-    analyze_track(t);
-    t.occlusions = label_runs(t);
+    analyze_track(t);  // Track::occlusions among the rest
     return t;
 }
 
@@ -413,6 +412,7 @@ TEST_CASE("the confidence of every frame and the Occlusion tier: CSV, time serie
           "[track][occlusion]") {
     const auto dir = slface_test::scratch_dir("track_exports_confidence");
     const Track track = confidence_track((dir / "v.mp4").string());
+    REQUIRE(same_segments(track.occlusions, label_runs(track)));
     REQUIRE(track.occlusions.size() == 4);
     CHECK(track.occlusions[0].value == "mouth");
     CHECK(track.occlusions[1].value == "mouth + left eye");
