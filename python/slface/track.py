@@ -48,7 +48,7 @@ class States:
     """The facial states of every frame of a track (median-filtered, as the state models say).
 
     codes: int32 N x 4, each element's state index in its label set, -1 = unknown (no face, not
-    measured, or no model); confidence: float64 N x 4 in [0, 1] (0 when unknown); elements: the
+    measured: covered, see Track.visibility; or no model); confidence: float64 N x 4 in [0, 1] (0 when unknown); elements: the
     column names ("eyebrow", "eye", "mouth_v", "mouth_h"); labels: per element, the tuple of its
     state names (() when the track has no states for it), so labels[e][codes[i, e]] is a name."""
 
