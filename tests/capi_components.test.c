@@ -435,6 +435,17 @@ static slface_track *stream_video(slface_analyzer *analyzer, struct image *frame
     return track;
 }
 
+/* The features `computed` from a frame's points are the track's `kept` in a frame where no
+ * region was covered (since 0.3 the track leaves a covered region's features unmeasured, and a
+ * covered eye takes the other eye's openness). */
+static int same_where_seen(const slface_track *track, size_t i, const double *computed, const double *kept) {
+    float visible[SLFACE_REGION_COUNT];
+    int has = 0, covered = 0, r;
+    if (slface_track_visibility(track, i, visible, &has) != SLFACE_OK) return 0;
+    for (r = 0; r < SLFACE_REGION_COUNT; ++r) covered = covered || (has && visible[r] < SLFACE_COVERED_BELOW);
+    return covered || same_values(computed, kept, SLFACE_FEATURE_COUNT);
+}
+
 /* Each frame of the track through the components alone. */
 static void check_track_frames(const slface_track *track, const struct image *frames, int n) {
     slface_head_pose *pose = NULL;
@@ -468,9 +479,10 @@ static void check_track_frames(const slface_track *track, const struct image *fr
                                             SLFACE_PIXEL_RGB24, shape, located, NULL) != SLFACE_OK ||
             !same_points(located, extended, SLFACE_EXTENDED_POINT_COUNT))
             points_same = 0;
-        if (slface_facial_features(extended, shape, computed, SLFACE_FEATURE_COUNT, NULL) != SLFACE_OK ||
-            !same_values(computed, kept, SLFACE_FEATURE_COUNT))
+        if (slface_facial_features(extended, shape, computed, SLFACE_FEATURE_COUNT, NULL) != SLFACE_OK)
             features_same = 0;
+        else
+            features_same = features_same && same_where_seen(track, (size_t)i, computed, kept);
     }
     snprintf(text, sizeof text, "cap13_edit2: a face in %d of %d frames", with_face, n);
     CHECK(with_face >= n * 9 / 10, text);

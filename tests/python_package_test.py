@@ -530,8 +530,13 @@ class ComponentsTest(Base):
         self.assertEqual(len(features.names), t.features.shape[1])
         face = np.flatnonzero(t.has_face)
         batch = features.compute(t.extended[face], t.shape[face])
-        np.testing.assert_array_equal(batch, t.features[face])
-        for i in face[:50]:
+        # The track's features are the component's, but in frames where it saw a region covered
+        # (its features unmeasured; a covered eye's openness taken from the other eye).
+        covered = np.any(t.visibility[face] < slface.COVERED_BELOW, axis=1)
+        np.testing.assert_array_equal(batch[~covered], t.features[face][~covered])
+        differs = np.any(~((batch == t.features[face]) | (np.isnan(batch) & np.isnan(t.features[face]))), axis=1)
+        self.assertTrue(np.all(covered[differs]), "features differ only where a region is covered")
+        for i in face[:50][~covered[:50]]:
             np.testing.assert_array_equal(features(t.extended[i], t.shape[i]), t.features[i])
         self.assertTrue(np.all(np.isnan(t.features[~t.has_face])))
         mi = features.names.index("Mi")

@@ -770,7 +770,8 @@ SLFACE_C_API int slface_track_points(const slface_track *track, size_t i, slface
 
 /* The geometric features of frame `i`, before the per-video baseline, as
  * slface_facial_features computes them from the frame's points (NaN where unmeasured; all NaN
- * without a face).
+ * without a face). Since 0.3, in a frame with a covered region (slface_track_visibility), that
+ * region's features are unmeasured (NaN), and a covered eye's openness is the other eye's.
  *   track     [in]  must not be NULL.
  *   i         [in]  0 .. slface_track_frame_count(track) - 1.
  *   values    [out] min(capacity, slface_feature_count()) values; must not be NULL when
