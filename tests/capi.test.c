@@ -569,9 +569,12 @@ static void test_track_and_eaf(slface_analyzer *a, const char *scratch) {
     CHECK_STATUS(slface_track_frame(t, 0, NULL), SLFACE_E_INVALID_ARGUMENT, "track_frame(out NULL)");
     CHECK(slface_track_frame_count(NULL) == 0, "track_frame_count(NULL) == 0");
 
-    /* Facial states: the shipped models give a named state for every element of face frames. */
+    /* Facial states: the shipped models give a named state for the elements of face frames
+     * (unknown, -1, where an element was covered: since 0.3, a few frames of this clip), -1
+     * elsewhere. */
     {
         int all_named = 1, state = 7;
+        size_t face_states = 0, unknown_in_face = 0;
         double confidence = -1.0;
         size_t e;
         for (i = 0; i < n; ++i) {
@@ -580,11 +583,14 @@ static void test_track_and_eaf(slface_analyzer *a, const char *scratch) {
                 const char *name;
                 if (slface_track_state(t, i, (int)e, &state, &confidence) != SLFACE_OK) all_named = 0;
                 name = slface_track_state_name(t, (int)e, state);
-                if (!name || (frame.has_face && (state < 0 || confidence < 0.0 || confidence > 1.0))) all_named = 0;
+                if (!name || confidence < 0.0 || confidence > 1.0 || (state < 0 && confidence != 0.0)) all_named = 0;
                 if (!frame.has_face && state != -1) all_named = 0;
+                face_states += frame.has_face ? 1 : 0;
+                unknown_in_face += frame.has_face && state < 0 ? 1 : 0;
             }
         }
-        CHECK(all_named, "track_state: a named state per element in face frames, -1 elsewhere");
+        CHECK(all_named && unknown_in_face * 20 <= face_states,
+              "track_state: a named state per element in face frames (at least 95%), -1 elsewhere");
         state = 7;
         CHECK_STATUS(slface_track_state(t, n, 0, &state, NULL), SLFACE_E_INVALID_ARGUMENT, "track_state(i == count)");
         CHECK_STATUS(slface_track_state(t, 0, SLFACE_ELEMENT_COUNT, &state, NULL), SLFACE_E_INVALID_ARGUMENT,

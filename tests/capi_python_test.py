@@ -376,7 +376,13 @@ class VideoTest(Base):
             self.assertEqual(states.codes.shape, (n, 4))
             self.assertEqual(states.elements, slface.ELEMENTS)
             known = states.codes >= 0
-            np.testing.assert_array_equal(known, np.repeat(track.has_face[:, None], 4, axis=1))
+            # Known only with a face; unknown in a face frame only near a covered region (a
+            # covered element's state is unknown; the median filter reaches 2 frames on).
+            self.assertFalse(np.any(known & ~track.has_face[:, None]))
+            covered = np.any(track.visibility < slface.COVERED_BELOW, axis=1)
+            near = covered | np.r_[covered[1:], False] | np.r_[covered[2:], False, False] | \
+                np.r_[False, covered[:-1]] | np.r_[False, False, covered[:-2]]
+            self.assertTrue(np.all(known[track.has_face & ~near]))
             self.assertTrue(np.all((states.confidence >= 0) & (states.confidence <= 1)))
             self.assertTrue(np.all(states.confidence[~known] == 0))
             for e, element in enumerate(states.elements):

@@ -52,6 +52,28 @@ def photo(name):
     return slface.read_pnm(ppm)
 
 
+def near_covered(track, reach):
+    """Frames within `reach` frames of one where the track saw a region covered. There the
+    pipeline's states may differ from StateClassifier.classify(track.features): with one eye
+    covered the pipeline classifies the eyes from the other eye's openness, and the median filter
+    carries that `reach` frames (its half window) on."""
+    covered = np.any(track.visibility < slface.COVERED_BELOW, axis=1)
+    near = covered.copy()
+    for k in range(1, reach + 1):
+        near[k:] |= covered[:-k]
+        near[:-k] |= covered[k:]
+    return near
+
+
+def assert_states_equal_away_from_cover(test, got, track, reach):
+    """got (States) is track.states wherever no covered region is within `reach` frames."""
+    away = ~near_covered(track, reach)
+    np.testing.assert_array_equal(got.codes[away], track.states.codes[away])
+    np.testing.assert_array_equal(got.confidence[away], track.states.confidence[away])
+    differ = np.any(got.codes != track.states.codes, axis=1)
+    test.assertFalse(np.any(differ & away), "the states differ only near a covered region")
+
+
 def video_frames(path, max_frames=0):
     """(RGB frame, index, time_ms) of every frame of a video, as slface's video reader decodes it."""
     command = [require(VIDEO_FRAMES, "slface_video_frames"), path] + ([str(max_frames)] if max_frames else [])
@@ -386,7 +408,7 @@ class AnalyzerOptionsTest(Base):
         with slface.Analyzer(median_window=1) as analyzer, analyzer.analyze_video(clip()) as t, \
                 slface.StateClassifier() as classifier:
             expected = classifier.classify(t.features, t.has_face, median_window=1)
-            np.testing.assert_array_equal(t.states.codes, expected.codes)
+            assert_states_equal_away_from_cover(self, expected, t, 0)
 
     def test_no_states_and_no_smoothing(self):
         with slface.Analyzer(state_models="none", smoothing=False) as analyzer, analyzer.analyze_video(clip()) as t:
@@ -568,9 +590,9 @@ class ComponentsTest(Base):
             self.assertEqual(classifier.labels, t.states.labels)
             self.assertTrue(all(classifier.has_element(e) for e in slface.ELEMENTS))
             got = classifier.classify(t.features, t.has_face)
-            np.testing.assert_array_equal(got.codes, t.states.codes)
-            np.testing.assert_array_equal(got.confidence, t.states.confidence)
-            self.assertEqual(list(got.names("eye")), list(t.states.names("eye")))
+            assert_states_equal_away_from_cover(self, got, t, 2)
+            away = ~near_covered(t, 2)
+            self.assertEqual(list(got.names("eye")[away]), list(t.states.names("eye")[away]))
             # Any layout of the feature matrix: a row stride is passed, other layouts copied.
             wide = np.full((len(t), t.features.shape[1] + 5), 7.0)
             wide[:, 2:2 + t.features.shape[1]] = t.features
@@ -578,7 +600,7 @@ class ComponentsTest(Base):
                                ("fortran", np.asfortranarray(t.features)),
                                ("reversed twice", t.features[::-1][::-1])):
                 with self.subTest(layout=name):
-                    np.testing.assert_array_equal(classifier.classify(view, t.has_face).codes, t.states.codes)
+                    np.testing.assert_array_equal(classifier.classify(view, t.has_face).codes, got.codes)
             unfiltered = classifier.classify(t.features, t.has_face, median_window=1)
             self.assertFalse(np.array_equal(unfiltered.codes, got.codes), "the median filter changes some frames")
             self.assertEqual(len(classifier.classify(np.zeros((0, 19)))), 0)
