@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
 
-project(slface VERSION 0.2.0
+project(slface VERSION 0.3.0
         DESCRIPTION "Head pose and facial states of signers in sign-language video, as ELAN tiers"
         LANGUAGES C CXX)
 

@@ -44,7 +44,6 @@ ALLOWED = {
     ("src/research/landmark_eval.cpp", "evaluate_landmarks"): 93,
     ("src/ensemble/mouth.cpp", "mouth_points"): 104,
     ("src/features/facial_features.cpp", "compute_facial_features"): 95,
-    ("tools/synth/render.cpp", "render"): 84,
 }
 
 SCOPE_KEYWORD = re.compile(r"\b(namespace|class|struct|union|enum)\b")

@@ -106,11 +106,13 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
     const std::string schema = "xmllint --noout --schema " + q(fs::path(slface_test::schema_path())) + " " + q(eaf) + " 2>/dev/null";
     CHECK(std::system(schema.c_str()) == 0);
     const std::string rows = slurp(csv);
-    CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink\n", 0) == 0);
+    CHECK(rows.rfind("frame,time_ms,face,yaw,pitch,roll,eyebrow,eye,mouth_v,mouth_h,head_movement,blink,face_source,"
+                     "pose_confidence,vis_mouth,vis_left_eye,vis_right_eye,vis_left_brow,vis_right_brow,vis_face,occlusion\n",
+                     0) == 0);
     CHECK(count_lines(rows) == 121);
     // The state columns are filled with Table 4 names for frames with a face.
     const std::string second = rows.substr(rows.find('\n') + 1, rows.find('\n', rows.find('\n') + 1) - rows.find('\n') - 1);
-    CHECK(std::count(second.begin(), second.end(), ',') == 11);
+    CHECK(std::count(second.begin(), second.end(), ',') == 20);
     std::vector<std::string> cells;
     std::istringstream fields(second);
     for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);

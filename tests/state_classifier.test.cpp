@@ -184,13 +184,23 @@ TEST_CASE("the shipped v1 models load, as v1, and classify real features", "[sta
     // Saving writes v2: the v1 text plus the median line, nothing else changed.
     std::string v2 = text_of(c);
     CHECK(replace(replace(v2, "slface-states v2\n", "slface-states v1\n"), "median 5\n", "") == v1);
-    // Every frame with a face gets a known eye state.
+    // Every frame whose eyes were seen gets a known eye state (issue 11: a covered eye's
+    // features are unmeasured), save where the median filter reaches one that was not.
     const auto& track = video("cap13_edit2").track;
     const auto states = c.classify(video("cap13_edit2").labelled.features);
-    for (std::size_t i = 0; i < states.size(); ++i) {
+    auto seen = [&](std::size_t i) {
+        return i < track.frames.size() && track.frames[i].features && track.frames[i].features->element_measured(FacialElement::eye);
+    };
+    std::size_t checked = 0;
+    for (std::size_t i = 2; i + 2 < states.size(); ++i) {
         INFO("frame " << i);
-        CHECK(states[i][1].known() == bool(track.frames[i].features));
+        if (!track.frames[i].features) CHECK_FALSE(states[i][1].known());
+        if (seen(i - 2) && seen(i - 1) && seen(i) && seen(i + 1) && seen(i + 2)) {
+            CHECK(states[i][1].known());
+            ++checked;
+        }
     }
+    CHECK(checked > states.size() * 9 / 10);
 }
 
 TEST_CASE("estimate_states writes into a Track what classify gives, and so does the pipeline", "[state_classifier]") {

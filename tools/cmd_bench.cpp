@@ -60,7 +60,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
         if (!f.face) return;
         ++slface_found;
         const auto it = pending.find(f.index);
-        if (it == pending.end()) return;
+        if (it == pending.end() || !f.face->fitted) return;  // a profile frame has no points to compare
         const auto& ref = it->second.shape;
         const double iod = std::hypot(ref[45].x - ref[36].x, ref[45].y - ref[36].y);
         double sum = 0.0;

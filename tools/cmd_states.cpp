@@ -218,7 +218,7 @@ LabelledSequence analyse(VideoAnalyzer& analyzer, const std::string& video, cons
         video,
         [&](const FrameResult& f) {
             times.push_back(f.time_ms);
-            out.features.push_back(f.face ? std::optional<FacialFeatures>(f.face->features) : std::nullopt);
+            out.features.push_back(f.face && f.face->fitted ? std::optional<FacialFeatures>(f.face->features) : std::nullopt);
         },
         progress);
     FacialStateLabelOptions opts = in.tiers;

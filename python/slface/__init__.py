@@ -34,7 +34,7 @@ from .track import (  # noqa: F401
 from .components import FacialFeatures, HeadPose, LandmarkEnsemble, Landmarks, StateClassifier  # noqa: F401
 from .stream import Stream  # noqa: F401
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def version():
