@@ -208,7 +208,10 @@ TEST_CASE("estimate_states writes into a Track what classify gives, and so does 
     const std::string path = (dir / "states.txt").string();
     trained().save(path);
     const Video& v = video("cap13_edit2");
-    const auto expected = trained().classify(v.labelled.features);
+    // What the pipeline classifies: the features with a covered eye's openness the other's.
+    std::vector<std::optional<FacialFeatures>> classified;
+    for (const auto& f : v.track.frames) classified.push_back(classified_features(f));
+    const auto expected = trained().classify(classified);
 
     Track copy = v.track;
     estimate_states(copy, trained());

@@ -9,11 +9,6 @@
 namespace slface {
 inline namespace v1 {
 
-namespace {
-
-// The features a frame's states are classified from: its own, except that with one eye
-// covered the covered eye's openness is the other eye's (both eyes open and close together;
-// a covered eye is never guessed on its own).
 std::optional<FacialFeatures> classified_features(const TrackFrame& f) {
     if (!f.features || !f.visibility) return f.features;
     FacialFeatures x = *f.features;
@@ -29,8 +24,6 @@ std::optional<FacialFeatures> classified_features(const TrackFrame& f) {
     }
     return x;
 }
-
-}  // namespace
 
 void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window) {
     std::vector<std::optional<FacialFeatures>> features;

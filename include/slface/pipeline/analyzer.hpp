@@ -147,8 +147,14 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// The features a frame's states are classified from: TrackFrame::features, except that with
+/// one eye covered (TrackFrame::visibility) and the other seen, the covered eye's openness is
+/// the other eye's (both eyes open and close together; a covered eye is never guessed on its
+/// own, and TrackFrame::features keeps it unmeasured). Never throws.
+SLFACE_API std::optional<FacialFeatures> classified_features(const TrackFrame& frame);
+
 /// The facial states of every frame of `track`, in place: TrackFrame::states =
-/// classifier.classify(the frames' features, median_window) (the track's frames are one
+/// classifier.classify(the frames' classified_features, median_window) (the track's frames are one
 /// video's consecutive frames), Track::state_labels = classifier.labels().
 SLFACE_API void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window = std::nullopt);
 
