@@ -208,6 +208,10 @@ struct FaceTracker::Impl {
         return issue(box, TrackSource::held);
     }
 
+    // Something covers the face, and the last points did not show a turn: a profile the cascade
+    // finds now is the hand's outline, not a far turn (a real one shows in the points first).
+    bool cover_not_turn() const { return covered && std::fabs(fitted_turn) < 0.15; }
+
     bool may_hold() const { return options.max_hold > 0 && !flat && unconfirmed <= options.max_hold; }
 
     // Looks at the patch of `box` in this frame: is it flat, has it changed from the template.
@@ -258,7 +262,7 @@ struct FaceTracker::Impl {
                                  failed_verifications > 0)) {
             since_verify = 0;
             if (auto f = frontal_near(frame, predicted, 1.6, 0.3)) return confirmed(f->box);
-            if (auto p = profile_near(frame, predicted, 0.25, fitted_side())) {
+            if (auto p = cover_not_turn() ? std::nullopt : profile_near(frame, predicted, 0.25, fitted_side())) {
                 // Turned beyond the frontal detector: the points hold only if they show the
                 // turn, to the same side; a shape left frontal (the predictor's mean) does not.
                 if (p->side * fitted_turn < min_fitted_turn) return profile_face(*p);
@@ -277,8 +281,10 @@ struct FaceTracker::Impl {
         refit = false;
         look_at(frame, issued);
         if (auto f = frontal_near(frame, issued, 1.6, 0.3)) return confirmed(f->box);
+        // Under a cover the profile cascade fires on the hand's outline: no far turn then.
+        if (may_hold() && cover_not_turn()) return hold(issued);
         if (auto p = profile_near(frame, issued, 0.2, fitted_side())) return profile_face(*p);
-        if (may_hold() && (changed || covered)) return hold(issued);
+        if (may_hold() && changed) return hold(issued);
         return acquire(frame);
     }
 
@@ -287,7 +293,7 @@ struct FaceTracker::Impl {
         ++unconfirmed;
         look_at(frame, predicted);
         if (auto f = frontal_near(frame, predicted, 1.8, 0.25)) return confirmed(f->box);
-        if (auto p = profile_near(frame, predicted, 0.25, fitted_side())) return profile_face(*p);
+        if (auto p = cover_not_turn() ? std::nullopt : profile_near(frame, predicted, 0.25, fitted_side())) return profile_face(*p);
         if (!may_hold()) return acquire(frame);
         return hold(predicted);
     }
