@@ -210,7 +210,7 @@ struct FaceTracker::Impl {
 
     // Something covers the face, and the last points did not show a turn: a profile the cascade
     // finds now is the hand's outline, not a far turn (a real one shows in the points first).
-    bool cover_not_turn() const { return covered && std::fabs(fitted_turn) < 0.15; }
+    bool cover_not_turn() const { return covered && std::fabs(fitted_turn) < 0.3; }
 
     bool may_hold() const { return options.max_hold > 0 && !flat && unconfirmed <= options.max_hold; }
 
