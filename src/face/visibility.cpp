@@ -109,23 +109,13 @@ struct Descriptor {
     float r = 0, g = 0; // mean chromaticity R/(R+G+B), G/(R+G+B) of the patch's central half
     bool seen = false;  // false when the patch fell outside the image
     double n = 1;       // pixels the patch's statistics are over (the mask's)
-    cv::Mat grey, valid;  // band_region only: the blurred grey patch and where it is inside the image and the mask
+    cv::Mat valid;      // band_region only: where the patch is inside the image and the mask
 };
 
-// The band's patches reach outside the image where the face is near its border: they are
-// compared over the pixels both have.
-double masked_ncc(const Descriptor& a, const Descriptor& b) {
-    cv::Mat both;
-    cv::bitwise_and(a.valid, b.valid, both);
-    const int n = cv::countNonZero(both);
-    if (n < 0.25 * double(both.total())) return 0.0;
-    cv::Scalar ma, sa, mb, sb;
-    cv::meanStdDev(a.grey, ma, sa, both);
-    cv::meanStdDev(b.grey, mb, sb, both);
-    cv::Mat za = (a.grey - ma[0]) / std::max(2.0, sa[0]), zb = (b.grey - mb[0]) / std::max(2.0, sb[0]);
-    za.setTo(0, both == 0);
-    return za.dot(zb) / double(n);
-}
+// The band's patches reach outside the image where the face is near its border: each is
+// standardised over its own pixels (zero elsewhere), and two are compared by the correlation of
+// what they share, normalised by both sizes (pixels only one has count as no likeness).
+double masked_ncc(const Descriptor& a, const Descriptor& b) { return a.z.dot(b.z) / std::sqrt(a.n * b.n); }
 
 double distance(const Descriptor& a, const Descriptor& b) {
     const double ncc = a.valid.empty() ? a.z.dot(b.z) / a.n : masked_ncc(a, b);
@@ -234,6 +224,7 @@ struct VisibilityModel::Impl {
     // and the transform from the frame to it.
     struct Work {
         cv::Mat bgr;
+        cv::Mat grey;  // CV_32F, blurred (sigma 0.8): the patches' grey values and the contours' support
         double scale = 1;
         cv::Point2d origin;
     };
@@ -254,6 +245,9 @@ struct VisibilityModel::Impl {
             cv::resize(roi, w.bgr, cv::Size(), w.scale, w.scale, cv::INTER_AREA);
         else
             w.bgr = roi.clone();
+        cv::cvtColor(w.bgr, w.grey, cv::COLOR_BGR2GRAY);
+        w.grey.convertTo(w.grey, CV_32F);
+        cv::GaussianBlur(w.grey, w.grey, cv::Size(3, 3), 0.8);
         return w;
     }
 
@@ -271,20 +265,20 @@ struct VisibilityModel::Impl {
 
     static Descriptor describe_band(const Work& w, const cv::Matx23d& m, const RegionSpec& s, const cv::Mat& mask) {
         Descriptor out;
-        cv::Mat patch, inside;
-        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+        cv::Mat patch, inside, grey;
+        cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
         cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
                        cv::BORDER_CONSTANT);
         cv::bitwise_and(inside, mask, out.valid);
         if (cv::countNonZero(out.valid) < 0.25 * double(mask.total())) return out;
-        cv::Mat f;
-        patch.convertTo(f, CV_32FC3);
-        cv::cvtColor(f, out.grey, cv::COLOR_BGR2GRAY);
-        cv::GaussianBlur(out.grey, out.grey, cv::Size(3, 3), 0.8);
         cv::Scalar mean, sd;
-        cv::meanStdDev(out.grey, mean, sd, out.valid);
+        cv::meanStdDev(grey, mean, sd, out.valid);
         out.sd = float(sd[0]);
-        const cv::Scalar m3 = cv::mean(f, out.valid);
+        out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
+        out.z.setTo(0, out.valid == 0);
+        out.n = std::max(1, cv::countNonZero(out.valid));
+        const cv::Scalar m3 = cv::mean(patch, out.valid);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
@@ -311,20 +305,16 @@ struct VisibilityModel::Impl {
                 const double x = m(0, 0) * u + m(0, 1) * v + m(0, 2), y = m(1, 0) * u + m(1, 1) * v + m(1, 2);
                 if (x < -1 || y < -1 || x > w.bgr.cols || y > w.bgr.rows) return out;
             }
-        cv::Mat patch;
-        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-        cv::Mat f, grey;
-        patch.convertTo(f, CV_32FC3);
-        cv::cvtColor(f, grey, cv::COLOR_BGR2GRAY);
-        cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0.8);
+        cv::Mat patch, grey;
+        cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
         cv::Scalar mean, sd;
-        cv::meanStdDev(grey, mean, sd, mask);
+        cv::meanStdDev(grey, mean, sd);
         out.sd = float(sd[0]);
         out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
-        if (!mask.empty()) out.z.setTo(0, mask == 0);
-        out.n = double(mask.empty() ? out.z.total() : std::size_t(cv::countNonZero(mask)));
+        out.n = double(out.z.total());
         const cv::Rect inner(s.size.width / 4, s.size.height / 4, s.size.width / 2, s.size.height / 2);
-        const cv::Scalar m3 = mask.empty() ? cv::mean(f(inner)) : cv::mean(f, mask);
+        const cv::Scalar m3 = cv::mean(patch(inner));
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
@@ -435,12 +425,7 @@ struct VisibilityModel::Impl {
         const Work w = resample(image, lm, d);
         const Point2 mid{(le.x + re.x) / 2, (le.y + re.y) / 2};
         const Point2 centres[face_region_count] = {mean_of(lm, 48, 59), le, re, mean_of(lm, 17, 21), mean_of(lm, 22, 26), mid};
-        cv::Mat grey;
-        if (!w.bgr.empty()) {
-            cv::cvtColor(w.bgr, grey, cv::COLOR_BGR2GRAY);
-            grey.convertTo(grey, CV_32F);
-            cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0.8);
-        }
+        const cv::Mat& grey = w.grey;
         bool doubtful = false;
         {
             double z = 0;
