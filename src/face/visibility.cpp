@@ -109,16 +109,13 @@ struct Descriptor {
     float r = 0, g = 0; // mean chromaticity R/(R+G+B), G/(R+G+B) of the patch's central half
     bool seen = false;  // false when the patch fell outside the image
     double n = 1;       // pixels the patch's statistics are over (the mask's)
-    cv::Mat valid;      // band_region only: where the patch is inside the image and the mask
 };
 
-// The band's patches reach outside the image where the face is near its border: each is
-// standardised over its own pixels (zero elsewhere), and two are compared by the correlation of
-// what they share, normalised by both sizes (pixels only one has count as no likeness).
-double masked_ncc(const Descriptor& a, const Descriptor& b) { return a.z.dot(b.z) / std::sqrt(a.n * b.n); }
-
 double distance(const Descriptor& a, const Descriptor& b) {
-    const double ncc = a.valid.empty() ? a.z.dot(b.z) / a.n : masked_ncc(a, b);
+    // Each patch is standardised over its own pixels (zero elsewhere: the band's patches reach
+    // outside the image where the face is near its border), so pixels only one has count as no
+    // likeness; for two whole patches this is their normalised cross-correlation.
+    const double ncc = a.z.dot(b.z) / std::sqrt(a.n * b.n);
     return (1.0 - ncc) + 0.5 * std::fabs(std::log(std::max(a.sd, 1.0f) / std::max(b.sd, 1.0f))) +
            8.0 * (std::fabs(a.r - b.r) + std::fabs(a.g - b.g));
 }
@@ -270,15 +267,16 @@ struct VisibilityModel::Impl {
         cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
         cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
                        cv::BORDER_CONSTANT);
-        cv::bitwise_and(inside, mask, out.valid);
-        if (cv::countNonZero(out.valid) < 0.25 * double(mask.total())) return out;
+        cv::Mat valid;  // inside the image and the mask
+        cv::bitwise_and(inside, mask, valid);
+        if (cv::countNonZero(valid) < 0.25 * double(mask.total())) return out;
         cv::Scalar mean, sd;
-        cv::meanStdDev(grey, mean, sd, out.valid);
+        cv::meanStdDev(grey, mean, sd, valid);
         out.sd = float(sd[0]);
         out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
-        out.z.setTo(0, out.valid == 0);
-        out.n = std::max(1, cv::countNonZero(out.valid));
-        const cv::Scalar m3 = cv::mean(patch, out.valid);
+        out.z.setTo(0, valid == 0);
+        out.n = std::max(1, cv::countNonZero(valid));
+        const cv::Scalar m3 = cv::mean(patch, valid);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
