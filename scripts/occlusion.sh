@@ -52,4 +52,12 @@ for y in 80 75; do
   "$slface" eval-occlusion --turn-video "$out/farturn$y/makehuman_farturn.mp4" --turn-truth "$out/farturn$y/truth.csv" \
     --csv "$out/eval_farturn$y.csv" | tee "$out/eval_farturn$y.txt"
 done
+# False alarms on whole clean videos (no hand anywhere): the frames with an occlusion label, by label.
+for v in franck cap13_edit2; do
+  "$slface" annotate "$media/$v.mp4" -o "$out/clean_$v.eaf" --csv "$out/clean_$v.csv" --force >/dev/null
+  awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "occlusion") c = i; next }
+    { n++; if ($c != "") { k++; by[$c]++ } }
+    END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
+          for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$out/clean_$v.csv" | tee "$out/clean_$v.txt"
+done
 echo "occlusion.sh: material and figures in $out"

@@ -203,3 +203,41 @@ TEST_CASE("the VisibilityModel on real video: quiet on the clean signer, covered
     CHECK(held_covered >= held * 9 / 10);     // the mouth under the photo: covered
     CHECK(eyes_called <= held / 10);          // the eyes stay visible
 }
+
+TEST_CASE("the VisibilityModel through a whole clean video with a long laugh stays quiet", "[visibility][video]") {
+    // All of franck.mp4 (4800 frames, 3 min 12 s): talking, blinking, nodding, and a 20 s laugh
+    // (frames 3612-4108) with the head bowed and turned; nothing covers the face. The band
+    // around the face must learn the head's own slow changes (the shoulders, the hair and the
+    // background shift behind a moving head), or it stops telling a hand from a head that
+    // moved, and every new look of the mouth or the eyes is taken for a hand (the band learnt
+    // only its first frames' looks before: 745 of these 4740 frames had a region called covered;
+    // 175 now).
+    cv::VideoCapture video(slface_test::media("franck.mp4"));
+    REQUIRE(video.isOpened());
+    FaceTracker tracker;
+    LandmarkDetector detector;
+    VisibilityModel model;
+    cv::Mat frame;
+    int frames = 0, any_covered = 0;
+    std::array<int, face_region_count> covered{};
+    for (int i = 0; video.read(frame); ++i) {
+        const auto face = tracker.next(frame);
+        if (!face) continue;
+        const FaceLandmarks lm = detector.detect(frame, face->box);
+        const Visibility v = model.observe(frame, lm);
+        tracker.update(lm, v);
+        if (i < 60) continue;  // the model's warm-up and some margin
+        ++frames;
+        bool any = false;
+        for (int r = 0; r < face_region_count; ++r) {
+            covered[std::size_t(r)] += v[std::size_t(r)].covered() ? 1 : 0;
+            any = any || v[std::size_t(r)].covered();
+        }
+        any_covered += any ? 1 : 0;
+    }
+    INFO("frames " << frames << ", with a region called covered " << any_covered << "; mouth " << covered[0] << ", eyes "
+                   << covered[1] << " / " << covered[2] << ", brows " << covered[3] << " / " << covered[4] << ", face "
+                   << covered[5]);
+    REQUIRE(frames > 4500);
+    CHECK(any_covered <= frames / 20);
+}

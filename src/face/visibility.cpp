@@ -201,8 +201,10 @@ double edge_support(const cv::Mat& grey, const FaceLandmarks& lm, FaceRegion r, 
 
 constexpr std::size_t history_size = 300;
 constexpr std::size_t onset_frames = 6;  // a region turns covered only if it looked like itself within these frames
-constexpr double band_threshold = 3.0;
-constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)  // band z above which something has come over the face's outline
+constexpr double band_threshold = 3.0;  // band z above which something has come over the face's outline
+constexpr double eye_line_ratio = 1.2;  // both eye contours this much stronger than usual: closing eyes
+constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)
+constexpr float doubt_level = 0.9f;   // a region less visible than this is doubtful: nothing around it is learnt
 constexpr long admission_delay = 12;  // frames a candidate exemplar waits before it joins its bank
 constexpr double work_d = 40.0;       // the eye distance the face is resampled to, pixels
 
@@ -357,11 +359,11 @@ struct VisibilityModel::Impl {
     }
 
     // The probability that a region is visible, from how unlike the signer's own look of it
-    // the patch is (z, in robust spreads) and, for the mouth and the brows, how much of its
-    // contour the image shows where the points put it (ratio to the region's usual support:
-    // the shape predictor snaps eye points onto finger edges, so the eyes use looks only).
+    // the patch is (z, in robust spreads), whether something crossed the face's outline (the
+    // band) and how much of its contour the image shows where the points put it (ratio to the
+    // region's usual support). The shape predictor snaps eye points onto finger edges, so a
+    // weak eye contour is no cue; only a strong one (a closing eye) is.
     double covered_score(int r, double z, double ratio) const {
-        if (r == band_region) return z - options.threshold;
         const double intrusion = band_seen ? band_z - band_threshold : 10.0;
         if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye) || r == int(FaceRegion::face))
             return std::min(z - options.threshold - eye_margin, intrusion);
@@ -392,14 +394,68 @@ struct VisibilityModel::Impl {
         z_out = z;
         const float visible = float(1.0 / (1.0 + std::exp(covered_score(r, z, ratio))));
         if (visible >= 0.5f) {
-            st.history.push_back(float(dmin));
-            if (st.history.size() > history_size) st.history.pop_front();
-            ++st.seen;
+            remember(st, dmin);
             // A new look of the region (farther than usual from every exemplar, but clearly
-            // visible) waits to join the bank until no region has looked doubtful around it.
-            if (z > 0.0 && z < 0.5 * options.threshold) candidates.push_back({frame, r, d});
+            // visible: its contour intact, and either near its usual looks or seen while nothing
+            // crossed the face's outline) waits to join the bank until no region has looked
+            // doubtful around it.
+            if (z > 0.0 && (z < 0.5 * options.threshold || visible >= doubt_level)) candidates.push_back({frame, r, d});
         }
         return {visible};
+    }
+
+    // What is reported of the eyes when both show their contour much more strongly than usual:
+    // closing eyes (the lid and lash line; a blink closes both), not a hand, which leaves skin,
+    // or finger edges the points snap to, rarely over both eyes at once. Only the report: the
+    // model learns as if the eyes were doubtful (a blink is no look to learn), so this veto
+    // changes no other region's call.
+    static void veto_closing_eyes(Visibility& out, double left_ratio, double right_ratio) {
+        const double veto = (std::min(left_ratio, right_ratio) - eye_line_ratio) / 0.08;
+        const float visible = float(1.0 / (1.0 + std::exp(-veto)));
+        for (FaceRegion r : {FaceRegion::left_eye, FaceRegion::right_eye})
+            out[std::size_t(r)].visible = std::max(out[std::size_t(r)].visible, visible);
+    }
+
+    static void remember(RegionState& st, double dmin) {
+        st.history.push_back(float(dmin));
+        if (st.history.size() > history_size) st.history.pop_front();
+        ++st.seen;
+    }
+
+    // The band is judged before the face's regions (their intrusion gate) and learns after
+    // them: from the frames where every region of the face looked like itself, whatever the
+    // band looked like. A hand over the face leaves the band unlearnt (the region it covers is
+    // doubtful), while the band's slow changes (the head moving against the shoulders and the
+    // background, the light) are learnt, so the gate stays calibrated over a whole video.
+    struct BandLook {
+        Descriptor d;
+        double dmin = 0;
+        bool scored = false;  // warm and seen: band_z is this frame's
+    };
+
+    BandLook judge_band(Descriptor d) {
+        BandLook look;
+        RegionState& st = regions[std::size_t(band_region)];
+        band_z = 0;
+        band_seen = d.seen;
+        if (!d.seen) return look;
+        if (st.bank.empty() || st.seen < options.warmup_frames) {
+            if (!st.bank.empty()) st.history.push_back(float(nearest(st, d)));
+            add(st, std::move(d));
+            ++st.seen;
+            return look;
+        }
+        look.dmin = nearest(st, d);
+        band_z = score(st, look.dmin);
+        look.d = std::move(d);
+        look.scored = true;
+        return look;
+    }
+
+    void learn_band(BandLook look, bool face_doubtful) {
+        if (!look.scored || face_doubtful) return;
+        remember(regions[std::size_t(band_region)], look.dmin);
+        if (band_z > 0.0) candidates.push_back({frame, band_region, std::move(look.d)});
     }
 
     void admit() {
@@ -425,25 +481,32 @@ struct VisibilityModel::Impl {
         const Point2 centres[face_region_count] = {mean_of(lm, 48, 59), le, re, mean_of(lm, 17, 21), mean_of(lm, 22, 26), mid};
         const cv::Mat& grey = w.grey;
         bool doubtful = false;
-        {
-            double z = 0;
-            const RegionVisibility b = judge(band_region, describe(w, centres[5], d, angle, spec(FaceRegion(band_region)), band_mask()), 1.0, z);
-            band_z = z;
-            band_seen = b.visible > 0.0f || z != 0.0;
-        }
+        std::array<double, face_region_count> ratios{};
+        BandLook band = judge_band(describe(w, centres[5], d, angle, spec(FaceRegion(band_region)), band_mask()));
         for (int r = 0; r < face_region_count; ++r) {
             RegionState& st = regions[std::size_t(r)];
             const double support = grey.empty() ? -1.0 : edge_support(grey, lm, FaceRegion(r), w.scale, w.origin);
             const double usual = st.support.size() < 5 ? 0.0 : median_of({st.support.begin(), st.support.end()});
             const double ratio = support < 0 ? 0.0 : usual > 0 ? support / usual : 1.0;
             double z = 0;
-            out[std::size_t(r)] = judge(r, describe(w, centres[r], d, angle, spec(FaceRegion(r))), ratio, z);
-            if (out[std::size_t(r)].visible >= 0.5f && support >= 0) {
+            const RegionVisibility v = judge(r, describe(w, centres[r], d, angle, spec(FaceRegion(r))), ratio, z);
+            out[std::size_t(r)] = v;
+            ratios[std::size_t(r)] = ratio;
+            if (v.visible >= 0.5f && support >= 0) {
                 st.support.push_back(float(support));
                 if (st.support.size() > history_size) st.support.pop_front();
             }
-            doubtful = doubtful || out[std::size_t(r)].visible < 0.9f;
+            doubtful = doubtful || v.visible < doubt_level;
         }
+        veto_closing_eyes(out, ratios[std::size_t(FaceRegion::left_eye)], ratios[std::size_t(FaceRegion::right_eye)]);
+        // The whole face is covered only when a part of it is too: a hand over most of the
+        // face hides the mouth or an eye, while a head turn or a bow changes the face's look and
+        // the band's without hiding any part.
+        auto& face = out[std::size_t(FaceRegion::face)];
+        face.visible = std::max(face.visible, std::min({out[std::size_t(FaceRegion::mouth)].visible,
+                                                        out[std::size_t(FaceRegion::left_eye)].visible,
+                                                        out[std::size_t(FaceRegion::right_eye)].visible}));
+        learn_band(std::move(band), doubtful);
         if (doubtful) last_doubt = frame;
         admit();
         return out;
