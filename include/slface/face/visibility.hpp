@@ -14,9 +14,14 @@
 //    unlike its own exemplars: a hand comes with its wrist and forearm from outside the face,
 //    while an eye that closes leaves the band as it was); the mouth and the brows also count
 //    the contour: the image shows little of the lip or brow contour where the points put it;
-//    a brow needs both its look and its contour to have changed.
-// New looks join a bank a few frames later, once no region looked doubtful around them. The
-// model is per video (per FrameStream); it never looks at later frames.
+//    a brow needs both its look and its contour to have changed. Both eyes showing their
+//    contour much more strongly than usual are closing eyes (a blink), not a hand; the whole
+//    face is covered only when the mouth or an eye is too (a turned or bowed head changes the
+//    face's look, a hand over it hides a part of it).
+// New looks join a bank a few frames later, once no region looked doubtful around them; the
+// band learns from every frame where each region of the face looked like itself, so that the
+// head's own slow changes against the shoulders and the background are not taken for a hand.
+// The model is per video (per FrameStream); it never looks at later frames.
 #pragma once
 
 #include <array>
