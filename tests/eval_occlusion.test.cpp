@@ -128,7 +128,15 @@ TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluatio
     CHECK(f.count("episode,1:right_eye,recovery_frames"));
     CHECK(f.at("episodes,all,held").size() > 0);
     CHECK(f.count("events,head,matched"));
-    CHECK(read_csv(dir / "eval.csv").size() == 1 + 18 + 12 + 5 + 16 + 10 + 2 + 3);
+    long pose_rows = 0;
+    for (const auto& row : read_csv(dir / "eval.csv")) pose_rows += row[0] == "pose" ? 1 : 0;
+    CHECK(read_csv(dir / "eval.csv").size() - size_t(pose_rows) == 1 + 18 + 12 + 5 + 16 + 10 + 2 + 3);
+    // The pose section: the uncovered frames are the same pictures in both videos, so their
+    // poses differ little; an eye under the hand has its own row.
+    REQUIRE(f.count("pose,none,yaw_mad"));
+    CHECK(std::stod(f.at("pose,none,yaw_mad")) < 1.0);
+    CHECK(f.count("pose,none,flagged"));
+    CHECK((f.count("pose,left eye,yaw_mad") || f.count("pose,right eye,yaw_mad") || f.count("pose,eyes,yaw_mad")));
     // The measure of the points sees the hand: a hand over an eye moves the 68 points in some
     // of the episode's frames (dlib fits the hand's edge), never in more frames than it has.
     CHECK(std::stod(f.at("episode,0:left_eye,frames_points_off")) > 0);
@@ -157,6 +165,8 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
         CHECK(f.at(std::string("mcc,") + el + ",clean_same_frames") == f.at(std::string("mcc,") + el + ",clean_all_labelled"));
     }
     CHECK(f.at("events,head,matched") == f.at("events,head,clean"));
+    CHECK(std::stod(f.at("pose,none,yaw_mad")) == 0.0);  // the same frames: the same poses
+    CHECK(std::stod(f.at("pose,none,roll_mad")) == 0.0);
 }
 
 TEST_CASE("eval-occlusion reports far turns by yaw bin", "[occlusion]") {

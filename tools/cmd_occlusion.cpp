@@ -52,7 +52,11 @@ const char* occlusion_help =
     "             (every one of the 68); the max over episodes; pts off = the episode's frames\n"
     "             whose points are not within that distance;\n"
     "  events     Track::head_events of CLEAN and OCC: counts, and OCC's events matching one of\n"
-    "             CLEAN's by kind with overlapping times (one to one).\n"
+    "             CLEAN's by kind with overlapping times (one to one);\n"
+    "  pose       the unfiltered pose of OCC against CLEAN's on the same frame (mean absolute\n"
+    "             yaw, pitch and roll difference) and the share of OCC's frames flagged\n"
+    "             (pose_confidence < pose_trusted), grouped by what TRUTH says is at least half\n"
+    "             covered (the Occlusion tier's words; 'none' = the uncovered frames).\n"
     "With --turn-video and --turn-truth (slface-synth track: frame,yaw,pitch,roll): the face present\n"
     "(any face_source, or a box) in % of frames; the yaw sign right in % of the frames with |true\n"
     "yaw| >= 5 (a frame without a yaw counts as wrong); the yaw MAE (the smoothed yaw, else the\n"
@@ -397,6 +401,43 @@ void report_events(const Track& occ, const Track& clean, Report& rep) {
                 nc, no, matched, nc - matched, no - matched);
 }
 
+// The unfiltered pose of OCC against CLEAN's on the same frame, grouped by what the truth says
+// is covered (occlusion_label of the regions at least half covered; "none" for the uncovered
+// frames): how much a hand over each part moves the pose, and how often it is flagged.
+void report_pose(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, Report& rep) {
+    struct Tally {
+        long n = 0, flagged = 0;
+        double yaw = 0, pitch = 0, roll = 0;
+    };
+    std::map<std::string, Tally> by;
+    for (size_t i = 0; i < truth.size(); ++i) {
+        const TrackFrame *o = frame_at(occ, i), *c = frame_at(clean, i);
+        if (!o || !c || !o->pose || !c->pose) continue;
+        Visibility v{};
+        for (int r = 0; r < kRegions; ++r) v[size_t(r)].visible = truth[i].cov[size_t(r)] >= 0.5 ? 0.0f : 1.0f;
+        std::string label = occlusion_label(v);
+        if (label.empty() && !truth[i].uncovered()) continue;  // partly covered: neither
+        if (label.empty()) label = "none";
+        Tally& t = by[label];
+        ++t.n;
+        t.flagged += o->pose_confidence < pose_trusted ? 1 : 0;
+        t.yaw += std::fabs(o->pose->yaw - c->pose->yaw);
+        t.pitch += std::fabs(o->pose->pitch - c->pose->pitch);
+        t.roll += std::fabs(o->pose->roll - c->pose->roll);
+    }
+    std::printf("\nUnfiltered pose, occluded vs clean (mean absolute difference, degrees), by what is at least half covered\n");
+    std::printf("%-22s %6s %7s %7s %7s %8s\n", "covered", "frames", "yaw", "pitch", "roll", "flagged");
+    for (const auto& [label, t] : by) {
+        const double n = double(std::max(1L, t.n));
+        std::printf("%-22s %6ld %7.2f %7.2f %7.2f %8s\n", label.c_str(), t.n, t.yaw / n, t.pitch / n, t.roll / n,
+                    pct(ratio(t.flagged, t.n)).c_str());
+        rep.add("pose", label, "yaw_mad", t.yaw / n, t.n);
+        rep.add("pose", label, "pitch_mad", t.pitch / n, t.n);
+        rep.add("pose", label, "roll_mad", t.roll / n, t.n);
+        rep.add("pose", label, "flagged", ratio(t.flagged, t.n), t.n);
+    }
+}
+
 std::vector<double> read_turn_truth(const std::string& path) {
     std::ifstream in(path);
     if (!in) throw UsageError("cannot read --turn-truth " + path);
@@ -502,6 +543,7 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
         if (args.value("--labels")) report_mcc(occ, clean, truth, labels, rep);
         report_episodes(occ, clean, truth, rep);
         report_events(occ, clean, rep);
+        report_pose(occ, clean, truth, rep);
     }
     if (turns) {
         AnalyzerOptions o = options;
