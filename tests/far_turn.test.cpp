@@ -11,6 +11,7 @@
 #include <sstream>
 #include <map>
 #include <string>
+#include <vector>
 
 #include <slface/face/face_tracker.hpp>
 #include <slface/face/landmarks.hpp>
@@ -196,6 +197,124 @@ TEST_CASE("far-turn figures of the pipeline on slface-synth farturn videos", "[.
             }
         });
         std::printf("%s: %s\n", video.c_str(), describe(f).c_str());
+        std::fflush(stdout);
+    }
+}
+
+// Why the yaw falls short at far turns (issue 11's MAE within +-60): where the limit is.
+// For every rendered head, a turn to +-80 through the tracker as above, and per 15-degree
+// |yaw| bin:
+//  - "pnp": PnP against the shipped mean face on the 68 points the tracker keeps;
+//  - "own 3D": PnP on the same points against the head's own 3D points (each of dlib's 68
+//    points triangulated from 21 near-frontal renders, yaw -20..20, pitch -10..10, where the
+//    points are right), so that the 3D model is exact: what is left is the points' error;
+//  - "refit": on the profile detector's frames, the 68 points placed on the profile box made
+//    0.8 times as large and moved 0.1 of its width toward the nose (the best of 105 box
+//    variants on the CyberHeads), then PnP; against "fixed", the fixed profile_yaw.
+// Hidden: `test_far_turn "far-turn diagnostics*"`.
+namespace {
+
+// dlib's 68 points of `head` in its own head frame (x right, y up, z toward the camera; cm),
+// as a "slface mean face 3D v1" file for PnpHeadPose.
+std::string own_mean_face(const std::string& head_name, const slface_synth::Head& head) {
+    static const slface::FaceDetector detector;
+    static const slface::LandmarkDetector landmarks;
+    const slface_synth::Camera cam = slface_synth::make_camera(640, 480);
+    std::vector<cv::Matx33d> a(68, cv::Matx33d::zeros());
+    std::vector<cv::Vec3d> b(68, cv::Vec3d(0, 0, 0));
+    for (double yaw : {-20., -12., -6., 0., 6., 12., 20.})
+        for (double pitch : {-10., 0., 10.}) {
+            slface_synth::Shot shot;
+            shot.pose = {yaw, pitch, 0};
+            shot.head_frac = 0.45;
+            const cv::Mat img = slface_synth::render_shot(head, cam, shot);
+            const auto faces = detector.detect(img);
+            if (faces.empty()) continue;
+            const slface::FaceLandmarks lm = landmarks.detect(img, faces.front().box);
+            cv::Vec3d t;
+            const double dist = head.height * cam.f / (shot.head_frac * cam.height);
+            // camera = diag(1, -1, -1) (R X) + t (synth.hpp); each point's ray is a constraint
+            const cv::Matx33d m = cv::Matx33d(1, 0, 0, 0, -1, 0, 0, 0, -1) * slface_synth::place_head(cam, shot.pose, cam.cx, cam.cy, dist, t);
+            for (int k = 0; k < 68; ++k) {
+                const cv::Vec3d d = cv::normalize(cv::Vec3d((lm.shape[k].x - cam.cx) / cam.f, (lm.shape[k].y - cam.cy) / cam.f, 1));
+                const cv::Matx33d pm = (cv::Matx33d::eye() - d * d.t()) * m;
+                a[k] += pm.t() * pm;
+                b[k] -= pm.t() * ((cv::Matx33d::eye() - d * d.t()) * t);
+            }
+        }
+    const std::string path = (slface_test::scratch_dir("far_turn") / (head_name + "_own_3d.txt")).string();
+    std::ofstream out(path);
+    out << "# slface mean face 3D v1\n";
+    for (int k = 0; k < 68; ++k) {
+        const cv::Vec3d x = a[k].inv(cv::DECOMP_SVD) * b[k];
+        out << k << " " << 100 * x[0] << " " << 100 * x[1] << " " << 100 * x[2] << "\n";
+    }
+    return path;
+}
+
+struct Bins {
+    std::map<int, std::pair<double, int>> e;
+    void add(double truth, double measured) {
+        auto& bin = e[int(std::fabs(truth) / 15)];
+        bin.first += std::fabs(measured - truth);
+        ++bin.second;
+    }
+    std::string str() const {
+        std::string s;
+        char text[64];
+        for (const auto& [bin, v] : e) {
+            std::snprintf(text, sizeof text, " %d-%d: %.1f (%d)", bin * 15, bin * 15 + 15, v.first / v.second, v.second);
+            s += text;
+        }
+        return s;
+    }
+};
+
+slface::Box profile_refit_box(const slface::Box& p, int side) {
+    slface::Box b = p;
+    b.width = 0.8f * p.width;
+    b.height = 0.8f * p.height;
+    b.x = p.x + 0.1f * p.width + float(side) * 0.1f * p.width;
+    b.y = p.y + 0.1f * p.height;
+    return b;
+}
+
+}  // namespace
+
+TEST_CASE("far-turn diagnostics: the points, not the 3D model, limit the yaw", "[.figures]") {
+    static const slface::LandmarkDetector landmarks;
+    static const slface::PnpHeadPose pnp;
+    for (const std::string head_name : {"makehuman", "cyber1", "cyber2", "cyber3"}) {
+        const slface_synth::Head head = slface_synth::load_head(head_name);
+        const slface::PnpHeadPose own(own_mean_face(head_name, head));
+        const slface_synth::Camera cam = slface_synth::make_camera(640, 480);
+        slface_synth::Rng rng(7);
+        slface_synth::Shot shot;
+        shot.light = slface_synth::random_light(rng);
+        shot.background = slface_synth::random_background(rng, 640, 480);
+        shot.head_frac = 0.38;
+        slface::FaceTracker tracker;
+        Bins mean_face, own_face, refit, fixed;
+        for (int i = 0; i < 250; ++i) {
+            const double yaw = 80 * std::sin(2 * M_PI * i / 250);
+            shot.pose = {yaw, 6 * std::sin(2 * M_PI * 1.7 * i / 250), 0};
+            const cv::Mat img = slface_synth::render_shot(head, cam, shot);
+            auto face = tracker.next(img);
+            if (!face) continue;
+            if (face->source == slface::TrackSource::profile) {
+                const slface::Box b = profile_refit_box(face->box, face->side);
+                refit.add(yaw, pnp.estimate(img, landmarks.detect(img, b), b).yaw);
+                fixed.add(yaw, face->side * slface::profile_yaw);
+                continue;
+            }
+            const slface::FaceLandmarks lm = landmarks.detect(img, face->box);
+            if (!tracker.update(lm)) continue;  // refit by the tracker next frame
+            mean_face.add(yaw, pnp.estimate(img, lm, face->box).yaw);
+            own_face.add(yaw, own.estimate(img, lm, face->box).yaw);
+        }
+        std::printf("%s: pnp%s\n  own 3D%s\n  profile frames: refit%s\n  fixed %g%s\n", head_name.c_str(),
+                    mean_face.str().c_str(), own_face.str().c_str(), refit.str().c_str(), slface::profile_yaw,
+                    fixed.str().c_str());
         std::fflush(stdout);
     }
 }
