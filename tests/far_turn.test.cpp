@@ -206,7 +206,8 @@ TEST_CASE("far-turn figures of the pipeline on slface-synth farturn videos", "[.
 // |yaw| bin:
 //  - "pnp": PnP against the shipped mean face on the 68 points the tracker keeps;
 //  - "own 3D": PnP on the same points against the head's own 3D points (each of dlib's 68
-//    points triangulated from 21 near-frontal renders, yaw -20..20, pitch -10..10, where the
+//    points triangulated from up to 21 near-frontal renders (yaw -20..20, pitch -10..10, those
+//    where the frontal detector finds the face), where the
 //    points are right), so that the 3D model is exact: what is left is the points' error;
 //  - "refit": on the profile detector's frames, the 68 points placed on the profile box made
 //    0.8 times as large and moved 0.1 of its width toward the nose (the best of 105 box
