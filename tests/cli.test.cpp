@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 #include <opencv2/core.hpp>
@@ -48,6 +49,53 @@ TEST_CASE("every command has --help, and mistakes give one line and exit 2") {
         CHECK(r.status == 2);
         CHECK(count_lines(r.err) == 1);
     }
+}
+
+// The value after `label` on the line of `text` that starts (after spaces) with `label`; -1 when absent.
+double value_after(const std::string& text, const std::string& label) {
+    std::istringstream lines(text);
+    for (std::string line; std::getline(lines, line);) {
+        const auto start = line.find_first_not_of(' ');
+        if (start == std::string::npos || line.compare(start, label.size(), label) != 0) continue;
+        return std::strtod(line.c_str() + start + label.size(), nullptr);
+    }
+    return -1;
+}
+
+TEST_CASE("slface bench times both pipelines and says where each one's time goes") {
+    const auto dir = slface_test::scratch_dir("cli_bench");
+    const Run r = run_slface("bench " + q(slface_test::media("franck.mp4")) + " --max-frames 60", dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.out.find("60 frames") != std::string::npos);
+    CHECK(r.out.find("face in 60 (100.0%)") != std::string::npos);
+    const double slface_ms = value_after(r.out, "slface:");
+    const double baseline_ms = value_after(r.out, "baseline:");
+    REQUIRE(slface_ms > 0);
+    REQUIRE(baseline_ms > 0);
+    // The baseline's two stages are its whole time; slface's stages and the rest are its time.
+    const double detector = value_after(r.out, "baseline  HOG detector"), predictor = value_after(r.out, "68-point predictor");
+    CHECK(detector > 0);
+    CHECK(predictor > 0);
+    CHECK(detector + predictor == Approx(baseline_ms).margin(0.02));
+    double staged = 0;
+    for (const char* stage : {"slface    tracker", "visibility model", "pose, 22 points, features", "smoothing, callback", "the rest"}) {
+        INFO(stage);
+        const double ms = value_after(r.out, stage);
+        CHECK(ms >= 0);
+        staged += ms;
+    }
+    const auto second_predictor = r.out.find("68-point predictor", r.out.find("slface    tracker"));
+    REQUIRE(second_predictor != std::string::npos);
+    staged += std::strtod(r.out.c_str() + second_predictor + std::string("68-point predictor").size(), nullptr);
+    CHECK(staged == Approx(slface_ms).margin(0.02));
+    // A face in every frame: a fit and a visibility call on each (two on a refit).
+    std::smatch fits, calls;
+    REQUIRE(std::regex_search(r.out, fits, std::regex("predictor +[0-9.]+ +[0-9.]+% +([0-9]+) fits")));
+    REQUIRE(std::regex_search(r.out, calls, std::regex("visibility model +[0-9.]+ +[0-9.]+% +([0-9]+) calls")));
+    CHECK(std::stoi(fits[1]) >= 60);
+    CHECK(std::stoi(calls[1]) == std::stoi(fits[1]));
+    CHECK(value_after(r.out, "detector, whole frame") <= value_after(r.out, "slface    tracker"));
 }
 
 TEST_CASE("slface pose prints a CSV row per face; no face is no row; unreadable files fail") {

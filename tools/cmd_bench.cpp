@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <string>
 #include <vector>
 
 
@@ -20,14 +21,60 @@ const char* bench_help =
     "Runs two pipelines on the same decoded frames, in this one process, frame by frame in turn\n"
     "(so that both see the machine in the same state):\n"
     "  baseline  dlib's HOG face detector on every frame, then the 68-point predictor;\n"
-    "  slface    the annotate pipeline (tracking, landmarks, head pose, smoothing).\n"
+    "  slface    the annotate pipeline (tracking, landmarks, visibility, head pose, smoothing).\n"
     "Decoding is done ahead on another thread and counted in neither. Prints the time per frame\n"
     "of each, the speed-up ratio, the share of frames with a face for each, and how far the\n"
     "tracked landmarks lie from the baseline's (mean distance over the 68 points / the outer\n"
-    "eye-corner distance).\n";
+    "eye-corner distance).\n"
+    "\n"
+    "Then where each pipeline's time goes, timed stage by stage in the same run (ms per frame\n"
+    "and share of that pipeline's time; FrameStream::timings for slface):\n"
+    "  baseline  the HOG detector; the 68-point predictor;\n"
+    "  slface    the tracker (FaceTracker::next and update), and within it the frontal detector\n"
+    "            on the whole frame, around the face, and the profile cascade (with their runs);\n"
+    "            the 68-point predictor (fits: one per frame with a box, two on a refit); the\n"
+    "            visibility model; the head pose, the 22 points and the features; the smoothing\n"
+    "            and the frame callback (the comparison above); the rest (conversions, copies).\n";
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
+
+// The baseline's time, by stage.
+struct BaselineTimes {
+    double detector = 0, landmarks = 0;
+};
+
+// Where each pipeline's time went: ms per frame and share of the pipeline's time.
+void print_stages(const BaselineTimes& base, const StreamTimings& t, double slface_seconds, std::size_t frames) {
+    const double n = double(frames), base_total = base.detector + base.landmarks;
+    auto row = [&](const char* pipeline, const char* stage, double seconds, double total, const std::string& note) {
+        std::printf("  %-9s %-26s %6.3f %5.1f%%%s\n", pipeline, stage, 1000 * seconds / n, 100 * seconds / std::max(1e-12, total),
+                    note.empty() ? "" : ("  " + note).c_str());
+    };
+    auto runs = [](std::int64_t k) { return std::to_string(k) + " runs"; };
+    std::printf("where the time goes (ms/frame, share of the pipeline's time):\n");
+    row("baseline", "HOG detector", base.detector, base_total, "");
+    row("", "68-point predictor", base.landmarks, base_total, "");
+    row("slface", "tracker", t.tracker, slface_seconds, "");
+    row("", "  detector, whole frame", t.full_detection, slface_seconds, runs(t.full_detections));
+    row("", "  detector, around face", t.region_detection, slface_seconds, runs(t.region_detections));
+    row("", "  profile cascade", t.profile_detection, slface_seconds, runs(t.profile_detections));
+    row("", "68-point predictor", t.landmarks, slface_seconds, std::to_string(t.fits) + " fits");
+    row("", "visibility model", t.visibility, slface_seconds, std::to_string(t.fits) + " calls");
+    row("", "pose, 22 points, features", t.observation, slface_seconds, "");
+    row("", "smoothing, callback", t.output, slface_seconds, "");
+    const double staged = t.tracker + t.landmarks + t.visibility + t.observation + t.output;
+    row("", "the rest", std::max(0.0, slface_seconds - staged), slface_seconds, "");
+}
+AnalyzerOptions bench_options(const Args& args) {
+    AnalyzerOptions options;
+    options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
+    options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
+    options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
+    options.shape_predictor_path = args.value_or("--shape-predictor", "");
+    options.models_dir = args.value_or("--models", "");
+    return options;
+}
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& argv) {
@@ -40,12 +87,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
     if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
     const std::string video = args.positionals().front();
 
-    AnalyzerOptions options;
-    options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
-    options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
-    options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
-    options.shape_predictor_path = args.value_or("--shape-predictor", "");
-    options.models_dir = args.value_or("--models", "");
+    const AnalyzerOptions options = bench_options(args);
     const VideoInfo info = probe_video(video);
     VideoAnalyzer analyzer(options);
     const LandmarkDetector& landmarks = analyzer.landmark_detector();
@@ -73,13 +115,16 @@ int cmd_bench(const std::vector<std::string>& argv) {
 
     VideoReader reader(video, true, options.max_frames);
     DecodedFrame frame;
-    double baseline_seconds = 0.0, slface_seconds = 0.0;
+    double slface_seconds = 0.0;
+    BaselineTimes base;
     while (reader.read(frame)) {
         ++frames;
         auto t0 = clock_type::now();
         const auto face = pick_signer(detector.detect(frame.gray), frame.gray.cols, frame.gray.rows);
+        base.detector += seconds_since(t0);
+        t0 = clock_type::now();
         reference = face ? std::optional<FaceLandmarks>(landmarks.detect(frame.gray, face->box)) : std::nullopt;
-        baseline_seconds += seconds_since(t0);
+        base.landmarks += seconds_since(t0);
         if (reference) {
             ++baseline_found;
             pending.emplace(frame.index, *reference);
@@ -96,6 +141,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
         std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
                      video.c_str(), frames, (long long)reader.info().container_frames);
 
+    const double baseline_seconds = base.detector + base.landmarks;
     const auto pct = [&](std::size_t n) { return 100.0 * double(n) / double(frames); };
     std::printf("video:    %s, %dx%d, %.2f fps, %zu frames\n", video.c_str(), info.width, info.height, info.fps, frames);
     std::printf("baseline: %.2f ms/frame (%.1f fps), face in %zu (%.1f%%)\n", 1000 * baseline_seconds / frames,
@@ -105,6 +151,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
     std::printf("speed-up: %.2fx (baseline time / slface time)\n", baseline_seconds / slface_seconds);
     std::printf("landmarks vs baseline: mean %.4f of the outer eye-corner distance over %zu frames\n",
                 compared ? error_sum / compared : 0.0, compared);
+    print_stages(base, stream.timings(), slface_seconds, frames);
     return 0;
 }
 

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -108,6 +109,19 @@ double shape_turn(const FaceLandmarks& lm) {
     return (nose.x - (a.x + b.x) / 2) / half;
 }
 
+// Adds the seconds from its construction to its destruction to `total`.
+class Stopwatch {
+public:
+    explicit Stopwatch(double& total) : total_(total), start_(std::chrono::steady_clock::now()) {}
+    ~Stopwatch() { total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+    Stopwatch(const Stopwatch&) = delete;
+    Stopwatch& operator=(const Stopwatch&) = delete;
+
+private:
+    double& total_;
+    std::chrono::steady_clock::time_point start_;
+};
+
 std::optional<ProfileDetector> load_profiles(const TrackerOptions& o) {
     if (o.profile_cascade == "none") return std::nullopt;
     return ProfileDetector(o.profile_cascade);
@@ -140,6 +154,7 @@ struct FaceTracker::Impl {
     bool refresh_template = false;  // take a new template from the next confirmed frame
     cv::Mat frame_gray;             // the frame of the last next(), for the template
     long full_runs = 0, region_runs = 0, profile_runs = 0;
+    double full_seconds = 0, region_seconds = 0, profile_seconds = 0;  // the time those runs took
 
     explicit Impl(const TrackerOptions& o) : options(o), detector(o), profiles(load_profiles(o)) {}
 
@@ -164,9 +179,15 @@ struct FaceTracker::Impl {
         return std::nullopt;
     }
 
+    std::vector<FaceDetection> full_detection(const cv::Mat& frame) {
+        const Stopwatch watch(full_seconds);
+        return detector.detect(frame);
+    }
+
     // The frontal detector on a region around `around`: the detection most like it.
     std::optional<FaceDetection> frontal_near(const cv::Mat& frame, const Box& around, double factor, double min_iou) {
         ++region_runs;
+        const Stopwatch watch(region_seconds);
         return same_face(detector.detect_in(frame, expand(around, factor)), around, min_iou);
     }
 
@@ -177,8 +198,13 @@ struct FaceTracker::Impl {
     std::optional<ProfileDetection> profile_near(const cv::Mat& frame, const Box& around, double min_iou, int prefer) {
         if (!profiles) return std::nullopt;
         ++profile_runs;
+        std::vector<ProfileDetection> found;
+        {
+            const Stopwatch watch(profile_seconds);
+            found = profiles->detect_in(frame, expand(around, 1.8));
+        }
         std::optional<ProfileDetection> best, preferred;
-        for (const auto& p : profiles->detect_in(frame, expand(around, 1.8))) {
+        for (const auto& p : found) {
             if (iou(p.box, around) < min_iou) continue;
             if (!best || p.votes > best->votes) best = p;
             if (p.side == prefer && (!preferred || p.votes > preferred->votes)) preferred = p;
@@ -224,7 +250,7 @@ struct FaceTracker::Impl {
     std::optional<TrackedFace> acquire(const cv::Mat& frame) {
         ++full_runs;
         since_full = since_verify = failed_verifications = 0;
-        const auto faces = detector.detect(frame);
+        const auto faces = full_detection(frame);
         std::optional<FaceDetection> pick;
         if (last_seen) pick = same_face(faces, *last_seen, 0.2);
         if (!pick) pick = pick_signer(faces, frame.cols, frame.rows);
@@ -251,7 +277,7 @@ struct FaceTracker::Impl {
         if (options.redetect_interval > 0 && since_full >= options.redetect_interval) {
             ++full_runs;
             since_full = since_verify = 0;
-            if (auto f = same_face(detector.detect(frame), predicted, 0.3)) return confirmed(f->box);
+            if (auto f = same_face(full_detection(frame), predicted, 0.3)) return confirmed(f->box);
             ++failed_verifications;
         }
         look_at(frame, predicted);
@@ -375,6 +401,9 @@ void FaceTracker::reset() {
 long FaceTracker::full_detections() const { return impl_->full_runs; }
 long FaceTracker::region_detections() const { return impl_->region_runs; }
 long FaceTracker::profile_detections() const { return impl_->profile_runs; }
+double FaceTracker::full_detection_seconds() const { return impl_->full_seconds; }
+double FaceTracker::region_detection_seconds() const { return impl_->region_seconds; }
+double FaceTracker::profile_detection_seconds() const { return impl_->profile_seconds; }
 
 }  // namespace v1
 }  // namespace slface

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <filesystem>
@@ -19,6 +20,26 @@ namespace {
 std::optional<double> angle_of(const FrameResult& f, int which) {
     if (!f.face || f.face->pose_confidence < pose_trusted) return std::nullopt;
     return which == 0 ? f.face->pose.yaw : which == 1 ? f.face->pose.pitch : f.face->pose.roll;
+}
+
+// Adds the seconds from its construction to its destruction to `total`.
+class Stopwatch {
+public:
+    explicit Stopwatch(double& total) : total_(total), start_(std::chrono::steady_clock::now()) {}
+    ~Stopwatch() { total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+    Stopwatch(const Stopwatch&) = delete;
+    Stopwatch& operator=(const Stopwatch&) = delete;
+
+private:
+    double& total_;
+    std::chrono::steady_clock::time_point start_;
+};
+
+// `f()`, its time added to `total`.
+template <class F>
+auto timed(double& total, F&& f) {
+    const Stopwatch watch(total);
+    return f();
 }
 
 }  // namespace
@@ -166,6 +187,7 @@ struct FrameStream::Impl {
     // them stay as long as they are within the kernel's reach. Memory stays bounded.
     std::deque<FrameResult> buffer;
     long next_emit = 0;  // position in `buffer` of the next frame to hand out
+    StreamTimings times;  // the detectors' times are the tracker's own (timings())
 
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
         : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {}
@@ -186,6 +208,7 @@ struct FrameStream::Impl {
     void emit_ready(bool flush) {
         while (next_emit < long(buffer.size()) && (flush || long(buffer.size()) - 1 - next_emit >= half)) {
             FrameResult& f = buffer[std::size_t(next_emit)];
+            const Stopwatch watch(times.output);
             f.smoothed = analyzer.smoothed_at(buffer, next_emit);
             if (on_frame) on_frame(f);
             ++next_emit;
@@ -197,34 +220,52 @@ struct FrameStream::Impl {
     }
 
     void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray) {
+        const Stopwatch watch(times.total);
         check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
         const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
         FrameResult result;
         result.index = pushed++;
         result.time_ms = time_ms;
         const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
-        std::optional<TrackedFace> face = tracker.next(gray);
+        std::optional<TrackedFace> face = timed(times.tracker, [&] { return tracker.next(gray); });
         std::optional<FaceLandmarks> lm;
         std::optional<Visibility> seen;
         // The points, what is seen of them, and the tracker told both (a covered region keeps
         // the box from following the points; a held box keeps its points, marked covered).
         auto fit = [&] {
-            lm = analyzer.landmarks.detect(gray, face->box);
-            seen = visibility.observe(bgr, *lm);
-            return tracker.update(*lm, *seen);
+            ++times.fits;
+            lm = timed(times.landmarks, [&] { return analyzer.landmarks.detect(gray, face->box); });
+            seen = timed(times.visibility, [&] { return visibility.observe(bgr, *lm); });
+            return timed(times.tracker, [&] { return tracker.update(*lm, *seen); });
         };
         if (face && face->source != TrackSource::profile && !fit()) {
-            face = tracker.next(gray);  // the tracked box lost the face: look for it again
+            face = timed(times.tracker, [&] { return tracker.next(gray); });  // the tracked box lost the face: look for it again
             lm.reset();
             if (face && face->source != TrackSource::profile) fit();
         }
-        if (face && face->source == TrackSource::profile) result.face = profile_observation(*face);
-        else if (face && lm) result.face = analyzer.observe(bgr, face->box, face->source, *lm, seen);
+        {
+            const Stopwatch observing(times.observation);
+            if (face && face->source == TrackSource::profile) result.face = profile_observation(*face);
+            else if (face && lm) result.face = analyzer.observe(bgr, face->box, face->source, *lm, seen);
+        }
         buffer.push_back(std::move(result));
         emit_ready(false);
     }
 
+    StreamTimings timings() const {
+        StreamTimings t = times;
+        t.frames = pushed;
+        t.full_detection = tracker.full_detection_seconds();
+        t.region_detection = tracker.region_detection_seconds();
+        t.profile_detection = tracker.profile_detection_seconds();
+        t.full_detections = tracker.full_detections();
+        t.region_detections = tracker.region_detections();
+        t.profile_detections = tracker.profile_detections();
+        return t;
+    }
+
     void finish() {
+        const Stopwatch watch(times.total);
         emit_ready(true);
         buffer.clear();
         next_emit = 0;
@@ -237,6 +278,7 @@ FrameStream::~FrameStream() = default;
 void FrameStream::push(const cv::Mat& frame, double time_ms, const cv::Mat& gray) { impl_->push(frame, time_ms, gray); }
 void FrameStream::finish() { impl_->finish(); }
 std::int64_t FrameStream::frames() const { return impl_->pushed; }
+StreamTimings FrameStream::timings() const { return impl_->timings(); }
 
 VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_frame, const ProgressCallback& progress) {
     VideoReader reader(path, true, impl_->options.max_frames);

@@ -142,6 +142,11 @@ public:
     long region_detections() const;
     long profile_detections() const;
 
+    /// The wall-clock seconds those runs took, summed since construction (or reset()).
+    double full_detection_seconds() const;
+    double region_detection_seconds() const;
+    double profile_detection_seconds() const;
+
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;

@@ -170,6 +170,24 @@ SLFACE_API double pose_confidence(const Visibility& visibility);
 /// The TrackFrame of one FrameResult (what analyze() keeps of each frame).
 SLFACE_API TrackFrame track_frame(const FrameResult& frame);
 
+/// Where a FrameStream's time has gone (FrameStream::timings): wall-clock seconds summed over
+/// the frames pushed so far, by stage, and how often the stages that vary ran. The stages
+/// add up to less than `total` by the conversions and copies between them.
+struct StreamTimings {
+    double total = 0;            ///< push() and finish(), everything included
+    double tracker = 0;          ///< FaceTracker::next and update, the detectors included
+    double full_detection = 0;   ///< of which the frontal detector on the whole frame
+    double region_detection = 0; ///< of which the frontal detector around the face
+    double profile_detection = 0;///< of which the profile cascade
+    double landmarks = 0;        ///< the 68-point predictor
+    double visibility = 0;       ///< VisibilityModel::observe
+    double observation = 0;      ///< the head pose, the ensemble's 22 points and the features
+    double output = 0;           ///< the pose smoothing and the FrameCallback
+    std::int64_t frames = 0;     ///< frames pushed
+    std::int64_t fits = 0;       ///< 68-point fits (and visibility calls): one per frame with a box, two on a refit
+    std::int64_t full_detections = 0, region_detections = 0, profile_detections = 0;  ///< runs
+};
+
 /// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
 /// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
 /// the callback in order, a few frames after their push (the smoothing looks ahead), and the
@@ -191,6 +209,9 @@ public:
     void finish();
     /// Frames pushed so far.
     std::int64_t frames() const;
+    /// The time taken so far, by stage (what `slface bench` prints); the timing itself is a
+    /// few clock reads per frame.
+    StreamTimings timings() const;
 
 private:
     struct Impl;
