@@ -140,11 +140,18 @@ struct RegionState {
     int seen = 0;               // frames the region was seen (fed the bank)
 };
 
-double median_of(std::vector<float> v) {
+// The median of `v` (reordered in place; the upper one of an even count).
+double median_in_place(std::vector<float>& v) {
     if (v.empty()) return 0.0;
     auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
     std::nth_element(v.begin(), mid, v.end());
     return *mid;
+}
+
+// The median of a deque's values, through a scratch buffer reused from frame to frame.
+double median_of(const std::deque<float>& values, std::vector<float>& scratch) {
+    scratch.assign(values.begin(), values.end());
+    return median_in_place(scratch);
 }
 
 // The contour each region's points trace (dlib's 68), and whether it is closed.
@@ -217,6 +224,7 @@ struct VisibilityModel::Impl {
     long frame = 0;
     long last_doubt = -1000000;  // the last frame where any region looked doubtful
     double band_z = 0;       // this frame's band z (band_region)
+    std::vector<float> scratch;  // reused by the medians, frame to frame
     bool band_seen = false;
 
     // The face resampled so that the eye distance is work_d (cheap patches without aliasing),
@@ -230,18 +238,25 @@ struct VisibilityModel::Impl {
 
     static Work resample(const cv::Mat& image, const FaceLandmarks& lm, double d) {
         Work w;
-        const Box b = lm.shape_bounds();
-        const double margin = 1.4 * d;
-        const cv::Rect r = cv::Rect(int(std::floor(b.x - margin)), int(std::floor(b.y - margin)),
-                                    int(std::ceil(b.width + 2 * margin)), int(std::ceil(b.height + 2 * margin))) &
+        // The band's patch (the largest; the regions' lie inside it), rotated with the eye line,
+        // and 3 work pixels for the interpolation and the blur: all the patches read.
+        const Point2 le = mean_of(lm, 36, 41), re = mean_of(lm, 42, 47);
+        const double a = std::atan2(re.y - le.y, re.x - le.x), c = std::fabs(std::cos(a)), sn = std::fabs(std::sin(a));
+        const RegionSpec& s = spec(FaceRegion(band_region));
+        const double cx = (le.x + re.x) / 2 - std::sin(a) * s.down * d, cy = (le.y + re.y) / 2 + std::cos(a) * s.down * d;
+        const double pad = 3 * std::max(1.0, d / work_d);
+        const double hx = 0.5 * d * (s.width * c + s.height * sn) + pad, hy = 0.5 * d * (s.width * sn + s.height * c) + pad;
+        const cv::Rect r = cv::Rect(int(std::floor(cx - hx)), int(std::floor(cy - hy)), int(std::ceil(2 * hx)), int(std::ceil(2 * hy))) &
                            cv::Rect(0, 0, image.cols, image.rows);
         if (r.width < 4 || r.height < 4) return w;
         w.scale = std::min(1.0, work_d / d);
         w.origin = {double(r.x), double(r.y)};
         cv::Mat roi = image(r);
         if (roi.channels() == 1) cv::cvtColor(roi, roi, cv::COLOR_GRAY2BGR);
+        // Down to half size linear interpolation (with the blur below) is enough; INTER_AREA at a
+        // non-integer scale took 0.6 ms a frame on franck's faces (most of this model's time).
         if (w.scale < 1.0)
-            cv::resize(roi, w.bgr, cv::Size(), w.scale, w.scale, cv::INTER_AREA);
+            cv::resize(roi, w.bgr, cv::Size(), w.scale, w.scale, w.scale >= 0.5 ? cv::INTER_LINEAR : cv::INTER_AREA);
         else
             w.bgr = roi.clone();
         cv::cvtColor(w.bgr, w.grey, cv::COLOR_BGR2GRAY);
@@ -262,22 +277,39 @@ struct VisibilityModel::Impl {
         return mask;
     }
 
+    // Whether every pixel of a patch of `size` read through `m` (patch -> work image) lies in
+    // the work image: its four corners do (the map is affine).
+    static bool inside_work(const Work& w, const cv::Matx23d& m, cv::Size size) {
+        for (double u : {0.0, double(size.width - 1)})
+            for (double v : {0.0, double(size.height - 1)}) {
+                const double x = m(0, 0) * u + m(0, 1) * v + m(0, 2), y = m(1, 0) * u + m(1, 1) * v + m(1, 2);
+                if (x < 0 || y < 0 || x > w.bgr.cols - 1 || y > w.bgr.rows - 1) return false;
+            }
+        return true;
+    }
+
     static Descriptor describe_band(const Work& w, const cv::Matx23d& m, const RegionSpec& s, const cv::Mat& mask) {
         Descriptor out;
-        cv::Mat patch, inside, grey;
+        cv::Mat patch, grey;
         cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
         cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
-        cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
-                       cv::BORDER_CONSTANT);
-        cv::Mat valid;  // inside the image and the mask
-        cv::bitwise_and(inside, mask, valid);
-        if (cv::countNonZero(valid) < 0.25 * double(mask.total())) return out;
+        cv::Mat valid;  // inside the image and the mask (read only: it may be the mask itself)
+        if (inside_work(w, m, s.size)) {
+            valid = mask;
+        } else {
+            cv::Mat inside;
+            cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                           cv::BORDER_CONSTANT);
+            cv::bitwise_and(inside, mask, valid);
+        }
+        const int valid_n = cv::countNonZero(valid);
+        if (valid_n < 0.25 * double(mask.total())) return out;
         cv::Scalar mean, sd;
         cv::meanStdDev(grey, mean, sd, valid);
         out.sd = float(sd[0]);
         out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
         out.z.setTo(0, valid == 0);
-        out.n = std::max(1, cv::countNonZero(valid));
+        out.n = std::max(1, valid_n);
         const cv::Scalar m3 = cv::mean(patch, valid);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
@@ -348,13 +380,10 @@ struct VisibilityModel::Impl {
     }
 
     // z-score of a distance against the region's history on visible frames.
-    static double score(const RegionState& st, double dmin) {
-        const std::vector<float> h(st.history.begin(), st.history.end());
-        const double m = median_of(h);
-        std::vector<float> dev;
-        dev.reserve(h.size());
-        for (float x : h) dev.push_back(float(std::fabs(x - m)));
-        const double s = std::max({1.4826 * median_of(dev), 0.25 * m, 0.03});
+    double score(const RegionState& st, double dmin) {
+        const double m = median_of(st.history, scratch);
+        for (float& x : scratch) x = float(std::fabs(x - m));
+        const double s = std::max({1.4826 * median_in_place(scratch), 0.25 * m, 0.03});
         return (dmin - m) / s;
     }
 
@@ -486,7 +515,7 @@ struct VisibilityModel::Impl {
         for (int r = 0; r < face_region_count; ++r) {
             RegionState& st = regions[std::size_t(r)];
             const double support = grey.empty() ? -1.0 : edge_support(grey, lm, FaceRegion(r), w.scale, w.origin);
-            const double usual = st.support.size() < 5 ? 0.0 : median_of({st.support.begin(), st.support.end()});
+            const double usual = st.support.size() < 5 ? 0.0 : median_of(st.support, scratch);
             const double ratio = support < 0 ? 0.0 : usual > 0 ? support / usual : 1.0;
             double z = 0;
             const RegionVisibility v = judge(r, describe(w, centres[r], d, angle, spec(FaceRegion(r))), ratio, z);
