@@ -211,7 +211,7 @@ TEST_CASE("the VisibilityModel through a whole clean video with a long laugh sta
     // background shift behind a moving head), or it stops telling a hand from a head that
     // moved, and every new look of the mouth or the eyes is taken for a hand (the band learnt
     // only its first frames' looks before: 745 of these 4740 frames had a region called covered;
-    // 175 now).
+    // 161 now).
     cv::VideoCapture video(slface_test::media("franck.mp4"));
     REQUIRE(video.isOpened());
     FaceTracker tracker;
