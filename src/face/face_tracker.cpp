@@ -1,10 +1,10 @@
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/image.hpp"
+#include "core/stopwatch.hpp"
 
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/profile_detector.hpp"
@@ -109,18 +109,7 @@ double shape_turn(const FaceLandmarks& lm) {
     return (nose.x - (a.x + b.x) / 2) / half;
 }
 
-// Adds the seconds from its construction to its destruction to `total`.
-class Stopwatch {
-public:
-    explicit Stopwatch(double& total) : total_(total), start_(std::chrono::steady_clock::now()) {}
-    ~Stopwatch() { total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
-    Stopwatch(const Stopwatch&) = delete;
-    Stopwatch& operator=(const Stopwatch&) = delete;
-
-private:
-    double& total_;
-    std::chrono::steady_clock::time_point start_;
-};
+using detail::Stopwatch;
 
 std::optional<ProfileDetector> load_profiles(const TrackerOptions& o) {
     if (o.profile_cascade == "none") return std::nullopt;

@@ -278,12 +278,12 @@ struct VisibilityModel::Impl {
     }
 
     // Whether every pixel of a patch of `size` read through `m` (patch -> work image) lies in
-    // the work image: its four corners do (the map is affine).
-    static bool inside_work(const Work& w, const cv::Matx23d& m, cv::Size size) {
+    // the work image, or within `slack` pixels of it: its four corners do (the map is affine).
+    static bool inside_work(const Work& w, const cv::Matx23d& m, cv::Size size, double slack = 0.0) {
         for (double u : {0.0, double(size.width - 1)})
             for (double v : {0.0, double(size.height - 1)}) {
                 const double x = m(0, 0) * u + m(0, 1) * v + m(0, 2), y = m(1, 0) * u + m(1, 1) * v + m(1, 2);
-                if (x < 0 || y < 0 || x > w.bgr.cols - 1 || y > w.bgr.rows - 1) return false;
+                if (x < -slack || y < -slack || x > w.bgr.cols - 1 + slack || y > w.bgr.rows - 1 + slack) return false;
             }
         return true;
     }
@@ -331,12 +331,8 @@ struct VisibilityModel::Impl {
         cv::Matx23d m(c * sx, -sn * sy, cx + c * sx * u0 - sn * sy * v0,  //
                       sn * sx, c * sy, cy + sn * sx * u0 + c * sy * v0);
         if (!mask.empty()) return describe_band(w, m, s, mask);
-        // Seen only when the patch's corners are inside the resampled face.
-        for (double u : {0.0, double(s.size.width - 1)})
-            for (double v : {0.0, double(s.size.height - 1)}) {
-                const double x = m(0, 0) * u + m(0, 1) * v + m(0, 2), y = m(1, 0) * u + m(1, 1) * v + m(1, 2);
-                if (x < -1 || y < -1 || x > w.bgr.cols || y > w.bgr.rows) return out;
-            }
+        // Seen only when the patch lies in the resampled face (within a pixel).
+        if (!inside_work(w, m, s.size, 1.0)) return out;
         cv::Mat patch, grey;
         cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
         cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);

@@ -1,5 +1,4 @@
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <deque>
 #include <filesystem>
@@ -7,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/image.hpp"
+#include "core/stopwatch.hpp"
 #include "slface/pipeline/analyzer.hpp"
 
 #include "slface/face/still_faces.hpp"
@@ -22,18 +22,7 @@ std::optional<double> angle_of(const FrameResult& f, int which) {
     return which == 0 ? f.face->pose.yaw : which == 1 ? f.face->pose.pitch : f.face->pose.roll;
 }
 
-// Adds the seconds from its construction to its destruction to `total`.
-class Stopwatch {
-public:
-    explicit Stopwatch(double& total) : total_(total), start_(std::chrono::steady_clock::now()) {}
-    ~Stopwatch() { total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
-    Stopwatch(const Stopwatch&) = delete;
-    Stopwatch& operator=(const Stopwatch&) = delete;
-
-private:
-    double& total_;
-    std::chrono::steady_clock::time_point start_;
-};
+using detail::Stopwatch;
 
 // `f()`, its time added to `total`.
 template <class F>
