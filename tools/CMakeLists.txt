@@ -3,6 +3,9 @@ add_executable(slface_cli
   args.cpp
   cmd_pose.cpp
   cmd_annotate.cpp
+  annotate_job.cpp
+  batch.cpp
+  cmd_batch.cpp
   outputs.cpp
   cmd_bench.cpp
   cmd_check_eaf.cpp

@@ -43,6 +43,7 @@ private:
 int cmd_pose(const std::vector<std::string>& argv);
 int cmd_annotate(const std::vector<std::string>& argv);
 int cmd_bench(const std::vector<std::string>& argv);
+int cmd_batch(const std::vector<std::string>& argv);
 int cmd_check_eaf(const std::vector<std::string>& argv);
 int cmd_train_pose(const std::vector<std::string>& argv);
 int cmd_eval_pose(const std::vector<std::string>& argv);

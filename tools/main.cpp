@@ -22,6 +22,8 @@ const char* usage =
     "\n"
     "commands:\n"
     "  annotate VIDEO -o OUT.eaf   analyse a video and write ELAN tiers (and a per-frame CSV)\n"
+    "  batch FOLDER --out-dir DIR  annotate many videos (a folder or a manifest), resumable, on\n"
+    "                              several cores, in shards, or as a Slurm job array\n"
     "  pose IMAGE...               head pose of every face in still images\n"
     "  bench VIDEO                 speed of the tracker against detecting on every frame\n"
     "  check-eaf FILE.eaf...       check an .eaf file as ELAN reads it (errors, warnings)\n"
@@ -58,6 +60,7 @@ int main(int argc, char** argv) {
         }
         if (command == "pose") return slface::cli::cmd_pose(args);
         if (command == "annotate") return slface::cli::cmd_annotate(args);
+        if (command == "batch") return slface::cli::cmd_batch(args);
         if (command == "bench") return slface::cli::cmd_bench(args);
         if (command == "check-eaf") return slface::cli::cmd_check_eaf(args);
         if (command == "train-pose") return slface::cli::cmd_train_pose(args);

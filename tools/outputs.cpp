@@ -11,6 +11,7 @@
 #include <cstdio>  // renameat2, RENAME_NOREPLACE, RENAME_EXCHANGE (glibc >= 2.28, _GNU_SOURCE)
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 
 #include "slface/core/types.hpp"
 
@@ -19,33 +20,33 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// ---- What the signal handler removes: fixed storage, each slot filled before it is counted, so
-// that the handler (async-signal-safe: atomics, unlink, signal, sigprocmask, raise, _exit only)
-// never sees a half-written path.
-constexpr int kSlots = 64;
+// ---- What the signal handler removes: fixed storage shared by every OutputSet of the process
+// (slface batch runs several at once, one per video thread). A slot is claimed (0 -> 1), its
+// path written, then made live (2); the handler (async-signal-safe: atomics, unlink, signal,
+// sigprocmask, raise, _exit only) unlinks the live ones and never sees a half-written path.
+constexpr int kSlots = 1024;
 struct Slot {
     char path[PATH_MAX];
-    std::atomic<int> live;
+    std::atomic<int> state;  // 0 free, 1 being filled, 2 live
 };
 Slot g_slots[kSlots];
-std::atomic<int> g_slot_count{0};
-// 0: a signal acts at once; 1: signals are held (a quick writer or commit() is running);
-// 100 + n: signal n arrived while they were held, to be acted on when released.
+// Low 16 bits: how many writers or commits hold the signals now (from any thread: a count, not
+// a signal mask); above: a signal that arrived while they were held, acted on at the last release.
 std::atomic<int> g_state{0};
-std::atomic<bool> g_in_use{false};
+constexpr int kHeldMask = 0xffff;
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 struct sigaction g_previous[3];
-bool g_installed = false;
+std::mutex g_install_mutex;  // guards g_prepared_sets and the handlers' installation
+int g_prepared_sets = 0;
 
-void remove_temporaries() noexcept {
-    const int n = g_slot_count.load();
-    for (int i = 0; i < n && i < kSlots; ++i)
-        if (g_slots[i].live.exchange(0)) ::unlink(g_slots[i].path);
+void remove_all_temporaries() noexcept {
+    for (auto& slot : g_slots)
+        if (slot.state.load() == 2) ::unlink(slot.path);
 }
 
 // Removes the temporaries and ends the process as the signal would have (the parent sees it).
 [[noreturn]] void die_of(int sig) noexcept {
-    remove_temporaries();
+    remove_all_temporaries();
     ::signal(sig, SIG_DFL);
     sigset_t set;
     ::sigemptyset(&set);
@@ -56,36 +57,52 @@ void remove_temporaries() noexcept {
 }
 
 void on_signal(int sig) {
-    int state = 1;
-    if (g_state.compare_exchange_strong(state, 100 + sig)) return;  // held: acted on at release
-    if (state >= 100) return;                                         // one is held already
+    int state = g_state.load();
+    while ((state & kHeldMask) > 0) {  // held: acted on at the last release
+        if (state >> 16) return;       // one is pending already
+        if (g_state.compare_exchange_weak(state, state | (sig << 16))) return;
+    }
     die_of(sig);
 }
 
-// Holds SIGINT/SIGTERM/SIGHUP (from any thread: a flag, not a signal mask) while a writer or
-// commit() runs; a signal that came meanwhile is acted on when this ends.
+// Holds SIGINT/SIGTERM/SIGHUP while a writer or commit() runs (in any thread); a signal that came
+// meanwhile is acted on when the last holder lets go.
 struct HeldSignals {
-    HeldSignals() { g_state.store(1); }
+    HeldSignals() { g_state.fetch_add(1); }
     ~HeldSignals() {
-        const int state = g_state.exchange(0);
-        if (state >= 100) die_of(state - 100);
+        int state = g_state.load();
+        while (!g_state.compare_exchange_weak(state, ((state & kHeldMask) == 1 ? 0 : state - 1))) {
+        }
+        if ((state & kHeldMask) == 1 && (state >> 16)) die_of(state >> 16);
     }
     HeldSignals(const HeldSignals&) = delete;
     HeldSignals& operator=(const HeldSignals&) = delete;
 };
 
 int add_slot(const std::string& path) {
-    const int i = g_slot_count.load();
-    if (i >= kSlots) throw Error(ErrorCode::internal, "too many output files in one run");
     if (path.size() >= PATH_MAX) throw Error(ErrorCode::io, path + ": the path is too long");
-    std::memcpy(g_slots[i].path, path.c_str(), path.size() + 1);
-    g_slots[i].live.store(1);
-    g_slot_count.store(i + 1);
-    return i;
+    for (int i = 0; i < kSlots; ++i) {
+        int expected = 0;
+        if (!g_slots[i].state.compare_exchange_strong(expected, 1)) continue;
+        std::memcpy(g_slots[i].path, path.c_str(), path.size() + 1);
+        g_slots[i].state.store(2);
+        return i;
+    }
+    throw Error(ErrorCode::internal, "too many output files at once in one process");
 }
 
 void drop_slot(int i) {
-    if (i >= 0) g_slots[i].live.store(0);
+    if (i >= 0) g_slots[i].state.store(0);
+}
+
+// Unlinks a slot's file if it is still ours, and frees the slot.
+void remove_slot(int i) noexcept {
+    if (i < 0) return;
+    int live = 2;
+    if (g_slots[i].state.compare_exchange_strong(live, 1)) {
+        ::unlink(g_slots[i].path);
+        g_slots[i].state.store(0);
+    }
 }
 
 std::string folder_of(const std::string& path) {
@@ -177,19 +194,17 @@ void sync_folder(const std::string& dir) {
 
 }  // namespace
 
-OutputSet::OutputSet(bool force) : force_(force) {
-    if (g_in_use.exchange(true)) throw Error(ErrorCode::internal, "one OutputSet per process at a time");
-}
+OutputSet::OutputSet(bool force) : force_(force) {}
 
 OutputSet::~OutputSet() {
-    remove_temporaries();
-    if (g_installed) {
-        for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &g_previous[i], nullptr);
-        g_installed = false;
+    for (const auto& o : outputs_) {
+        remove_slot(o.slot);
+        remove_slot(o.scratch_slot);
     }
-    g_slot_count.store(0);
-    g_state.store(0);
-    g_in_use.store(false);
+    if (!prepared_) return;
+    const std::lock_guard<std::mutex> lock(g_install_mutex);
+    if (--g_prepared_sets == 0)
+        for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &g_previous[i], nullptr);
 }
 
 OutputSet::Entry OutputSet::make_entry(const std::string& path, const std::string& role) const {
@@ -309,15 +324,19 @@ void OutputSet::prepare() {
         if (!S_ISDIR(ds.st_mode)) throw Error(ErrorCode::io, p + ": cannot write: " + dir + " is not a folder");
     }
 
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    ::sigemptyset(&sa.sa_mask);
-    for (int s : kSignals) ::sigaddset(&sa.sa_mask, s);
-    for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &sa, &g_previous[i]);
-    g_installed = true;
+    {
+        const std::lock_guard<std::mutex> lock(g_install_mutex);
+        if (g_prepared_sets++ == 0) {
+            struct sigaction sa {};
+            sa.sa_handler = on_signal;
+            ::sigemptyset(&sa.sa_mask);
+            for (int s : kSignals) ::sigaddset(&sa.sa_mask, s);
+            for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &sa, &g_previous[i]);
+        }
+    }
     prepared_ = true;
 
-    static unsigned counter = 0;
+    static std::atomic<unsigned> counter{0};
     HeldSignals held;  // a name is in the list exactly while the file is ours
     for (auto& o : outputs_) {
         const fs::path target(o.target);
@@ -374,6 +393,7 @@ void OutputSet::write_interruptible(std::size_t output, const std::string& write
     }
     run_writer(o.temporary, o.entry.path, writer);
     drop_slot(o.scratch_slot);  // the writer has removed or renamed it
+    o.scratch_slot = -1;        // the slot may now hold another set's file
 }
 
 void OutputSet::check_outputs_again() {
@@ -450,8 +470,9 @@ void OutputSet::commit() {
         throw;  // the destructor removes the temporaries
     }
     for (std::size_t i = 0; i < outputs_.size(); ++i) {
-        const Output& o = outputs_[i];
+        Output& o = outputs_[i];
         drop_slot(o.slot);
+        o.slot = -1;
         if (done[i] == swapped) ::unlink(o.temporary.c_str());  // the old file (an in-place original is in its backup)
         sync_folder(folder_of(o.target));
     }

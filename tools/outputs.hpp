@@ -17,7 +17,8 @@
 // at commit its original is kept as "<file>.bak" (the first free of .bak, .bak.1, .bak.2, ...; an
 // older backup is never replaced) and the new file takes its name.
 //
-// One OutputSet per process at a time (the signal handler works from a static list).
+// Several OutputSets may be used at once, each from one thread (slface batch: one per video
+// being annotated); a signal removes the temporaries of all of them.
 #pragma once
 
 #include <cstddef>
@@ -61,6 +62,8 @@ public:
     const std::string& temporary_path(std::size_t output) const;
     /// The output's path as given.
     const std::string& path(std::size_t output) const;
+    /// How many outputs are registered (handles 0 .. output_count() - 1, in registration order).
+    std::size_t output_count() const { return outputs_.size(); }
 
     using Writer = std::function<void(const std::string& temporary_path)>;
     /// Runs `writer` on the output's temporary path (the writer replaces the empty file there).

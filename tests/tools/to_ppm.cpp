@@ -2,9 +2,9 @@
 //
 //   slface_to_ppm IMAGE OUT.ppm|OUT.pgm        decode IMAGE with OpenCV and write it as binary
 //                                              PPM (P6, RGB) or PGM (P5, grey)
-//   slface_to_ppm --clip VIDEO OUT FRAMES      copy the first FRAMES frames of VIDEO to OUT
-//                                              (MPEG-4 Part 2 in .mp4, MJPEG in .avi) at the
-//                                              same size and frame rate
+//   slface_to_ppm --clip VIDEO OUT FRAMES [START]  copy FRAMES frames of VIDEO, from frame
+//                                              START (default 0), to OUT (MPEG-4 Part 2 in
+//                                              .mp4, MJPEG in .avi) at the same size and rate
 //   slface_to_ppm --frames VIDEO OUT.ppm FRAMES  the first FRAMES frames of VIDEO as OpenCV decodes
 //                                              them (cv::VideoCapture, CAP_FFMPEG), one binary
 //                                              PPM image after the other in OUT.ppm (netpbm's
@@ -68,7 +68,7 @@ int to_ppm(const std::string& in, const std::string& out) {
     return 0;
 }
 
-int clip(const std::string& in, const std::string& out, int frames) {
+int clip(const std::string& in, const std::string& out, int frames, int start = 0) {
     cv::VideoCapture capture(in);
     if (!capture.isOpened()) {
         std::cerr << "slface_to_ppm: cannot open video " << in << "\n";
@@ -87,6 +87,8 @@ int clip(const std::string& in, const std::string& out, int frames) {
         return 1;
     }
     cv::Mat frame;
+    for (int skipped = 0; skipped < start; ++skipped)
+        if (!capture.read(frame)) break;
     int written = 0;
     while (written < frames && capture.read(frame)) {
         writer.write(frame);
@@ -149,10 +151,11 @@ int frames(const std::string& in, const std::string& out, int count) {
 int main(int argc, char** argv) {
     try {
         if (argc == 3) return to_ppm(argv[1], argv[2]);
-        if (argc == 5 && std::string(argv[1]) == "--clip") return clip(argv[2], argv[3], std::stoi(argv[4]));
+        if ((argc == 5 || argc == 6) && std::string(argv[1]) == "--clip")
+            return clip(argv[2], argv[3], std::stoi(argv[4]), argc == 6 ? std::stoi(argv[5]) : 0);
         if (argc == 5 && std::string(argv[1]) == "--frames") return frames(argv[2], argv[3], std::stoi(argv[4]));
         std::cerr << "usage: slface_to_ppm IMAGE OUT.ppm|OUT.pgm\n"
-                     "       slface_to_ppm --clip VIDEO OUT.mp4|OUT.avi FRAMES\n"
+                     "       slface_to_ppm --clip VIDEO OUT.mp4|OUT.avi FRAMES [START]\n"
                      "       slface_to_ppm --frames VIDEO OUT.ppm FRAMES\n";
         return 1;
     } catch (const std::exception& e) {
