@@ -107,6 +107,8 @@ slface_catch_test(input_limits)
 add_dependencies(test_input_limits slface_cli)
 slface_catch_test(cli_outputs)
 add_dependencies(test_cli_outputs slface_cli)
+slface_catch_test(batch)
+add_dependencies(test_batch slface_cli slface_to_ppm slface_eaf_compare)
 
 # The installed tree, moved elsewhere, runs `slface pose` and `slface annotate` with its own
 # models (no SLFACE_MODELS_DIR, no source tree), and SLFACE_MODELS_DIR overrides them.

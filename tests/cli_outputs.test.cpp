@@ -78,28 +78,8 @@ void check_refused_before_analysis(const Run& r) {
 
 const std::string short_run = " --max-frames 60 --progress";
 
-// Starts slface with `args` (no shell), its output to files in `dir`; returns the process id.
 pid_t spawn_slface(const std::vector<std::string>& args, const fs::path& dir) {
-    const std::string bin = slface_test::bin_dir() + "/slface";
-    const std::string out = (dir / "spawn.out").string(), err = (dir / "spawn.err").string();
-    std::vector<std::string> all{bin};
-    all.insert(all.end(), args.begin(), args.end());
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-        const int in = ::open("/dev/null", O_RDONLY);
-        const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (in < 0 || o < 0 || e < 0) ::_exit(127);
-        ::dup2(in, 0);
-        ::dup2(o, 1);
-        ::dup2(e, 2);
-        std::vector<char*> argv;
-        for (auto& a : all) argv.push_back(a.data());
-        argv.push_back(nullptr);
-        ::execv(bin.c_str(), argv.data());
-        ::_exit(127);
-    }
-    return pid;
+    return slface_test::spawn_program("slface", args, dir);
 }
 
 // Waits (up to a minute) until `ready()`; false when the process ended first or the minute passed.

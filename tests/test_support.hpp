@@ -4,7 +4,9 @@
 // of the schemas and its own ELAN-style file, so that no test needs ../shared.
 #pragma once
 
+#include <fcntl.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace slface_test {
 
@@ -104,6 +107,32 @@ inline Run run_program(const std::string& program, const std::string& args, cons
     r.out = slurp(out);
     r.err = slurp(err);
     return r;
+}
+
+/// Starts bin_dir()/program with `args` (no shell), standard input /dev/null, its output to
+/// dir/spawn.out and dir/spawn.err; returns the process id (for kill and waitpid).
+inline pid_t spawn_program(const std::string& program, const std::vector<std::string>& args,
+                           const std::filesystem::path& dir) {
+    const std::string bin = bin_dir() + "/" + program;
+    const std::string out = (dir / "spawn.out").string(), err = (dir / "spawn.err").string();
+    std::vector<std::string> all{bin};
+    all.insert(all.end(), args.begin(), args.end());
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+        const int in = ::open("/dev/null", O_RDONLY);
+        const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (in < 0 || o < 0 || e < 0) ::_exit(127);
+        ::dup2(in, 0);
+        ::dup2(o, 1);
+        ::dup2(e, 2);
+        std::vector<char*> argv;
+        for (auto& a : all) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        ::execv(bin.c_str(), argv.data());
+        ::_exit(127);
+    }
+    return pid;
 }
 
 }  // namespace slface_test

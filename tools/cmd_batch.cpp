@@ -73,6 +73,8 @@ const char* batch_help =
     "  --shard K/N              only the K-th of N shares of the videos (1 <= K <= N): the same\n"
     "                           partition on every machine, whatever the order of listing (the\n"
     "                           videos are dealt largest first to the share with fewest bytes)\n"
+    "  --dry-run                what this run (or shard) would do: one line per video, \"run\" or\n"
+    "                           \"skip\" (done before), the video and its .eaf; nothing is written\n"
     "  --progress               machine-readable progress on stderr: one JSON object per line,\n"
     "                           {\"event\":\"progress\",...} at most once a second and\n"
     "                           {\"event\":\"video\",...} as each video ends\n"
@@ -533,12 +535,12 @@ std::vector<std::pair<std::int64_t, std::int64_t>> shard_frames(const std::vecto
 const std::set<std::string> batch_valued = {"--manifest", "--out-dir", "--jobs", "--ext", "--shard", "--summary",
                                             "--slurm-script", "--shards", "--time-per-task", "--mem-per-task",
                                             "--cpus-per-task", "--partition"};
-const std::set<std::string> batch_flags = {"--csv", "--no-timeseries", "--no-occlusion", "--replace-ours", "--force",
+const std::set<std::string> batch_flags = {"--dry-run", "--csv", "--no-timeseries", "--no-occlusion", "--replace-ours", "--force",
                                            "--progress", "--quiet", "--help"};
 // What the sbatch script passes on to each task: the batch, without the options of the script itself.
 const std::set<std::string> not_passed_on = {"--shard", "--summary", "--slurm-script", "--shards", "--time-per-task",
                                              "--mem-per-task", "--cpus-per-task", "--partition", "--jobs",
-                                             "--progress", "--quiet", "--help"};
+                                             "--progress", "--quiet", "--help", "--dry-run"};
 const std::set<std::string> path_options = {"--manifest", "--out-dir", "--models", "--shape-predictor", "--states"};
 
 std::string absolute(const std::string& p) { return fs::absolute(p).lexically_normal().string(); }
@@ -623,6 +625,25 @@ int write_slurm_script(const Args& args, const BatchSettings& s, const std::vect
                 cpus, long(std::ceil(minutes)), long(std::ceil(mb / 100.0) * 100), file.c_str());
     return 0;
 }
+// --dry-run: what each video of this run would be.
+int dry_run(const BatchSettings& s) {
+    ModelKeys models;
+    for (const auto& e : s.entries) {
+        std::string what = "run";
+        try {
+            const Args args = video_args(s, e);
+            const AnnotateJob job = make_job(s, e, args);
+            const auto previous = read_record(record_path(job.output));
+            const std::string video = fs::absolute(e.video).lexically_normal().string();
+            if (previous && still_done(*previous, job, options_text(args, s) + models.of(job.options), video)) what = "skip";
+        } catch (const std::exception& err) {
+            what = std::string("fail (") + err.what() + ")";
+        }
+        std::printf("%s\t%s\t%s\n", what.c_str(), e.video.c_str(), e.output.c_str());
+    }
+    return 0;
+}
+
 // The settings of a batch command line (not --summary).
 BatchSettings parse_settings(const Args& args, std::vector<BatchEntry>& all) {
     BatchSettings s;
@@ -693,6 +714,7 @@ int cmd_batch(const std::vector<std::string>& argv) {
         std::printf("batch: no videos%s\n", args.value("--shard") ? " in this shard" : "");
         return 0;
     }
+    if (args.flag("--dry-run")) return dry_run(settings);
     const auto rows = run_batch(settings);
     return print_totals(rows, settings.summary_prefix);
 }
