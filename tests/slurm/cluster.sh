@@ -206,7 +206,7 @@ slurm_start_munge() {
 slurm_ctld_up() { scontrol ping 2>/dev/null | grep -q 'is UP'; }
 
 slurm_start() {
-  local dir="$1" start=$SECONDS
+  local dir="${1:-}" start=$SECONDS
   [ -n "$dir" ] || { echo "usage: cluster.sh start DIR" >&2; return 2; }
   slurm_install || return 1
   mkdir -p "$dir" && dir=$(cd "$dir" && pwd) || return 1
@@ -292,7 +292,7 @@ slurm_fields() {
 }
 
 slurm_wait() {
-  local dir="$1" job="$2" timeout="${3:-120}" deadline start=$SECONDS left
+  local dir="${1:-}" job="${2:-}" timeout="${3:-120}" deadline start=$SECONDS left
   if [ -z "$dir" ] || [ -z "$job" ]; then echo "usage: cluster.sh wait DIR JOBID [SECONDS]" >&2; return 2; fi
   dir=$(cd "$dir" && pwd) || return 1
   export SLURM_CONF="$dir/etc/slurm.conf"
@@ -359,7 +359,7 @@ slurm_stop_one() {
 slurm_queue_empty() { [ -z "$(squeue -h -o %A 2>/dev/null)" ]; }
 
 slurm_stop() {
-  local dir="$1" jobs
+  local dir="${1:-}" jobs
   [ -n "$dir" ] || { echo "usage: cluster.sh stop DIR" >&2; return 2; }
   [ -d "$dir/run" ] || return 0
   dir=$(cd "$dir" && pwd)
@@ -385,7 +385,7 @@ slurm_stop() {
 }
 
 slurm_logs() {
-  local dir="$1" f
+  local dir="${1:?usage: cluster.sh logs DIR}" f
   # The .out files are the daemons' own output (-D copies their log there), including what
   # they print before they open their log files (a slurm.conf they cannot parse).
   for f in "$dir"/log/munged.log "$dir"/log/slurmctld.out "$dir"/log/slurmd.out; do
