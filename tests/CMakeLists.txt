@@ -255,3 +255,11 @@ if(TARGET slface_synth_core)
   slface_catch_test(far_turn)
   target_link_libraries(test_far_turn PRIVATE slface_synth_core)
 endif()
+
+# A real one-node Slurm cluster (Debian's slurmctld, slurmd and munge, installed by the test when
+# missing; tests/slurm/README.md): the harness's self-test, then `slface batch --slurm-script`
+# run as a 4-task job array. One at a time (RESOURCE_LOCK): apt-get takes one lock.
+add_test(NAME slurm_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/selftest.sh)
+add_test(NAME slurm_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/batch_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${SLFACE_MEDIA_DIR})
+set_tests_properties(slurm_selftest slurm_batch PROPERTIES TIMEOUT 900 RESOURCE_LOCK slurm)

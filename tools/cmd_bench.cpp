@@ -11,42 +11,49 @@
 
 #include "args.hpp"
 #include "slface/pipeline/analyzer.hpp"
+#include "slface/core/video_reader.hpp"
 
 namespace slface::cli {
 
 namespace {
 const char* bench_help =
-    "usage: slface bench VIDEO [--max-frames N] [--verify-interval N] [--redetect-interval N]\n"
+    "usage: slface bench VIDEO [--max-frames N] [--baseline-every N] [--verify-interval N]\n"
+    "                          [--redetect-interval N]\n"
     "\n"
-    "Runs two pipelines on the same decoded frames, in this one process, frame by frame in turn\n"
-    "(so that both see the machine in the same state):\n"
-    "  baseline  dlib's HOG face detector on every frame, then the 68-point predictor;\n"
-    "  slface    the annotate pipeline (tracking, landmarks, visibility, head pose, smoothing).\n"
-    "Decoding is done ahead on another thread and counted in neither. Prints the time per frame\n"
-    "of each, the speed-up ratio, the share of frames with a face for each, and how far the\n"
-    "tracked landmarks lie from the baseline's (mean distance over the 68 points / the outer\n"
-    "eye-corner distance).\n"
+    "Times, in this one process and one after the other on the same file, end to end (decoding\n"
+    "included, on its own thread ahead of the work, as annotate decodes):\n"
+    "  decode    decoding alone (the ceiling of any pipeline);\n"
+    "  baseline  the naive pipeline: dlib's HOG face detector on every frame, then the 68-point\n"
+    "            predictor and solvePnP (the head pose) on the face it found;\n"
+    "  slface    the annotate pipeline (tracking, landmarks, visibility, head pose, the 22\n"
+    "            points, features, smoothing) as VideoAnalyzer::run runs it.\n"
+    "Prints the frames per second of each, the speed-up (baseline time / slface time), slface's\n"
+    "share of the decoding speed, the share of frames with a face for each, and how far slface's\n"
+    "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
+    "distance). --baseline-every N times the baseline on every N-th frame only (its cost per\n"
+    "frame does not depend on the frames before: the time is scaled to all frames; for large\n"
+    "videos, where it takes long).\n"
     "\n"
-    "Then where each pipeline's time goes, timed stage by stage in the same run (ms per frame\n"
-    "and share of that pipeline's time; FrameStream::timings for slface):\n"
-    "  baseline  the HOG detector; the 68-point predictor;\n"
+    "Then where each pipeline's time goes, timed stage by stage (ms per frame and share of that\n"
+    "pipeline's time; FrameStream::timings for slface):\n"
+    "  baseline  the HOG detector; the 68-point predictor; solvePnP;\n"
     "  slface    the tracker (FaceTracker::next and update), and within it the frontal detector\n"
     "            on the whole frame, around the face, and the profile cascade (with their runs);\n"
     "            the 68-point predictor (fits: one per frame with a box, two on a refit); the\n"
     "            visibility model; the head pose, the 22 points and the features; the smoothing\n"
-    "            and the frame callback (the comparison above); the rest (conversions, copies).\n";
+    "            and the frame callback; the rest (conversions, copies, waiting for the decoder).\n";
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
 
 // The baseline's time, by stage.
 struct BaselineTimes {
-    double detector = 0, landmarks = 0;
+    double detector = 0, landmarks = 0, pose = 0;
 };
 
 // Where each pipeline's time went: ms per frame and share of the pipeline's time.
 void print_stages(const BaselineTimes& base, const StreamTimings& t, double slface_seconds, std::size_t frames) {
-    const double n = double(frames), base_total = base.detector + base.landmarks;
+    const double n = double(frames), base_total = base.detector + base.landmarks + base.pose;
     auto row = [&](const char* pipeline, const char* stage, double seconds, double total, const std::string& note) {
         std::printf("  %-9s %-26s %6.3f %5.1f%%%s\n", pipeline, stage, 1000 * seconds / n, 100 * seconds / std::max(1e-12, total),
                     note.empty() ? "" : ("  " + note).c_str());
@@ -55,6 +62,7 @@ void print_stages(const BaselineTimes& base, const StreamTimings& t, double slfa
     std::printf("where the time goes (ms/frame, share of the pipeline's time):\n");
     row("baseline", "HOG detector", base.detector, base_total, "");
     row("", "68-point predictor", base.landmarks, base_total, "");
+    row("", "solvePnP", base.pose, base_total, "");
     row("slface", "tracker", t.tracker, slface_seconds, "");
     row("", "  detector, whole frame", t.full_detection, slface_seconds, runs(t.full_detections));
     row("", "  detector, around face", t.region_detection, slface_seconds, runs(t.region_detections));
@@ -75,10 +83,61 @@ AnalyzerOptions bench_options(const Args& args) {
     options.models_dir = args.value_or("--models", "");
     return options;
 }
+
+// Decoding alone: frames and seconds.
+std::pair<std::size_t, double> decode_pass(const std::string& video, std::int64_t max_frames) {
+    const auto t0 = clock_type::now();
+    VideoReader reader(video, true, max_frames);
+    DecodedFrame frame;
+    std::size_t frames = 0;
+    while (reader.read(frame)) ++frames;
+    return {frames, seconds_since(t0)};
+}
+
+// The naive pipeline on every `every`-th frame, its stage times scaled to all frames; the
+// landmarks it found by frame.
+struct BaselineRun {
+    BaselineTimes times;
+    double seconds = 0;  // end to end, decoding included, scaled
+    std::size_t frames = 0, timed = 0, found = 0;
+    std::map<std::int64_t, FaceLandmarks> landmarks;
+};
+BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every) {
+    BaselineRun run;
+    FaceDetector detector(options.tracker);
+    const auto t_all = clock_type::now();
+    VideoReader reader(video, true, options.max_frames);
+    DecodedFrame frame;
+    double decode_wait = 0;
+    for (auto t = clock_type::now(); reader.read(frame); t = clock_type::now()) {
+        decode_wait += seconds_since(t);
+        if (run.frames++ % std::size_t(every) != 0) continue;
+        ++run.timed;
+        auto t0 = clock_type::now();
+        const auto face = pick_signer(detector.detect(frame.gray), frame.gray.cols, frame.gray.rows);
+        run.times.detector += seconds_since(t0);
+        if (!face) continue;
+        t0 = clock_type::now();
+        const FaceLandmarks lm = analyzer.landmark_detector().detect(frame.gray, face->box);
+        run.times.landmarks += seconds_since(t0);
+        t0 = clock_type::now();
+        (void)analyzer.pose_estimator().estimate(frame.bgr, lm, face->box);
+        run.times.pose += seconds_since(t0);
+        ++run.found;
+        run.landmarks.emplace(frame.index, lm);
+    }
+    const double scale = double(run.frames) / double(std::max<std::size_t>(1, run.timed));
+    const double work = run.times.detector + run.times.landmarks + run.times.pose;
+    run.times = {run.times.detector * scale, run.times.landmarks * scale, run.times.pose * scale};
+    // Every-frame time: the work scaled, plus what it waited for the decoder (at most the decoding).
+    run.seconds = every == 1 ? seconds_since(t_all) : work * scale + std::min(decode_wait, seconds_since(t_all) - work);
+    return run;
+}
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& argv) {
-    const Args args(argv, {"--max-frames", "--verify-interval", "--redetect-interval", "--shape-predictor", "--models"},
+    const Args args(argv, {"--max-frames", "--verify-interval", "--redetect-interval", "--shape-predictor", "--models",
+                           "--baseline-every"},
                     {"--help"}, {{"-h", "--help"}});
     if (args.flag("--help")) {
         std::cout << bench_help;
@@ -86,23 +145,21 @@ int cmd_bench(const std::vector<std::string>& argv) {
     }
     if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
     const std::string video = args.positionals().front();
-
-    const AnalyzerOptions options = bench_options(args);
+    const long every = args.integer("--baseline-every", 1, 1, 100000);
+    AnalyzerOptions options = bench_options(args);
     const VideoInfo info = probe_video(video);
     VideoAnalyzer analyzer(options);
-    const LandmarkDetector& landmarks = analyzer.landmark_detector();
-    FaceDetector detector(options.tracker);
-    std::map<std::int64_t, FaceLandmarks> pending;  // baseline landmarks awaiting the pipeline's frame
 
-    std::optional<FaceLandmarks> reference;  // the baseline's landmarks of the current frame
-    std::size_t frames = 0, baseline_found = 0, slface_found = 0, compared = 0;
+    const auto [decoded, decode_seconds] = decode_pass(video, options.max_frames);
+    const BaselineRun base = baseline_pass(video, options, analyzer, every);
+
+    std::size_t slface_found = 0, compared = 0;
     double error_sum = 0.0;
     FrameStream stream(analyzer, [&](const FrameResult& f) {
-        // Called inside push(), a few frames late: compare with the baseline of that frame.
         if (!f.face) return;
         ++slface_found;
-        const auto it = pending.find(f.index);
-        if (it == pending.end() || !f.face->fitted) return;  // a profile frame has no points to compare
+        const auto it = base.landmarks.find(f.index);
+        if (it == base.landmarks.end() || !f.face->fitted) return;  // a profile frame has no points to compare
         const auto& ref = it->second.shape;
         const double iod = std::hypot(ref[45].x - ref[36].x, ref[45].y - ref[36].y);
         double sum = 0.0;
@@ -110,48 +167,36 @@ int cmd_bench(const std::vector<std::string>& argv) {
             sum += std::hypot(f.face->landmarks.shape[k].x - ref[k].x, f.face->landmarks.shape[k].y - ref[k].y);
         error_sum += sum / shape_point_count / std::max(1.0, iod);
         ++compared;
-        pending.erase(it);
     });
-
+    const auto t0 = clock_type::now();
     VideoReader reader(video, true, options.max_frames);
     DecodedFrame frame;
-    double slface_seconds = 0.0;
-    BaselineTimes base;
+    std::size_t frames = 0;
     while (reader.read(frame)) {
         ++frames;
-        auto t0 = clock_type::now();
-        const auto face = pick_signer(detector.detect(frame.gray), frame.gray.cols, frame.gray.rows);
-        base.detector += seconds_since(t0);
-        t0 = clock_type::now();
-        reference = face ? std::optional<FaceLandmarks>(landmarks.detect(frame.gray, face->box)) : std::nullopt;
-        base.landmarks += seconds_since(t0);
-        if (reference) {
-            ++baseline_found;
-            pending.emplace(frame.index, *reference);
-        }
-        t0 = clock_type::now();
         stream.push(frame.bgr, frame.time_ms, frame.gray);
-        slface_seconds += seconds_since(t0);
     }
-    const auto t0 = clock_type::now();
     stream.finish();
-    slface_seconds += seconds_since(t0);
+    const double slface_seconds = seconds_since(t0);
     if (frames == 0) throw Error(ErrorCode::decode, video + ": no frame could be decoded");
     if (reader.info().ended_early)
         std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
                      video.c_str(), frames, (long long)reader.info().container_frames);
 
-    const double baseline_seconds = base.detector + base.landmarks;
-    const auto pct = [&](std::size_t n) { return 100.0 * double(n) / double(frames); };
+    const auto pct = [&](std::size_t n, std::size_t of) { return 100.0 * double(n) / double(std::max<std::size_t>(1, of)); };
+    const double n = double(frames);
     std::printf("video:    %s, %dx%d, %.2f fps, %zu frames\n", video.c_str(), info.width, info.height, info.fps, frames);
-    std::printf("baseline: %.2f ms/frame (%.1f fps), face in %zu (%.1f%%)\n", 1000 * baseline_seconds / frames,
-                frames / baseline_seconds, baseline_found, pct(baseline_found));
-    std::printf("slface:   %.2f ms/frame (%.1f fps), face in %zu (%.1f%%)\n", 1000 * slface_seconds / frames,
-                frames / slface_seconds, slface_found, pct(slface_found));
-    std::printf("speed-up: %.2fx (baseline time / slface time)\n", baseline_seconds / slface_seconds);
+    std::printf("decode:   %.2f ms/frame (%.1f fps)\n", 1000 * decode_seconds / double(decoded), double(decoded) / decode_seconds);
+    std::printf("baseline: %.2f ms/frame (%.1f fps), face in %zu of %zu timed frames (%.1f%%)%s\n", 1000 * base.seconds / n,
+                n / base.seconds, base.found, base.timed, pct(base.found, base.timed),
+                every > 1 ? (", every " + std::to_string(every) + "th frame timed").c_str() : "");
+    std::printf("slface:   %.2f ms/frame (%.1f fps), face in %zu (%.1f%%)\n", 1000 * slface_seconds / n, n / slface_seconds,
+                slface_found, pct(slface_found, frames));
+    std::printf("speed-up: %.2fx (baseline time / slface time)\n", base.seconds / slface_seconds);
+    std::printf("of decoding: %.1f%% (slface fps / decode fps)\n", 100.0 * (n / slface_seconds) / (double(decoded) / decode_seconds));
     std::printf("landmarks vs baseline: mean %.4f of the outer eye-corner distance over %zu frames\n",
-                compared ? error_sum / compared : 0.0, compared);
-    print_stages(base, stream.timings(), slface_seconds, frames);
+                compared ? error_sum / double(compared) : 0.0, compared);
+    print_stages(base.times, stream.timings(), slface_seconds, frames);
     return 0;
 }
 
