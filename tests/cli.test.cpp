@@ -73,15 +73,21 @@ TEST_CASE("slface bench times both pipelines and says where each one's time goes
     const double baseline_ms = value_after(r.out, "baseline:");
     REQUIRE(slface_ms > 0);
     REQUIRE(baseline_ms > 0);
-    // The baseline's two stages are its whole time; slface's stages and the rest are its time.
+    CHECK(value_after(r.out, "decode:") > 0);
+    CHECK(value_after(r.out, "of decoding:") > 0);
+    // Each pipeline's stages and its rest are its whole time.
     const double detector = value_after(r.out, "baseline  HOG detector"), predictor = value_after(r.out, "68-point predictor");
+    const double pnp = value_after(r.out, "solvePnP"), base_rest = value_after(r.out, "the rest");
     CHECK(detector > 0);
     CHECK(predictor > 0);
-    CHECK(detector + predictor == Approx(baseline_ms).margin(0.02));
+    CHECK(pnp > 0);
+    CHECK(base_rest >= 0);
+    CHECK(detector + predictor + pnp + base_rest == Approx(baseline_ms).margin(0.02));
     double staged = 0;
+    const std::string slface_part = r.out.substr(r.out.find("slface    tracker"));
     for (const char* stage : {"slface    tracker", "visibility model", "pose, 22 points, features", "smoothing, callback", "the rest"}) {
         INFO(stage);
-        const double ms = value_after(r.out, stage);
+        const double ms = value_after(slface_part, stage);
         CHECK(ms >= 0);
         staged += ms;
     }

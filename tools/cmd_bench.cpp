@@ -36,7 +36,8 @@ const char* bench_help =
     "\n"
     "Then where each pipeline's time goes, timed stage by stage (ms per frame and share of that\n"
     "pipeline's time; FrameStream::timings for slface):\n"
-    "  baseline  the HOG detector; the 68-point predictor; solvePnP;\n"
+    "  baseline  the HOG detector; the 68-point predictor; solvePnP; the rest (waiting for the\n"
+    "            decoder);\n"
     "  slface    the tracker (FaceTracker::next and update), and within it the frontal detector\n"
     "            on the whole frame, around the face, and the profile cascade (with their runs);\n"
     "            the 68-point predictor (fits: one per frame with a box, two on a refit); the\n"
@@ -52,8 +53,8 @@ struct BaselineTimes {
 };
 
 // Where each pipeline's time went: ms per frame and share of the pipeline's time.
-void print_stages(const BaselineTimes& base, const StreamTimings& t, double slface_seconds, std::size_t frames) {
-    const double n = double(frames), base_total = base.detector + base.landmarks + base.pose;
+void print_stages(const BaselineTimes& base, double base_total, const StreamTimings& t, double slface_seconds, std::size_t frames) {
+    const double n = double(frames);
     auto row = [&](const char* pipeline, const char* stage, double seconds, double total, const std::string& note) {
         std::printf("  %-9s %-26s %6.3f %5.1f%%%s\n", pipeline, stage, 1000 * seconds / n, 100 * seconds / std::max(1e-12, total),
                     note.empty() ? "" : ("  " + note).c_str());
@@ -63,6 +64,7 @@ void print_stages(const BaselineTimes& base, const StreamTimings& t, double slfa
     row("baseline", "HOG detector", base.detector, base_total, "");
     row("", "68-point predictor", base.landmarks, base_total, "");
     row("", "solvePnP", base.pose, base_total, "");
+    row("", "the rest", std::max(0.0, base_total - base.detector - base.landmarks - base.pose), base_total, "");
     row("slface", "tracker", t.tracker, slface_seconds, "");
     row("", "  detector, whole frame", t.full_detection, slface_seconds, runs(t.full_detections));
     row("", "  detector, around face", t.region_detection, slface_seconds, runs(t.region_detections));
@@ -196,7 +198,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
     std::printf("of decoding: %.1f%% (slface fps / decode fps)\n", 100.0 * (n / slface_seconds) / (double(decoded) / decode_seconds));
     std::printf("landmarks vs baseline: mean %.4f of the outer eye-corner distance over %zu frames\n",
                 compared ? error_sum / double(compared) : 0.0, compared);
-    print_stages(base.times, stream.timings(), slface_seconds, frames);
+    print_stages(base.times, base.seconds, stream.timings(), slface_seconds, frames);
     return 0;
 }
 
