@@ -10,6 +10,10 @@
 
 
 #include "args.hpp"
+#include <dlib/image_processing/shape_predictor.h>
+#include <dlib/opencv/cv_image.h>
+#include <dlib/serialize.h>
+
 #include "slface/pipeline/analyzer.hpp"
 #include "slface/core/video_reader.hpp"
 
@@ -23,10 +27,11 @@ const char* bench_help =
     "Times, in this one process and one after the other on the same file, end to end (decoding\n"
     "included, on its own thread ahead of the work, as annotate decodes):\n"
     "  decode    decoding alone (the ceiling of any pipeline);\n"
-    "  baseline  the naive pipeline: dlib's HOG face detector on every frame, then the 68-point\n"
-    "            predictor and solvePnP (the head pose) on the face it found;\n"
-    "  slface    the annotate pipeline (tracking, landmarks, visibility, head pose, the 22\n"
-    "            points, features, smoothing) as VideoAnalyzer::run runs it.\n"
+    "  baseline  the naive pipeline: dlib's HOG face detector on every frame, then dlib's own\n"
+    "            68-point predictor and solvePnP (the head pose) on the face it found;\n"
+    "  slface    the annotate pipeline (tracking, landmarks by libslface's own kernels for\n"
+    "            dlib's model, visibility, head pose, the 22 points, features, smoothing) as\n"
+    "            VideoAnalyzer::run runs it.\n"
     "Prints the frames per second of each, the speed-up (baseline time / slface time), slface's\n"
     "share of the decoding speed, the share of frames with a face for each, and how far slface's\n"
     "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
@@ -104,9 +109,37 @@ struct BaselineRun {
     std::size_t frames = 0, timed = 0, found = 0;
     std::map<std::int64_t, FaceLandmarks> landmarks;
 };
+// dlib's own 68-point predictor, as a naive pipeline uses it (libslface runs its own kernels on
+// the same model: LandmarkDetector).
+class DlibPredictor {
+public:
+    explicit DlibPredictor(const std::string& path) {
+        try {
+            dlib::deserialize(path.empty() ? LandmarkDetector::default_model_path() : path) >> predictor_;
+        } catch (const std::exception& e) {
+            throw Error(ErrorCode::model, std::string("the shape predictor: ") + e.what());
+        }
+    }
+    FaceLandmarks detect(const cv::Mat& gray, const Box& box) const {
+        dlib::cv_image<unsigned char> img(gray);
+        const dlib::rectangle rect(long(box.x + 0.5f), long(box.y + 0.5f), long(box.x + box.width - 0.5f),
+                                   long(box.y + box.height - 0.5f));
+        const dlib::full_object_detection shape = predictor_(img, rect);
+        FaceLandmarks lm;
+        for (int i = 0; i < shape_point_count; ++i)
+            lm.shape[i] = {float(shape.part(unsigned(i)).x()), float(shape.part(unsigned(i)).y())};
+        lm.derive_from_shape();
+        return lm;
+    }
+
+private:
+    dlib::shape_predictor predictor_;
+};
+
 BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every) {
     BaselineRun run;
     FaceDetector detector(options.tracker);
+    const DlibPredictor predictor(options.shape_predictor_path);
     const auto t_all = clock_type::now();
     VideoReader reader(video, true, options.max_frames);
     DecodedFrame frame;
@@ -120,7 +153,7 @@ BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& optio
         run.times.detector += seconds_since(t0);
         if (!face) continue;
         t0 = clock_type::now();
-        const FaceLandmarks lm = analyzer.landmark_detector().detect(frame.gray, face->box);
+        const FaceLandmarks lm = predictor.detect(frame.gray, face->box);
         run.times.landmarks += seconds_since(t0);
         t0 = clock_type::now();
         (void)analyzer.pose_estimator().estimate(frame.bgr, lm, face->box);
