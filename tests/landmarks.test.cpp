@@ -1,9 +1,16 @@
 #include <catch2/catch.hpp>
 
+#include <chrono>
+#include <cstdio>
 #include <fstream>
+#include <optional>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "../src/face/shape_regressor.hpp"
+#include "slface/core/video_reader.hpp"
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/landmarks.hpp"
 #include "test_support.hpp"
@@ -109,4 +116,137 @@ TEST_CASE("a missing or wrong shape-predictor file is a model error") {
 
 TEST_CASE("landmark detection refuses an empty image") {
     CHECK_THROWS_AS(detector().detect(cv::Mat(), Box{0, 0, 10, 10}), Error);
+}
+
+// ---------------------------------------------------------------- our cascade against dlib's
+
+namespace {
+using slface::detail::DlibShapePredictor;
+using slface::detail::ShapeRect;
+using slface::detail::ShapeRegressor;
+using slface::detail::Simd;
+
+ShapeRegressor& regressor() {
+    static ShapeRegressor r(LandmarkDetector::default_model_path());
+    return r;
+}
+const DlibShapePredictor& dlib_predictor() {
+    static const DlibShapePredictor p(LandmarkDetector::default_model_path());
+    return p;
+}
+
+// As LandmarkDetector::detect turns a Box into dlib's rectangle.
+ShapeRect rect_of(const Box& b) {
+    return {long(b.x + 0.5f), long(b.y + 0.5f), long(b.x + b.width - 0.5f), long(b.y + b.height - 0.5f)};
+}
+
+// The box itself, and the same box pushed partly (and once wholly) out of the image on every
+// side, doubled about its centre, and shrunk to a quarter.
+std::vector<ShapeRect> boxes_around(const ShapeRect& r, long cols, long rows) {
+    const long w = r.right - r.left + 1, h = r.bottom - r.top + 1;
+    const auto moved = [&](long dx, long dy) { return ShapeRect{r.left + dx, r.top + dy, r.right + dx, r.bottom + dy}; };
+    return {r,
+            moved(-r.left - w / 2, 0),
+            moved(cols - r.left - w / 2, 0),
+            moved(0, -r.top - h / 3),
+            moved(0, rows - r.top - (2 * h) / 3),
+            moved(-r.left - w / 3, -r.top - h / 3),
+            moved(cols + 10 - r.left, 0),
+            {r.left - w / 2, r.top - h / 2, r.right + w / 2, r.bottom + h / 2},
+            {r.left + 3 * w / 8, r.top + 3 * h / 8, r.left + 5 * w / 8, r.top + 5 * h / 8}};
+}
+
+struct Comparison {
+    std::size_t calls = 0, differ_from_dlib = 0, generic_differs_from_avx2 = 0;
+};
+
+void compare_on(const cv::Mat& gray, const ShapeRect& rect, Comparison& c) {
+    std::vector<long> want, got;
+    std::vector<double> generic, avx2;
+    dlib_predictor().predict_points(gray, rect, want);
+    regressor().use_simd(Simd::generic);
+    regressor().predict(gray, rect, generic);
+    regressor().predict_points(gray, rect, got);
+    ++c.calls;
+    if (got != want) ++c.differ_from_dlib;
+    if (slface::detail::simd_supported(Simd::avx2)) {
+        regressor().use_simd(Simd::avx2);
+        regressor().predict(gray, rect, avx2);
+        regressor().predict_points(gray, rect, got);
+        if (got != want) ++c.differ_from_dlib;
+        if (avx2 != generic) ++c.generic_differs_from_avx2;  // exact equality of the doubles
+    }
+}
+
+// Tracks the face through `video` as the pipeline does and, on every `step`-th frame, compares
+// on the tracked box and its variants (boxes_around).
+void compare_on_video(const std::string& video, int step, Comparison& c) {
+    VideoReader reader(slface_test::media(video));
+    FaceTracker tracker;
+    DecodedFrame frame;
+    while (reader.read(frame)) {
+        std::optional<TrackedFace> face = tracker.next(frame.gray);
+        if (face && face->source != TrackSource::profile && !tracker.update(detector().detect(frame.gray, face->box))) {
+            face = tracker.next(frame.gray);
+            if (face && face->source != TrackSource::profile) tracker.update(detector().detect(frame.gray, face->box));
+        }
+        if (frame.index % step != 0) continue;
+        const ShapeRect box = face ? rect_of(face->box) : ShapeRect{frame.gray.cols / 4, frame.gray.rows / 4,
+                                                                   frame.gray.cols / 2, frame.gray.rows / 2};
+        for (const ShapeRect& r : boxes_around(box, frame.gray.cols, frame.gray.rows)) compare_on(frame.gray, r, c);
+    }
+}
+}  // namespace
+
+TEST_CASE("our shape predictor gives dlib's points to the pixel, on the generic and the AVX2 kernels") {
+    Comparison c;
+    compare_on_video("franck.mp4", 10, c);
+    compare_on_video("cap13_edit2.mp4", 10, c);
+    // A photo, whole and as a view into a larger image (a row stride wider than the row).
+    const cv::Mat photo = cv::imread(slface_test::grace_hopper(), cv::IMREAD_GRAYSCALE);
+    const auto faces = FaceDetector().detect(photo);
+    REQUIRE_FALSE(faces.empty());
+    cv::Mat wide(photo.rows, photo.cols + 37, CV_8UC1, cv::Scalar(0));
+    photo.copyTo(wide(cv::Rect(0, 0, photo.cols, photo.rows)));
+    for (const cv::Mat& img : {photo, wide(cv::Rect(0, 0, photo.cols, photo.rows))})
+        for (const ShapeRect& r : boxes_around(rect_of(faces.front().box), img.cols, img.rows)) compare_on(img, r, c);
+    INFO("calls " << c.calls << ", AVX2 " << (slface::detail::simd_supported(Simd::avx2) ? "yes" : "no (not compared)"));
+    CHECK(c.calls > 1000);
+    CHECK(c.differ_from_dlib == 0);
+    CHECK(c.generic_differs_from_avx2 == 0);
+    regressor().use_simd(slface::detail::default_simd());
+}
+
+TEST_CASE("LandmarkDetector::detect is dlib's shape predictor, on grey and BGR") {
+    const cv::Mat bgr = cv::imread(slface_test::media("franck_02159.jpg"));
+    cv::Mat gray;
+    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+    const auto faces = FaceDetector().detect(gray);
+    REQUIRE_FALSE(faces.empty());
+    std::vector<long> want;
+    dlib_predictor().predict_points(gray, rect_of(faces.front().box), want);
+    for (const cv::Mat& img : {gray, bgr}) {
+        const FaceLandmarks lm = detector().detect(img, faces.front().box);
+        for (int i = 0; i < shape_point_count; ++i) {
+            CHECK(lm.shape[i].x == float(want[2 * i]));
+            CHECK(lm.shape[i].y == float(want[2 * i + 1]));
+        }
+    }
+}
+
+TEST_CASE("a truncated shape-predictor file is a model error") {
+    const auto dir = slface_test::scratch_dir("landmarks");
+    const std::string cut = (dir / "cut.dat").string();
+    {
+        std::ifstream in(LandmarkDetector::default_model_path(), std::ios::binary);
+        std::vector<char> head(1 << 20);
+        in.read(head.data(), std::streamsize(head.size()));
+        std::ofstream(cut, std::ios::binary).write(head.data(), in.gcount());
+    }
+    try {
+        LandmarkDetector truncated(cut);
+        FAIL("no error");
+    } catch (const Error& e) {
+        CHECK(e.code() == ErrorCode::model);
+    }
 }
