@@ -250,3 +250,44 @@ TEST_CASE("a truncated shape-predictor file is a model error") {
         CHECK(e.code() == ErrorCode::model);
     }
 }
+
+// test_landmarks "[.bench]": time per call of dlib's predictor and ours (generic, AVX2) on the
+// same tracked boxes of franck.mp4 (every 5th frame), each over all the boxes in frame order (as
+// in a video, where a call finds in the cache much of what the previous frame's call read), the
+// three in turn, three rounds in rotated order. A measurement, not a test: hidden, checks nothing.
+TEST_CASE("shape predictor time per call: dlib's against ours", "[.bench]") {
+    std::vector<std::pair<cv::Mat, ShapeRect>> boxes;
+    {
+        VideoReader reader(slface_test::media("franck.mp4"));
+        FaceTracker tracker;
+        DecodedFrame frame;
+        while (reader.read(frame)) {
+            const std::optional<TrackedFace> face = tracker.next(frame.gray);
+            if (!face || face->source == TrackSource::profile) continue;
+            tracker.update(detector().detect(frame.gray, face->box));
+            if (frame.index % 5 == 0) boxes.emplace_back(frame.gray.clone(), rect_of(face->box));
+        }
+    }
+    using clock = std::chrono::steady_clock;
+    double seconds[3] = {0, 0, 0};
+    const bool avx2 = slface::detail::simd_supported(Simd::avx2);
+    std::vector<long> xy;
+    for (int round = 0; round < 3; ++round)
+        for (int j = 0; j < 3; ++j) {
+            const int k = (round + j) % 3;
+            if (k == 2 && !avx2) continue;
+            if (k > 0) regressor().use_simd(k == 1 ? Simd::generic : Simd::avx2);
+            const auto t0 = clock::now();
+            for (const auto& [gray, rect] : boxes) {
+                if (k == 0) dlib_predictor().predict_points(gray, rect, xy);
+                else regressor().predict_points(gray, rect, xy);
+            }
+            seconds[k] += std::chrono::duration<double>(clock::now() - t0).count();
+        }
+    const double calls = 3.0 * double(boxes.size());
+    std::printf("shape predictor, %zu boxes x 3 rounds: dlib %.1f us/call, ours generic %.1f us/call (%.2fx), ",
+                boxes.size(), 1e6 * seconds[0] / calls, 1e6 * seconds[1] / calls, seconds[0] / seconds[1]);
+    if (avx2) std::printf("ours AVX2 %.1f us/call (%.2fx)\n", 1e6 * seconds[2] / calls, seconds[0] / seconds[2]);
+    else std::printf("AVX2 not on this CPU\n");
+    regressor().use_simd(slface::detail::default_simd());
+}

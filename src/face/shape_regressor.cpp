@@ -1,5 +1,6 @@
 #include "face/shape_regressor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -23,34 +24,91 @@ void pixel_values_generic(const PixelJob& job, float* values) {
     const float* t = job.t;
     const double* m = job.m;
     const double right = double(job.cols - 1), bottom = double(job.rows - 1);
-    for (std::size_t i = 0; i < job.count; ++i) {
-        // dlib: point p = tform_to_img(tform * delta + location(current_shape, anchor)), the
-        // float 2x2 product first, then the double affine map, then rounding to a point.
-        const std::uint32_t a = job.anchor[i];
-        const float qx = (t[0] * job.dx[i] + t[1] * job.dy[i]) + job.shape[2 * a];
-        const float qy = (t[2] * job.dx[i] + t[3] * job.dy[i]) + job.shape[2 * a + 1];
-        const double px = (m[0] * double(qx) + m[1] * double(qy)) + job.b[0];
-        const double py = (m[2] * double(qx) + m[3] * double(qy)) + job.b[1];
-        const double x = std::floor(px + 0.5), y = std::floor(py + 0.5);
-        // dlib's area.contains(p) on the rounded point (as doubles: the same answer for every
-        // value, including those no long can hold and NaN, both outside).
-        const bool inside = x >= 0.0 && x <= right && y >= 0.0 && y <= bottom;
-        values[i] = inside ? float(job.image[std::ptrdiff_t(y) * job.stride + std::ptrdiff_t(x)]) : 0.0f;
+    constexpr std::size_t block = 64;  // the offsets of a block first, then its pixels (loads in flight together)
+    std::ptrdiff_t offsets[block];
+    for (std::size_t start = 0; start < job.count; start += block) {
+        const std::size_t n = std::min(block, job.count - start);
+        for (std::size_t j = 0; j < n; ++j) {
+            // dlib: point p = tform_to_img(tform * delta + location(current_shape, anchor)), the
+            // float 2x2 product first, then the double affine map, then rounding to a point.
+            const std::size_t i = start + j;
+            const std::uint32_t a = job.anchor[i];
+            const float qx = (t[0] * job.dx[i] + t[1] * job.dy[i]) + job.shape[2 * a];
+            const float qy = (t[2] * job.dx[i] + t[3] * job.dy[i]) + job.shape[2 * a + 1];
+            const double px = (m[0] * double(qx) + m[1] * double(qy)) + job.b[0];
+            const double py = (m[2] * double(qx) + m[3] * double(qy)) + job.b[1];
+            const double x = std::floor(px + 0.5), y = std::floor(py + 0.5);
+            // dlib's area.contains(p) on the rounded point (as doubles: the same answer for every
+            // value, including those no long can hold and NaN, both outside).
+            const bool inside = x >= 0.0 && x <= right && y >= 0.0 && y <= bottom;
+            offsets[j] = inside ? std::ptrdiff_t(y) * job.stride + std::ptrdiff_t(x) : -1;
+        }
+        for (std::size_t j = 0; j < n; ++j) values[start + j] = offsets[j] >= 0 ? float(job.image[offsets[j]]) : 0.0f;
     }
 }
 
-void apply_forest_generic(const ForestJob& job, float* shape, std::uint32_t* leaf_index) {
+// Eight trees in step: independent chains of loads for the out-of-order core (AVX2 gathers are
+// slower, on AMD Zen at least). Every tree is full and `depth` deep (the loader checks it), so
+// this is dlib's walk: left (2i + 1) when feature[a] - feature[b] > thresh, else right.
+void leaf_indices(const ForestJob& job, std::uint32_t* leaf_index) {
     const std::size_t n = job.splits_per_tree;
-    for (std::size_t t = 0; t < job.trees; ++t) {
+    std::size_t depth = 0;
+    while ((std::size_t(1) << depth) < n + 1) ++depth;
+    std::size_t t = 0;
+    for (; t + 8 <= job.trees; t += 8) {
+        std::size_t node[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        for (std::size_t d = 0; d < depth; ++d)
+            for (int j = 0; j < 8; ++j) {
+                const Split& s = job.splits[(t + j) * job.split_stride + node[j]];
+                node[j] = 2 * node[j] + 1 + !(job.features[s.a] - job.features[s.b] > s.thresh);
+            }
+        for (int j = 0; j < 8; ++j) leaf_index[t + j] = std::uint32_t(node[j] - n);
+    }
+    for (; t < job.trees; ++t) {
         const Split* s = job.splits + t * job.split_stride;
         std::size_t i = 0;
         while (i < n) i = 2 * i + 1 + !(job.features[s[i].a] - job.features[s[i].b] > s[i].thresh);
         leaf_index[t] = std::uint32_t(i - n);
     }
-    for (std::size_t t = 0; t < job.trees; ++t) {
-        const float* leaf = job.leaves + (t * (n + 1) + leaf_index[t]) * job.dim;
-        for (std::size_t k = 0; k < job.dim; ++k) shape[k] += leaf[k];
+}
+
+namespace {
+
+// shape += leaf, four trees at a time: per element ((((s + l0) + l1) + l2) + l3), the order of
+// dlib's one tree at a time, with a quarter of the stores. `Dim` > 0: the shape's size known
+// when compiling (dlib's 68 points), 0: job.dim.
+template <std::size_t Dim>
+void accumulate_generic(const ForestJob& job, const std::uint32_t* leaf_index, float* shape) {
+    const std::size_t dim = Dim ? Dim : job.dim, per_tree = (job.splits_per_tree + 1) * dim;
+    const auto leaf_of = [&](std::size_t t) { return job.leaves + t * per_tree + std::size_t(leaf_index[t]) * dim; };
+    constexpr std::size_t ahead = 16;  // the leaves (65 MB) come from L3 or memory: ask early
+    std::size_t t = 0;
+    for (; t + 4 <= job.trees; t += 4) {
+#if defined(__GNUC__) || defined(__clang__)
+        // (Written out here: GCC 12 drops a function that only prefetches, as if it did nothing.)
+        for (std::size_t u = t + ahead; u < std::min(t + ahead + 4, job.trees); ++u) {
+            const char* p = reinterpret_cast<const char*>(leaf_of(u));
+            for (std::size_t off = 0; off < dim * sizeof(float); off += 64) __builtin_prefetch(p + off);
+            __builtin_prefetch(p + dim * sizeof(float) - 1);
+        }
+#endif
+        const float *l0 = leaf_of(t), *l1 = leaf_of(t + 1), *l2 = leaf_of(t + 2), *l3 = leaf_of(t + 3);
+        for (std::size_t k = 0; k < dim; ++k) shape[k] = (((shape[k] + l0[k]) + l1[k]) + l2[k]) + l3[k];
     }
+    for (; t < job.trees; ++t) {
+        const float* leaf = leaf_of(t);
+        for (std::size_t k = 0; k < dim; ++k) shape[k] += leaf[k];
+    }
+}
+
+}  // namespace
+
+void apply_forest_generic(const ForestJob& job, float* shape, std::uint32_t* leaf_index) {
+    leaf_indices(job, leaf_index);
+    if (job.dim == 136)  // dlib's 68 points
+        accumulate_generic<136>(job, leaf_index, shape);
+    else
+        accumulate_generic<0>(job, leaf_index, shape);
 }
 
 }  // namespace shape_kernels

@@ -59,6 +59,9 @@ extern const bool avx2_built;
 void pixel_values_generic(const PixelJob& job, float* values);
 void pixel_values_avx2(const PixelJob& job, float* values);
 
+/// The leaf each tree lands in (`trees` of them; no vector instructions: the same code for both).
+void leaf_indices(const ForestJob& job, std::uint32_t* leaf_index);
+
 /// `shape += leaf` for every tree, in tree order. `leaf_index` is scratch, `trees` long.
 void apply_forest_generic(const ForestJob& job, float* shape, std::uint32_t* leaf_index);
 void apply_forest_avx2(const ForestJob& job, float* shape, std::uint32_t* leaf_index);

@@ -18,9 +18,13 @@ namespace {
 
 // Eight feature pixels from `i`: their offsets in the image, -1 outside it.
 void pixel_offsets8(const PixelJob& job, std::size_t i, int* offsets) {
-    const __m256i a2 = _mm256_slli_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(job.anchor + i)), 1);
-    const __m256 lx = _mm256_i32gather_ps(job.shape, a2, 4);
-    const __m256 ly = _mm256_i32gather_ps(job.shape + 1, a2, 4);
+    // The anchors' coordinates by scalar loads (faster than two gathers on AMD Zen).
+    const std::uint32_t* an = job.anchor + i;
+    const float* sh = job.shape;
+    const __m256 lx = _mm256_setr_ps(sh[2 * an[0]], sh[2 * an[1]], sh[2 * an[2]], sh[2 * an[3]], sh[2 * an[4]],
+                                     sh[2 * an[5]], sh[2 * an[6]], sh[2 * an[7]]);
+    const __m256 ly = _mm256_setr_ps(sh[2 * an[0] + 1], sh[2 * an[1] + 1], sh[2 * an[2] + 1], sh[2 * an[3] + 1],
+                                     sh[2 * an[4] + 1], sh[2 * an[5] + 1], sh[2 * an[6] + 1], sh[2 * an[7] + 1]);
     const __m256 dx = _mm256_loadu_ps(job.dx + i), dy = _mm256_loadu_ps(job.dy + i);
     const __m256 qx = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(job.t[0]), dx),
                                                   _mm256_mul_ps(_mm256_set1_ps(job.t[1]), dy)), lx);
@@ -46,65 +50,63 @@ void pixel_offsets8(const PixelJob& job, std::size_t i, int* offsets) {
     }
 }
 
-// The leaf each tree of the level lands in, eight trees at a time (every tree is full and
-// `depth` deep: the loader checks it).
-void leaf_indices(const ForestJob& job, std::uint32_t* leaf_index) {
-    std::size_t depth = 0;
-    while ((std::size_t(1) << depth) < job.splits_per_tree + 1) ++depth;
-    const int* words = reinterpret_cast<const int*>(job.splits);
-    const float* thresholds = reinterpret_cast<const float*>(job.splits) + 1;
-    const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    const __m256i stride = _mm256_set1_epi32(int(job.split_stride)), low16 = _mm256_set1_epi32(0xffff);
-    const __m256i two = _mm256_set1_epi32(2), n = _mm256_set1_epi32(int(job.splits_per_tree));
+// The leaf tree `t` landed in.
+const float* leaf_of(const ForestJob& job, const std::uint32_t* leaf_index, std::size_t t) {
+    return job.leaves + (t * (job.splits_per_tree + 1) + leaf_index[t]) * job.dim;
+}
+
+// The leaves (65 MB) come mostly from the L3 cache or memory: each is asked for this many trees
+// before it is added. (The prefetches are written out in the loops: GCC 12 drops a function
+// that only prefetches, as if it had no effect.)
+constexpr std::size_t prefetch_ahead = 16;
+
+// shape += leaf, four trees at a time: per element ((((s + l0) + l1) + l2) + l3), the order of
+// dlib's one tree at a time, with a quarter of the stores; eight elements at once.
+void accumulate(const ForestJob& job, const std::uint32_t* leaf_index, float* shape) {
+    const std::size_t dim8 = job.dim & ~std::size_t(7), bytes = job.dim * sizeof(float);
     std::size_t t = 0;
-    for (; t + 8 <= job.trees; t += 8) {
-        const __m256i base = _mm256_mullo_epi32(_mm256_add_epi32(_mm256_set1_epi32(int(t)), lanes), stride);
-        __m256i node = _mm256_setzero_si256();
-        for (std::size_t d = 0; d < depth; ++d) {
-            const __m256i at = _mm256_add_epi32(base, node);
-            const __m256i ab = _mm256_i32gather_epi32(words, at, 8);
-            const __m256 thresh = _mm256_i32gather_ps(thresholds, at, 8);
-            const __m256 fa = _mm256_i32gather_ps(job.features, _mm256_and_si256(ab, low16), 4);
-            const __m256 fb = _mm256_i32gather_ps(job.features, _mm256_srli_epi32(ab, 16), 4);
-            // left (2i + 1) when fa - fb > thresh, else right (2i + 2); the mask is -1 or 0.
-            const __m256i left = _mm256_castps_si256(_mm256_cmp_ps(_mm256_sub_ps(fa, fb), thresh, _CMP_GT_OQ));
-            node = _mm256_add_epi32(_mm256_add_epi32(_mm256_slli_epi32(node, 1), two), left);
+    for (; t < job.trees; t += 4) {
+        for (std::size_t u = t + prefetch_ahead; u < t + prefetch_ahead + 4 && u < job.trees; ++u) {
+            const char* p = reinterpret_cast<const char*>(leaf_of(job, leaf_index, u));
+            for (std::size_t off = 0; off < bytes; off += 64) _mm_prefetch(p + off, _MM_HINT_T0);
+            _mm_prefetch(p + bytes - 1, _MM_HINT_T0);
         }
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(leaf_index + t), _mm256_sub_epi32(node, n));
+        if (t + 4 > job.trees) break;
+        const float* l0 = leaf_of(job, leaf_index, t);
+        const float* l1 = leaf_of(job, leaf_index, t + 1);
+        const float* l2 = leaf_of(job, leaf_index, t + 2);
+        const float* l3 = leaf_of(job, leaf_index, t + 3);
+        for (std::size_t k = 0; k < dim8; k += 8) {
+            __m256 s = _mm256_add_ps(_mm256_loadu_ps(shape + k), _mm256_loadu_ps(l0 + k));
+            s = _mm256_add_ps(s, _mm256_loadu_ps(l1 + k));
+            s = _mm256_add_ps(s, _mm256_loadu_ps(l2 + k));
+            _mm256_storeu_ps(shape + k, _mm256_add_ps(s, _mm256_loadu_ps(l3 + k)));
+        }
+        for (std::size_t k = dim8; k < job.dim; ++k) shape[k] = (((shape[k] + l0[k]) + l1[k]) + l2[k]) + l3[k];
     }
     for (; t < job.trees; ++t) {
-        const Split* s = job.splits + t * job.split_stride;
-        std::size_t i = 0;
-        while (i < job.splits_per_tree)
-            i = 2 * i + 1 + !(job.features[s[i].a] - job.features[s[i].b] > s[i].thresh);
-        leaf_index[t] = std::uint32_t(i - job.splits_per_tree);
+        const float* leaf = leaf_of(job, leaf_index, t);
+        for (std::size_t k = 0; k < job.dim; ++k) shape[k] += leaf[k];
     }
 }
 
-// shape += leaf over the trees with the shape in V registers (V * 8 == dim).
+// shape += leaf over the trees, one at a time, the shape in V vectors (V * 8 == dim; GCC keeps
+// them on the stack and adds two trees per pass, faster here than four trees at a time).
 template <int V>
 void accumulate_in_registers(const ForestJob& job, const std::uint32_t* leaf_index, float* shape) {
     __m256 acc[V];
     for (int v = 0; v < V; ++v) acc[v] = _mm256_loadu_ps(shape + 8 * v);
-    const std::size_t per_tree = (job.splits_per_tree + 1) * job.dim;
     for (std::size_t t = 0; t < job.trees; ++t) {
-        const float* leaf = job.leaves + t * per_tree + std::size_t(leaf_index[t]) * job.dim;
+        if (t + prefetch_ahead < job.trees) {
+            const char* p = reinterpret_cast<const char*>(leaf_of(job, leaf_index, t + prefetch_ahead));
+            for (int off = 0; off < V * 32; off += 64) _mm_prefetch(p + off, _MM_HINT_T0);
+            _mm_prefetch(p + V * 32 - 1, _MM_HINT_T0);
+        }
+        const float* leaf = leaf_of(job, leaf_index, t);
         for (int v = 0; v < V; ++v) acc[v] = _mm256_add_ps(acc[v], _mm256_loadu_ps(leaf + 8 * v));
     }
     for (int v = 0; v < V; ++v) _mm256_storeu_ps(shape + 8 * v, acc[v]);
 }
-
-void accumulate(const ForestJob& job, const std::uint32_t* leaf_index, float* shape) {
-    const std::size_t per_tree = (job.splits_per_tree + 1) * job.dim;
-    const std::size_t dim8 = job.dim & ~std::size_t(7);
-    for (std::size_t t = 0; t < job.trees; ++t) {
-        const float* leaf = job.leaves + t * per_tree + std::size_t(leaf_index[t]) * job.dim;
-        for (std::size_t k = 0; k < dim8; k += 8)
-            _mm256_storeu_ps(shape + k, _mm256_add_ps(_mm256_loadu_ps(shape + k), _mm256_loadu_ps(leaf + k)));
-        for (std::size_t k = dim8; k < job.dim; ++k) shape[k] += leaf[k];
-    }
-}
-
 }  // namespace
 
 void pixel_values_avx2(const PixelJob& job, float* values) {
