@@ -1,6 +1,8 @@
 #include <catch2/catch.hpp>
 
 #include <chrono>
+#include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <optional>
@@ -157,24 +159,30 @@ std::vector<ShapeRect> boxes_around(const ShapeRect& r, long cols, long rows) {
 }
 
 struct Comparison {
-    std::size_t calls = 0, differ_from_dlib = 0, generic_differs_from_avx2 = 0;
+    std::size_t calls = 0, differ_from_dlib = 0, leaves_differ = 0, generic_differs_from_avx2 = 0;
 };
 
+// dlib's points and leaves (the leaf each of the 7500 trees chose: a different feature pixel
+// value anywhere would most likely show there) against ours, on both kernels; and the
+// unrounded coordinates of the two kernels against each other, to the bit.
 void compare_on(const cv::Mat& gray, const ShapeRect& rect, Comparison& c) {
     std::vector<long> want, got;
+    std::vector<unsigned long> want_leaves, leaves;
     std::vector<double> generic, avx2;
-    dlib_predictor().predict_points(gray, rect, want);
+    dlib_predictor().predict_points(gray, rect, want, &want_leaves);
     regressor().use_simd(Simd::generic);
-    regressor().predict(gray, rect, generic);
+    regressor().predict(gray, rect, generic, &leaves);
     regressor().predict_points(gray, rect, got);
     ++c.calls;
-    if (got != want) ++c.differ_from_dlib;
+    c.differ_from_dlib += got != want;
+    c.leaves_differ += leaves != want_leaves;
     if (slface::detail::simd_supported(Simd::avx2)) {
         regressor().use_simd(Simd::avx2);
-        regressor().predict(gray, rect, avx2);
+        regressor().predict(gray, rect, avx2, &leaves);
         regressor().predict_points(gray, rect, got);
-        if (got != want) ++c.differ_from_dlib;
-        if (avx2 != generic) ++c.generic_differs_from_avx2;  // exact equality of the doubles
+        c.differ_from_dlib += got != want;
+        c.leaves_differ += leaves != want_leaves;
+        c.generic_differs_from_avx2 += avx2 != generic;  // exact equality of the doubles
     }
 }
 
@@ -213,6 +221,7 @@ TEST_CASE("our shape predictor gives dlib's points to the pixel, on the generic 
     INFO("calls " << c.calls << ", AVX2 " << (slface::detail::simd_supported(Simd::avx2) ? "yes" : "no (not compared)"));
     CHECK(c.calls > 1000);
     CHECK(c.differ_from_dlib == 0);
+    CHECK(c.leaves_differ == 0);
     CHECK(c.generic_differs_from_avx2 == 0);
     regressor().use_simd(slface::detail::default_simd());
 }
@@ -251,10 +260,119 @@ TEST_CASE("a truncated shape-predictor file is a model error") {
     }
 }
 
+// A shape predictor of another size than dlib's 68 points (5 points: 10 floats, not a multiple
+// of the 8 an AVX2 register holds; 21 trees and 30 pixels per level, neither a multiple of 4 or
+// 8; trees 3 deep), written in dlib's serialisation format, so that the kernels' general paths
+// and their tails are compared with dlib too.
+namespace {
+struct DlibWriter {  // dlib/serialize.h: integers as a size byte (| 0x80 when negative) and the
+                     // bytes, little end first; a float as mantissa * 2^exponent, two integers
+    std::ofstream out;
+    void integer(long long v) {
+        unsigned char buf[9];
+        unsigned char size = 0;
+        unsigned long long u = v < 0 ? 0ull - (unsigned long long)v : (unsigned long long)v;
+        do buf[++size] = static_cast<unsigned char>(u & 0xff);
+        while ((u >>= 8) != 0);
+        buf[0] = static_cast<unsigned char>(size | (v < 0 ? 0x80 : 0));
+        out.write(reinterpret_cast<const char*>(buf), size + 1);
+    }
+    void real(float f) {
+        int e = 0;
+        const float m = std::frexp(f, &e);  // f = m * 2^e exactly, |m| in [0.5, 1)
+        integer((long long)std::ldexp(m, 24));
+        integer(f == 0.0f ? 0 : e - 24);
+    }
+    void column(const std::vector<float>& v) {  // a dlib::matrix<float,0,1>
+        integer(-(long long)v.size());
+        integer(-1);
+        for (float f : v) real(f);
+    }
+};
+
+std::string write_small_predictor(const std::string& path) {
+    cv::RNG rng(12345);
+    const int parts = 5, levels = 4, trees = 21, depth = 3, pixels = 30;
+    const int splits = (1 << depth) - 1;
+    DlibWriter w{std::ofstream(path, std::ios::binary)};
+    w.integer(1);  // version
+    std::vector<float> initial;
+    for (const float v : {0.3f, 0.35f, 0.7f, 0.35f, 0.5f, 0.55f, 0.35f, 0.75f, 0.65f, 0.75f}) initial.push_back(v);
+    w.column(initial);
+    w.integer(levels);
+    for (int l = 0; l < levels; ++l) {
+        w.integer(trees);
+        for (int t = 0; t < trees; ++t) {
+            w.integer(splits);
+            for (int s = 0; s < splits; ++s) {
+                w.integer(rng.uniform(0, pixels));
+                w.integer(rng.uniform(0, pixels));
+                w.real(rng.uniform(-60.0f, 60.0f));
+            }
+            w.integer(splits + 1);
+            for (int leaf = 0; leaf <= splits; ++leaf) {
+                std::vector<float> delta;
+                for (int k = 0; k < 2 * parts; ++k) delta.push_back(rng.uniform(-0.01f, 0.01f));
+                w.column(delta);
+            }
+        }
+    }
+    w.integer(levels);
+    for (int l = 0; l < levels; ++l) {
+        w.integer(pixels);
+        for (int i = 0; i < pixels; ++i) w.integer(rng.uniform(0, parts));
+    }
+    w.integer(levels);
+    for (int l = 0; l < levels; ++l) {
+        w.integer(pixels);
+        for (int i = 0; i < 2 * pixels; ++i) w.real(rng.uniform(-0.3f, 0.3f));
+    }
+    return path;
+}
+}  // namespace
+
+TEST_CASE("a 5-point cascade of odd sizes gives dlib's points too (the kernels' general paths)") {
+    const std::string path = write_small_predictor((slface_test::scratch_dir("landmarks") / "small.dat").string());
+    const DlibShapePredictor reference(path);
+    ShapeRegressor ours(path);
+    REQUIRE(ours.num_parts() == 5);
+    const cv::Mat photo = cv::imread(slface_test::grace_hopper(), cv::IMREAD_GRAYSCALE);
+    std::vector<long> want, got;
+    std::vector<unsigned long> want_leaves, leaves;
+    std::vector<double> generic, avx2;
+    std::size_t calls = 0, differ = 0, simd_differ = 0, distinct = 0;
+    std::vector<unsigned long> previous;
+    for (long x = -100; x < photo.cols; x += 37)
+        for (long y = -100; y < photo.rows; y += 41) {
+            const ShapeRect r{x, y, x + 150 + x % 50, y + 170 + y % 30};
+            reference.predict_points(photo, r, want, &want_leaves);
+            distinct += want_leaves != previous;  // (the cascade does take other paths)
+            previous = want_leaves;
+            ours.use_simd(Simd::generic);
+            ours.predict(photo, r, generic, &leaves);
+            ours.predict_points(photo, r, got);
+            ++calls;
+            differ += got != want || leaves != want_leaves;
+            if (slface::detail::simd_supported(Simd::avx2)) {
+                ours.use_simd(Simd::avx2);
+                ours.predict(photo, r, avx2, &leaves);
+                ours.predict_points(photo, r, got);
+                differ += got != want || leaves != want_leaves;
+                simd_differ += avx2 != generic;
+            }
+        }
+    INFO("calls " << calls);
+    CHECK(calls > 100);
+    CHECK(distinct > calls / 2);
+    CHECK(differ == 0);
+    CHECK(simd_differ == 0);
+}
+
 // test_landmarks "[.bench]": time per call of dlib's predictor and ours (generic, AVX2) on the
 // same tracked boxes of franck.mp4 (every 5th frame), each over all the boxes in frame order (as
 // in a video, where a call finds in the cache much of what the previous frame's call read), the
-// three in turn, three rounds in rotated order. A measurement, not a test: hidden, checks nothing.
+// three in turn, three rounds in rotated order; CPU time (the machine may be shared), and wall
+// time beside it. A measurement, not a test: hidden, and it checks nothing.
 TEST_CASE("shape predictor time per call: dlib's against ours", "[.bench]") {
     std::vector<std::pair<cv::Mat, ShapeRect>> boxes;
     {
@@ -269,7 +387,7 @@ TEST_CASE("shape predictor time per call: dlib's against ours", "[.bench]") {
         }
     }
     using clock = std::chrono::steady_clock;
-    double seconds[3] = {0, 0, 0};
+    double seconds[3] = {0, 0, 0}, cpu[3] = {0, 0, 0};
     const bool avx2 = slface::detail::simd_supported(Simd::avx2);
     std::vector<long> xy;
     for (int round = 0; round < 3; ++round)
@@ -278,16 +396,24 @@ TEST_CASE("shape predictor time per call: dlib's against ours", "[.bench]") {
             if (k == 2 && !avx2) continue;
             if (k > 0) regressor().use_simd(k == 1 ? Simd::generic : Simd::avx2);
             const auto t0 = clock::now();
+            const std::clock_t c0 = std::clock();  // (the reader's thread has ended: this thread's time)
             for (const auto& [gray, rect] : boxes) {
                 if (k == 0) dlib_predictor().predict_points(gray, rect, xy);
                 else regressor().predict_points(gray, rect, xy);
             }
+            cpu[k] += double(std::clock() - c0) / CLOCKS_PER_SEC;
             seconds[k] += std::chrono::duration<double>(clock::now() - t0).count();
         }
     const double calls = 3.0 * double(boxes.size());
-    std::printf("shape predictor, %zu boxes x 3 rounds: dlib %.1f us/call, ours generic %.1f us/call (%.2fx), ",
-                boxes.size(), 1e6 * seconds[0] / calls, 1e6 * seconds[1] / calls, seconds[0] / seconds[1]);
-    if (avx2) std::printf("ours AVX2 %.1f us/call (%.2fx)\n", 1e6 * seconds[2] / calls, seconds[0] / seconds[2]);
-    else std::printf("AVX2 not on this CPU\n");
+    std::printf("shape predictor, %zu boxes x 3 rounds, CPU (wall) us per call:\n", boxes.size());
+    const char* names[3] = {"dlib", "ours, generic", "ours, AVX2"};
+    for (int k = 0; k < 3; ++k) {
+        if (k == 2 && !avx2) {
+            std::printf("  %-14s not on this CPU\n", names[k]);
+            continue;
+        }
+        std::printf("  %-14s %7.1f (%7.1f)  %.2fx dlib's CPU time\n", names[k], 1e6 * cpu[k] / calls,
+                    1e6 * seconds[k] / calls, cpu[0] / cpu[k]);
+    }
     regressor().use_simd(slface::detail::default_simd());
 }

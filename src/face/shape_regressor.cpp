@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -157,6 +158,8 @@ Simd default_simd() {
 ShapeRegressor::ShapeRegressor(const std::string& path) : simd_(default_simd()) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw Error(ErrorCode::model, path + ": cannot open the shape predictor");
+    std::error_code ec;
+    file_bytes_ = std::size_t(std::filesystem::file_size(path, ec));
     try {
         read(in, path);
     } catch (const Error&) {
@@ -220,9 +223,9 @@ void ShapeRegressor::read_level_trees(std::istream& in, Level& level, std::size_
         }
         if (n != splits_per_tree_ || tree.leaf_values.size() != n + 1)
             throw dlib::serialization_error("trees of different depths (not supported)");
-        if (t == 0) {
-            level.splits.reserve(trees * split_stride_);
-            level.leaves.reserve(trees * (n + 1) * dim);
+        if (t == 0) {  // (a dlib float takes 4 bytes or more in the file)
+            level.splits.reserve(std::min(trees * split_stride_, file_bytes_ / 4));
+            level.leaves.reserve(std::min(trees * (n + 1) * dim, file_bytes_ / 4));
         }
         for (const auto& s : tree.splits) {
             if (s.idx1 > 0xffff || s.idx2 > 0xffff) throw dlib::serialization_error("a split on a pixel past 65535");
@@ -238,13 +241,10 @@ void ShapeRegressor::read_level_trees(std::istream& in, Level& level, std::size_
 }
 
 void ShapeRegressor::check_pixels(const std::string& path) const {
-    for (const Level& level : levels_) {
+    for (const Level& level : levels_)
         for (const auto& s : level.splits)
             if (s.a >= level.anchor.size() || s.b >= level.anchor.size())
                 malformed(path, "a split on a pixel past the level's pixels");
-        // (The AVX2 kernels index a level's splits with 32-bit offsets.)
-        if (level.splits.size() > (std::size_t(1) << 28)) malformed(path, "too many trees in one level");
-    }
 }
 
 void ShapeRegressor::use_simd(Simd simd) {
@@ -254,7 +254,8 @@ void ShapeRegressor::use_simd(Simd simd) {
 
 // ------------------------------------------------------------------------------------ inference
 
-void ShapeRegressor::predict(const cv::Mat& gray, const ShapeRect& rect, std::vector<double>& xy) const {
+void ShapeRegressor::predict(const cv::Mat& gray, const ShapeRect& rect, std::vector<double>& xy,
+                             std::vector<unsigned long>* leaves) const {
     require_gray(gray);
     using namespace shape_kernels;
     const bool avx2 = simd_ == Simd::avx2;
@@ -264,6 +265,7 @@ void ShapeRegressor::predict(const cv::Mat& gray, const ShapeRect& rect, std::ve
     for (std::size_t i = 0; i < parts; ++i) from[i] = {initial_shape_[2 * i], initial_shape_[2 * i + 1]};
     std::vector<float> shape(initial_shape_), features;
     std::vector<std::uint32_t> leaf_index;
+    if (leaves) leaves->clear();
 
     PixelJob pixels{};
     pixels.image = gray.ptr<std::uint8_t>();
@@ -293,6 +295,8 @@ void ShapeRegressor::predict(const cv::Mat& gray, const ShapeRect& rect, std::ve
                                level.trees,         shape.size(),  features.data()};
         leaf_index.resize(level.trees);
         (avx2 ? apply_forest_avx2 : apply_forest_generic)(forest, shape.data(), leaf_index.data());
+        if (leaves)
+            for (const std::uint32_t leaf : leaf_index) leaves->push_back(leaf + (splits_per_tree_ + 1) * leaves->size());
     }
     xy.resize(shape.size());
     for (std::size_t i = 0; i < parts; ++i) {
@@ -314,21 +318,27 @@ struct DlibShapePredictor::Impl {
     dlib::shape_predictor predictor;
 };
 
-DlibShapePredictor::DlibShapePredictor(const std::string& path) : impl_(new Impl) {
+DlibShapePredictor::DlibShapePredictor(const std::string& path) : impl_(std::make_unique<Impl>()) {
     try {
         dlib::deserialize(path) >> impl_->predictor;
     } catch (const std::exception& e) {
-        delete impl_;
         throw Error(ErrorCode::model, path + ": not a dlib shape predictor (" + e.what() + ")");
     }
 }
 
-DlibShapePredictor::~DlibShapePredictor() { delete impl_; }
+DlibShapePredictor::~DlibShapePredictor() = default;
 
-void DlibShapePredictor::predict_points(const cv::Mat& gray, const ShapeRect& rect, std::vector<long>& xy) const {
+void DlibShapePredictor::predict_points(const cv::Mat& gray, const ShapeRect& rect, std::vector<long>& xy,
+                                        std::vector<unsigned long>* leaves) const {
     require_gray(gray);
     const dlib::cv_image<unsigned char> img(gray);
-    const dlib::full_object_detection shape = impl_->predictor(img, dlib_rect(rect));
+    std::vector<std::pair<unsigned long, int>> feats;
+    const dlib::full_object_detection shape =
+        leaves ? impl_->predictor(img, dlib_rect(rect), feats) : impl_->predictor(img, dlib_rect(rect));
+    if (leaves) {
+        leaves->clear();
+        for (const auto& f : feats) leaves->push_back(f.first);
+    }
     xy.resize(2 * shape.num_parts());
     for (unsigned long i = 0; i < shape.num_parts(); ++i) {
         xy[2 * i] = shape.part(i).x();

@@ -71,6 +71,7 @@ void apply_forest_avx2(const ForestJob& job, float* shape, std::uint32_t* leaf_i
 #ifndef SLFACE_SHAPE_KERNELS_ONLY
 
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -95,7 +96,9 @@ struct ShapeRect {
     long left, top, right, bottom;
 };
 
-/// dlib's shape predictor, our inference.
+/// dlib's shape predictor, our inference. The 68-point model takes 65 MB here (its 120,000
+/// leaves of 136 floats, one block per cascade level; 72 MB as dlib's nested vectors, read
+/// with no more than one tree at a time beside the blocks); a call reads about 4 MB of it.
 class SLFACE_API ShapeRegressor {
 public:
     /// Reads a dlib shape_predictor file with dlib's deserialisers, one tree at a time, into
@@ -105,15 +108,18 @@ public:
 
     std::size_t num_parts() const { return initial_shape_.size() / 2; }
 
-    /// The kernels used by predict(); default_simd() at first. Throws Error(invalid_argument)
-    /// when the CPU cannot run `simd`.
+    /// The kernels used by predict(); default_simd() at first (not to be changed while another
+    /// thread is in predict). Throws Error(invalid_argument) when the CPU cannot run `simd`.
     void use_simd(Simd simd);
     Simd simd() const { return simd_; }
 
     /// The shape in `rect` of `gray` (CV_8UC1), as dlib's shape_predictor computes it: `xy`
     /// (2 * num_parts()) receives the image coordinates before dlib rounds them to whole
-    /// pixels. Thread-safe (const, no shared scratch).
-    void predict(const cv::Mat& gray, const ShapeRect& rect, std::vector<double>& xy) const;
+    /// pixels; `leaves`, when given, the leaf each tree chose, numbered as dlib's
+    /// shape_predictor::operator()(img, rect, feats) numbers them (over all trees of all
+    /// levels). Thread-safe (const, no shared scratch).
+    void predict(const cv::Mat& gray, const ShapeRect& rect, std::vector<double>& xy,
+                 std::vector<unsigned long>* leaves = nullptr) const;
 
     /// As above, rounded as dlib rounds a point (floor(v + 0.5)): exactly dlib's parts.
     void predict_points(const cv::Mat& gray, const ShapeRect& rect, std::vector<long>& xy) const;
@@ -132,6 +138,7 @@ private:
 
     std::vector<float> initial_shape_;
     std::vector<Level> levels_;
+    std::size_t file_bytes_ = 0;  // bounds what a (damaged) size read from the file may reserve
     std::size_t splits_per_tree_ = 0;
     std::size_t split_stride_ = 0;
     Simd simd_ = Simd::generic;
@@ -146,12 +153,14 @@ public:
     DlibShapePredictor(const DlibShapePredictor&) = delete;
     DlibShapePredictor& operator=(const DlibShapePredictor&) = delete;
 
-    /// dlib's parts, x0 y0 x1 y1 ..., for `rect` in `gray` (CV_8UC1).
-    void predict_points(const cv::Mat& gray, const ShapeRect& rect, std::vector<long>& xy) const;
+    /// dlib's parts, x0 y0 x1 y1 ..., for `rect` in `gray` (CV_8UC1); `leaves`, when given,
+    /// the leaf each tree chose (the feature indices of dlib's operator()(img, rect, feats)).
+    void predict_points(const cv::Mat& gray, const ShapeRect& rect, std::vector<long>& xy,
+                        std::vector<unsigned long>* leaves = nullptr) const;
 
 private:
     struct Impl;
-    Impl* impl_;
+    std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace slface::detail
