@@ -14,7 +14,7 @@ add_executable(slface_cli
   cmd_states.cpp
   cmd_occlusion.cpp)
 set_target_properties(slface_cli PROPERTIES OUTPUT_NAME slface)
-target_link_libraries(slface_cli PRIVATE slface::slface dlib::dlib opencv_imgcodecs opencv_videoio opencv_imgproc)
+target_link_libraries(slface_cli PRIVATE slface::slface opencv_imgcodecs opencv_videoio opencv_imgproc)
 slface_warnings(slface_cli)
 if(SLFACE_INSTALL)
   set_target_properties(slface_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")

@@ -10,10 +10,7 @@
 
 
 #include "args.hpp"
-#include <dlib/image_processing/shape_predictor.h>
-#include <dlib/opencv/cv_image.h>
-#include <dlib/serialize.h>
-
+#include "../src/face/shape_regressor.hpp"
 #include "slface/pipeline/analyzer.hpp"
 #include "slface/core/video_reader.hpp"
 
@@ -111,35 +108,22 @@ struct BaselineRun {
 };
 // dlib's own 68-point predictor, as a naive pipeline uses it (libslface runs its own kernels on
 // the same model: LandmarkDetector).
-class DlibPredictor {
-public:
-    explicit DlibPredictor(const std::string& path) {
-        try {
-            dlib::deserialize(path.empty() ? LandmarkDetector::default_model_path() : path) >> predictor_;
-        } catch (const std::exception& e) {
-            throw Error(ErrorCode::model, std::string("the shape predictor: ") + e.what());
-        }
-    }
-    FaceLandmarks detect(const cv::Mat& gray, const Box& box) const {
-        dlib::cv_image<unsigned char> img(gray);
-        const dlib::rectangle rect(long(box.x + 0.5f), long(box.y + 0.5f), long(box.x + box.width - 0.5f),
-                                   long(box.y + box.height - 0.5f));
-        const dlib::full_object_detection shape = predictor_(img, rect);
-        FaceLandmarks lm;
-        for (int i = 0; i < shape_point_count; ++i)
-            lm.shape[i] = {float(shape.part(unsigned(i)).x()), float(shape.part(unsigned(i)).y())};
-        lm.derive_from_shape();
-        return lm;
-    }
-
-private:
-    dlib::shape_predictor predictor_;
-};
+FaceLandmarks dlib_landmarks(const detail::DlibShapePredictor& predictor, const cv::Mat& gray, const Box& box) {
+    const detail::ShapeRect rect{long(box.x + 0.5f), long(box.y + 0.5f), long(box.x + box.width - 0.5f),
+                                 long(box.y + box.height - 0.5f)};
+    std::vector<long> xy;
+    predictor.predict_points(gray, rect, xy);
+    FaceLandmarks lm;
+    for (int i = 0; i < shape_point_count; ++i) lm.shape[i] = {float(xy[std::size_t(2 * i)]), float(xy[std::size_t(2 * i + 1)])};
+    lm.derive_from_shape();
+    return lm;
+}
 
 BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every) {
     BaselineRun run;
     FaceDetector detector(options.tracker);
-    const DlibPredictor predictor(options.shape_predictor_path);
+    const detail::DlibShapePredictor predictor(
+        options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path() : options.shape_predictor_path);
     const auto t_all = clock_type::now();
     VideoReader reader(video, true, options.max_frames);
     DecodedFrame frame;
@@ -153,7 +137,7 @@ BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& optio
         run.times.detector += seconds_since(t0);
         if (!face) continue;
         t0 = clock_type::now();
-        const FaceLandmarks lm = predictor.detect(frame.gray, face->box);
+        const FaceLandmarks lm = dlib_landmarks(predictor, frame.gray, face->box);
         run.times.landmarks += seconds_since(t0);
         t0 = clock_type::now();
         (void)analyzer.pose_estimator().estimate(frame.bgr, lm, face->box);

@@ -58,10 +58,12 @@ struct SLFACE_API FaceLandmarks {
     Box shape_bounds() const;
 };
 
-/// Places dlib's 68-point shape predictor on a face box.
+/// Places dlib's 68-point shape predictor on a face box: dlib's model, run by libslface's own
+/// kernels (the same points as dlib's, bit for bit; AVX2 where the CPU has it, chosen at run
+/// time; SLFACE_SIMD=generic forces the plain x86-64 ones).
 ///
-/// Holds the model (about 100 MB in memory); loading takes about a second, so create one and
-/// reuse it. `detect` is const and safe to call from several threads at once on one object.
+/// Holds the model (about 65 MB in memory); loading takes about half a second, so create one
+/// and reuse it. `detect` is const and safe to call from several threads at once on one object.
 class SLFACE_API LandmarkDetector {
 public:
     /// Loads the shape predictor. Requires: `model_path` names dlib's
