@@ -11,10 +11,21 @@
 namespace slface {
 inline namespace v1 {
 
+namespace {
+// dlib's frontal detector, decoded once per process (get_frontal_face_detector entropy-decodes
+// its embedded model: about a fifth of a second, most of annotate's start-up after the shape
+// predictor); every FaceDetector takes a copy.
+const dlib::frontal_face_detector& frontal_prototype() {
+    static const dlib::frontal_face_detector prototype = dlib::get_frontal_face_detector();
+    return prototype;
+}
+}  // namespace
+
 struct FaceDetector::Impl {
     TrackerOptions options;
-    // dlib's object_detector keeps scratch buffers, so detection mutates it.
-    mutable dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+    // dlib's object_detector keeps scratch buffers, so detection mutates it: each FaceDetector
+    // has its own copy.
+    mutable dlib::frontal_face_detector detector = frontal_prototype();
 
     // Faces in `gray` (already scaled); boxes are divided by `scale` and shifted by `offset`.
     std::vector<FaceDetection> run(const cv::Mat& gray, double scale, Point2 offset) const {
