@@ -1,7 +1,12 @@
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <deque>
+#include <exception>
 #include <filesystem>
+#include <functional>
+#include <mutex>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -58,8 +63,12 @@ struct VideoAnalyzer::Impl {
     std::unique_ptr<HeadPoseEstimator> pose;
     LandmarkEnsemble ensemble;
     std::unique_ptr<StateClassifier> states;
-    FaceDetector detector;
     std::vector<double> kernel;
+    bool observe_reads_pixels;  // see reads_pixels
+    // analyze_image's face detectors, built on first use: dlib's detector keeps scratch
+    // buffers, so each call borrows one of its own (a video's FaceTracker has its own too).
+    std::mutex detectors_mutex;
+    std::vector<std::unique_ptr<FaceDetector>> idle_detectors;
 
     explicit Impl(const AnalyzerOptions& o)
         : options(o),
@@ -67,8 +76,45 @@ struct VideoAnalyzer::Impl {
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
           ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
           states(load_states(o)),
-          detector(o.tracker),
-          kernel(zero_phase_kernel(o.smoothing)) {}
+          kernel(zero_phase_kernel(o.smoothing)),
+          observe_reads_pixels(reads_pixels(*pose, o.landmark_method)) {}
+
+    // Whether observe() looks at the image's pixels: "pnp" reads only the image's size
+    // (HeadPoseEstimator::estimate), and the ensemble reads pixels only for the groups it asks
+    // the LEM (pixel-based) for. When it does not, a worker needs no copy of a frame the caller
+    // may overwrite.
+    static bool reads_pixels(const HeadPoseEstimator& pose, const std::string& landmark_method) {
+        if (pose.name() != "pnp") return true;
+        const LandmarkMethod method = parse_landmark_method(landmark_method);
+        if (method != LandmarkMethod::ensemble) return method == LandmarkMethod::lem;
+        const EnsembleTable table = default_ensemble_table();
+        return std::any_of(table.best.begin(), table.best.end(), [](LandmarkMethod m) { return m == LandmarkMethod::lem; });
+    }
+
+    // A face detector for one analyze_image call, back to `idle_detectors` afterwards.
+    struct BorrowedDetector {
+        Impl& owner;
+        std::unique_ptr<FaceDetector> detector;
+        explicit BorrowedDetector(Impl& impl) : owner(impl) {
+            {
+                const std::lock_guard<std::mutex> lock(owner.detectors_mutex);
+                if (!owner.idle_detectors.empty()) {
+                    detector = std::move(owner.idle_detectors.back());
+                    owner.idle_detectors.pop_back();
+                }
+            }
+            if (!detector) detector = std::make_unique<FaceDetector>(owner.options.tracker);
+        }
+        ~BorrowedDetector() {
+            try {
+                const std::lock_guard<std::mutex> lock(owner.detectors_mutex);
+                owner.idle_detectors.push_back(std::move(detector));
+            } catch (...) {  // out of memory: the detector is dropped
+            }
+        }
+        BorrowedDetector(const BorrowedDetector&) = delete;
+        BorrowedDetector& operator=(const BorrowedDetector&) = delete;
+    };
 
     // `image` is the frame as given (colour, for the methods that look at skin). With
     // `visibility`, the features of covered regions are unmeasured and the pose is rated.
@@ -120,7 +166,16 @@ struct VideoAnalyzer::Impl {
     }
 };
 
-VideoAnalyzer::VideoAnalyzer(const AnalyzerOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+namespace {
+const AnalyzerOptions& checked(const AnalyzerOptions& o) {
+    if (o.threads < 0)
+        throw Error(ErrorCode::invalid_argument, "AnalyzerOptions::threads must be 0 (automatic) or more, not " +
+                                                     std::to_string(o.threads));
+    return o;
+}
+}  // namespace
+
+VideoAnalyzer::VideoAnalyzer(const AnalyzerOptions& options) : impl_(std::make_unique<Impl>(checked(options))) {}
 VideoAnalyzer::~VideoAnalyzer() = default;
 VideoAnalyzer::VideoAnalyzer(VideoAnalyzer&&) noexcept = default;
 VideoAnalyzer& VideoAnalyzer::operator=(VideoAnalyzer&&) noexcept = default;
@@ -159,17 +214,115 @@ std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) 
     // scaled-down copy, a tight crop once more padded); the landmarks, the pose and the
     // features come from the full image.
     std::vector<FaceObservation> out;
-    for (const auto& face : find_still_faces(image, impl_->detector, impl_->landmarks)) {
+    const Impl::BorrowedDetector detector(*impl_);
+    for (const auto& face : find_still_faces(image, *detector.detector, impl_->landmarks)) {
         out.push_back(impl_->observe(bgr, face.box, TrackSource::detected, face.landmarks));
         out.back().score = face.score;
     }
     return out;
 }
 
+namespace {
+
+// One frame between push() and the smoothing: its result and, while the observation is still
+// to be made, what it is made from.
+struct PendingFrame {
+    FrameResult result;
+    bool to_observe = false;
+    cv::Mat image;  // the frame as given (colour), not written to by anyone until released
+    Box box;
+    TrackSource source = TrackSource::none;
+    FaceLandmarks landmarks;
+    std::optional<Visibility> seen;
+    double seconds = 0.0;  // the observation's time
+    std::exception_ptr error;
+    bool done = false;  // set under ObservationPool's mutex once submitted to it
+};
+
+// Frames a worker may have waiting before push() waits for the oldest.
+constexpr std::size_t in_flight_per_worker = 4;
+
+// The worker threads of AnalyzerOptions::threads.
+int worker_count(int threads) {
+    if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
+    return std::max(1, threads) - 1;
+}
+
+// Threads that make the frames' observations (VideoAnalyzer::Impl::observe, const and safe
+// from several threads at once) while the caller's thread tracks the next frames. The frames
+// are the caller's: they stay alive until done, and are read by the caller only once done.
+class ObservationPool {
+public:
+    ObservationPool(int workers, std::function<void(PendingFrame&)> observe) : observe_(std::move(observe)) {
+        for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
+    }
+    ~ObservationPool() {
+        {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            stopping_ = true;
+        }
+        wake_.notify_all();
+        for (auto& t : threads_) t.join();
+    }
+    ObservationPool(const ObservationPool&) = delete;
+    ObservationPool& operator=(const ObservationPool&) = delete;
+
+    std::size_t workers() const { return threads_.size(); }
+    void submit(PendingFrame& frame) {
+        {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            todo_.push_back(&frame);
+        }
+        wake_.notify_one();
+    }
+    bool done(const PendingFrame& frame) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        return frame.done;
+    }
+    void wait(const PendingFrame& frame) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        finished_.wait(lock, [&] { return frame.done; });
+    }
+
+private:
+    void work() {
+        for (;;) {
+            PendingFrame* frame = nullptr;
+            {
+                std::unique_lock<std::mutex> lock(mutex_);
+                wake_.wait(lock, [&] { return stopping_ || !todo_.empty(); });
+                if (stopping_) return;
+                frame = todo_.front();
+                todo_.pop_front();
+            }
+            try {
+                observe_(*frame);
+            } catch (...) {
+                frame->error = std::current_exception();
+            }
+            {
+                const std::lock_guard<std::mutex> lock(mutex_);
+                frame->done = true;
+            }
+            finished_.notify_all();
+        }
+    }
+
+    std::function<void(PendingFrame&)> observe_;
+    std::mutex mutex_;
+    std::condition_variable wake_, finished_;
+    std::deque<PendingFrame*> todo_;
+    bool stopping_ = false;
+    std::vector<std::thread> threads_;
+};
+
+}  // namespace
+
 struct FrameStream::Impl {
     VideoAnalyzer::Impl& analyzer;
     FrameCallback on_frame;
     FaceTracker tracker;
+    VisibilityModel visibility;
     long half;
     std::int64_t pushed = 0;
     // Frames wait here until the smoothing has seen `half` frames after them; the ones before
@@ -177,11 +330,19 @@ struct FrameStream::Impl {
     std::deque<FrameResult> buffer;
     long next_emit = 0;  // position in `buffer` of the next frame to hand out
     StreamTimings times;  // the detectors' times are the tracker's own (timings())
+    // Frames pushed and not yet in `buffer`, in order: at most max_in_flight of them wait for
+    // the pool; without a pool each one is observed in push() and passes straight through.
+    std::deque<std::unique_ptr<PendingFrame>> in_flight;
+    std::size_t max_in_flight = 0;
+    std::unique_ptr<ObservationPool> pool;  // declared last: its threads stop before the frames go
 
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
-        : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {}
-
-    VisibilityModel visibility;
+        : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {
+        if (const int workers = worker_count(a.options.threads); workers > 0) {
+            pool = std::make_unique<ObservationPool>(workers, [this](PendingFrame& f) { observe(f); });
+            max_in_flight = in_flight_per_worker * std::size_t(workers);
+        }
+    }
 
     // A far turn only the profile detector found: present, the turn's sign, nothing fitted.
     static FaceObservation profile_observation(const TrackedFace& face) {
@@ -192,6 +353,14 @@ struct FrameStream::Impl {
         obs.pose.yaw = face.side * profile_yaw;
         obs.pose_confidence = 0.3;
         return obs;
+    }
+
+    // The head pose, the 22 points and the features of a fitted frame (on a worker when
+    // pipelined: reads only the frame and the analyzer's immutable models).
+    void observe(PendingFrame& f) const {
+        const Stopwatch watch(f.seconds);
+        f.result.face = analyzer.observe(f.image, f.box, f.source, f.landmarks, f.seen);
+        f.image.release();
     }
 
     void emit_ready(bool flush) {
@@ -208,14 +377,29 @@ struct FrameStream::Impl {
         }
     }
 
-    void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray) {
-        const Stopwatch watch(times.total);
-        check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
-        const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
-        FrameResult result;
-        result.index = pushed++;
-        result.time_ms = time_ms;
-        const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
+    // Moves the observed frames at the head of `in_flight` to the smoothing, in order, handing
+    // out those it lets go; waits for the head when `all`, or while too many are in flight. A
+    // worker's exception is thrown here, on the caller's thread (that frame is dropped).
+    void collect(bool all) {
+        while (!in_flight.empty()) {
+            PendingFrame& head = *in_flight.front();
+            if (pool && head.to_observe && !pool->done(head)) {
+                if (!all && in_flight.size() <= max_in_flight) return;
+                const Stopwatch watch(times.waiting);
+                pool->wait(head);
+            }
+            times.observation += head.seconds;
+            const std::exception_ptr error = head.error;
+            if (!error) buffer.push_back(std::move(head.result));
+            in_flight.pop_front();
+            if (error) std::rethrow_exception(error);
+            emit_ready(false);
+        }
+    }
+
+    // The sequential part of a frame: the tracker, the 68 points and the visibility (each frame
+    // depends on the ones before). Leaves the observation to make in `f`.
+    void track(PendingFrame& f, const cv::Mat& bgr, const cv::Mat& gray) {
         std::optional<TrackedFace> face = timed(times.tracker, [&] { return tracker.next(gray); });
         std::optional<FaceLandmarks> lm;
         std::optional<Visibility> seen;
@@ -232,13 +416,40 @@ struct FrameStream::Impl {
             lm.reset();
             if (face && face->source != TrackSource::profile) fit();
         }
-        {
-            const Stopwatch observing(times.observation);
-            if (face && face->source == TrackSource::profile) result.face = profile_observation(*face);
-            else if (face && lm) result.face = analyzer.observe(bgr, face->box, face->source, *lm, seen);
+        if (face && face->source == TrackSource::profile) {
+            f.result.face = profile_observation(*face);
+        } else if (face && lm) {
+            f.to_observe = true;
+            f.box = face->box;
+            f.source = face->source;
+            f.landmarks = *lm;
+            f.seen = seen;
         }
-        buffer.push_back(std::move(result));
-        emit_ready(false);
+    }
+
+    // `shared`: the caller never writes to `image`'s pixels (a VideoReader's frames), so a
+    // worker may read them without a copy.
+    void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray, bool shared) {
+        const Stopwatch watch(times.total);
+        check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
+        const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
+        const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
+        auto f = std::make_unique<PendingFrame>();
+        f->result.index = pushed++;
+        f->result.time_ms = time_ms;
+        track(*f, bgr, gray);
+        if (f->to_observe && pool) {
+            // The caller may reuse its buffer once push() returns: a worker that reads the
+            // pixels reads a copy.
+            const bool ours = shared || bgr.data != image.data || !analyzer.observe_reads_pixels;
+            f->image = ours ? bgr : bgr.clone();
+            pool->submit(*f);
+        } else if (f->to_observe) {
+            f->image = bgr;
+            observe(*f);
+        }
+        in_flight.push_back(std::move(f));
+        collect(false);
     }
 
     StreamTimings timings() const {
@@ -250,11 +461,18 @@ struct FrameStream::Impl {
         t.full_detections = tracker.full_detections();
         t.region_detections = tracker.region_detections();
         t.profile_detections = tracker.profile_detections();
+        t.workers = pool ? int(pool->workers()) : 0;
         return t;
+    }
+
+    void wait() {
+        const Stopwatch watch(times.total);
+        collect(true);
     }
 
     void finish() {
         const Stopwatch watch(times.total);
+        collect(true);
         emit_ready(true);
         buffer.clear();
         next_emit = 0;
@@ -264,7 +482,10 @@ struct FrameStream::Impl {
 FrameStream::FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame)
     : impl_(std::make_unique<Impl>(*analyzer.impl_, std::move(on_frame))) {}
 FrameStream::~FrameStream() = default;
-void FrameStream::push(const cv::Mat& frame, double time_ms, const cv::Mat& gray) { impl_->push(frame, time_ms, gray); }
+void FrameStream::push(const cv::Mat& frame, double time_ms, const cv::Mat& gray) {
+    impl_->push(frame, time_ms, gray, false);
+}
+void FrameStream::wait() { impl_->wait(); }
 void FrameStream::finish() { impl_->finish(); }
 std::int64_t FrameStream::frames() const { return impl_->pushed; }
 StreamTimings FrameStream::timings() const { return impl_->timings(); }
@@ -276,7 +497,8 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
     DecodedFrame frame;
     const int every = std::max(1, impl_->options.progress_every);
     while (reader.read(frame)) {
-        stream.push(frame.bgr, frame.time_ms, frame.gray);
+        // The reader's frames are each decoded into their own buffers, never written to again.
+        stream.impl_->push(frame.bgr, frame.time_ms, frame.gray, true);
         const std::int64_t count = stream.frames();
         if (progress && count % every == 0 && !progress(Progress{count, info.frame_count, frame.time_ms}))
             throw Error(ErrorCode::cancelled, path + ": cancelled");

@@ -90,12 +90,32 @@ struct AnalyzerOptions {
     TrackAnalysisOptions analysis;     ///< the whole-video analysis of every Track (analyze_track)
     int progress_every = 10;           ///< frames between progress calls
     std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
+    /// Threads per video (per FrameStream, and so per run() / analyze()). The tracker, the 68
+    /// points and the visibility model are sequential (each frame's box and the visibility's
+    /// learning depend on the frames before) and run on the thread that calls push(); with
+    /// 2 or more, threads - 1 workers make each frame's head pose, 22 points and features
+    /// meanwhile, a few frames behind (at most 4 frames per worker wait: push() then waits).
+    /// The results are the same whatever the value, and the FrameCallback is still called on
+    /// the thread that calls push() / finish(), in frame order. 0 = automatic: 2 when the
+    /// machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on the
+    /// caller's thread (serial). More than 2 rarely helps: one worker keeps up (the
+    /// observation is under a tenth of a frame's time, StreamTimings::observation). A
+    /// VideoReader decodes on a thread of its own besides. Negative: Error(invalid_argument).
+    int threads = 0;
 };
 
 class FrameStream;
 
 /// Streams videos through the components in bounded memory.
-/// Holds the models; not thread-safe (use one per thread).
+///
+/// Holds the models, which are immutable once loaded. Thread safety: run(), analyze(),
+/// analyze_image(), finish_track(), the accessors, and FrameStreams on one analyzer (each
+/// stream used by one thread at a time) are safe from several threads at once, with the same
+/// results as one after the other: each stream (each run) has its own FaceTracker (detectors
+/// included) and VisibilityModel, the LandmarkDetector, the pose estimator, the
+/// LandmarkEnsemble and the StateClassifier are const and hold no scratch state, and each
+/// analyze_image call borrows a FaceDetector of its own (built on first use, kept for the next
+/// call). Construction, assignment and destruction must not overlap any other use.
 class SLFACE_API VideoAnalyzer {
 public:
     /// Loads the models. Throws Error(ErrorCode::model) when one is missing or malformed.
@@ -181,18 +201,24 @@ struct StreamTimings {
     double profile_detection = 0;///< of which the profile cascade
     double landmarks = 0;        ///< the 68-point predictor
     double visibility = 0;       ///< VisibilityModel::observe
-    double observation = 0;      ///< the head pose, the ensemble's 22 points and the features
+    /// The head pose, the ensemble's 22 points and the features; with workers
+    /// (AnalyzerOptions::threads), their time on the workers' threads, outside `total`.
+    double observation = 0;
+    double waiting = 0;          ///< of `total`, push(), wait() and finish() waiting for the workers
     double output = 0;           ///< the pose smoothing and the FrameCallback
     std::int64_t frames = 0;     ///< frames pushed
     std::int64_t fits = 0;       ///< 68-point fits (and visibility calls): one per frame with a box, two on a refit
     std::int64_t full_detections = 0, region_detections = 0, profile_detections = 0;  ///< runs
+    int workers = 0;             ///< the stream's observation workers (0: serial)
 };
 
 /// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
 /// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
-/// the callback in order, a few frames after their push (the smoothing looks ahead), and the
-/// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
-/// analyzer thread.
+/// the callback in order, a few frames after their push (the smoothing looks ahead, and with
+/// AnalyzerOptions::threads the observations are made a few frames behind), always on the
+/// thread that calls push(), wait() or finish(), and the last ones at finish(). The analyzer
+/// must outlive the stream. A stream is used by one thread at a time; several streams on one
+/// analyzer may run at once (see VideoAnalyzer).
 class SLFACE_API FrameStream {
 public:
     FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);
@@ -202,8 +228,15 @@ public:
 
     /// Analyses the next frame (8-bit BGR, BGRA or grey) shown at `time_ms`. `gray`, when
     /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
-    /// for a frame larger than max_image_pixels.
+    /// for a frame larger than max_image_pixels. The frame's pixels may be reused once push()
+    /// returns: a worker reads a copy (of a BGR or grey frame with a fitted face). An error of
+    /// a worker (an earlier frame's observation) is thrown from a later push(), wait() or
+    /// finish(), and that frame is not handed out, as push() would have done without workers.
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
+    /// Waits until every frame pushed so far has been analysed, and hands out those the
+    /// look-ahead lets out (the others wait for later pushes or finish(), as without workers).
+    /// Nothing to wait for with AnalyzerOptions::threads 1.
+    void wait();
     /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
     /// of the same video (the smoothing does not reach across).
     void finish();
@@ -214,6 +247,7 @@ public:
     StreamTimings timings() const;
 
 private:
+    friend class VideoAnalyzer;
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
