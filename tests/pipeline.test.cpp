@@ -129,9 +129,23 @@ TEST_CASE("the pipelined stream gives the serial results, every field of every f
         CHECK(serial.frames.size() >= (std::string(name) == "franck.mp4" ? 4800u : 765u));
         CHECK(fitted_frames(serial) > serial.frames.size() / 2);
         VideoAnalyzer pipelined(with_threads(2));
-        FrameStream probe(pipelined, {});
-        CHECK(probe.timings().workers == 1);
+        std::vector<TrackFrame> frames;
+        FrameStream stream(pipelined, [&](const FrameResult& f) { frames.push_back(track_frame(f)); });
+        VideoReader reader(slface_test::media(name));
+        DecodedFrame frame;
+        while (reader.read(frame)) stream.push(frame.bgr, frame.time_ms, frame.gray);
+        stream.finish();
+        require_same(serial, pipelined.finish_track(serial.video, std::move(frames)));
         require_same(serial, pipelined.analyze(slface_test::media(name)));
+        // Most fits are made ahead, on the box the tracker then gives (all but the frames where a
+        // detector ran or something was covered); a drift of BoxGuess from the tracker's
+        // calibration would show here (and only cost time).
+        const StreamTimings t = stream.timings();
+        CHECK(t.workers == 1);
+        CHECK(t.speculative_hits <= t.speculative_fits);
+        CHECK(t.speculative_hits > t.fits * 3 / 4);
+        WARN(name << ": " << t.speculative_hits << " of " << t.fits << " fits made ahead (" << t.speculative_fits
+                  << " tried)");
     }
     // Two workers finish out of order; the frames still come out in order and the same.
     VideoAnalyzer three(with_threads(3));
@@ -175,12 +189,12 @@ void push_reused_buffer(const AnalyzerOptions& options, const Track& serial) {
 
 }  // namespace
 
-TEST_CASE("FrameStream::push: a worker that reads pixels reads a copy; a reused frame buffer gives run()'s results",
+TEST_CASE("FrameStream::push keeps a copy of what it reads later: a reused frame buffer gives run()'s results",
           "[pipeline]") {
-    SECTION("the defaults (\"pnp\" and the ensemble's dlib points read only the frame's size)") {
+    SECTION("the defaults (\"pnp\" and the ensemble's dlib points: the visibility and the tracker read the frame)") {
         push_reused_buffer(with_threads(2), serial_track("cap13_edit2.mp4"));
     }
-    SECTION("the LEM's points and the SVR pose, which read the pixels") {
+    SECTION("the LEM's points and the SVR pose, which read the pixels too") {
         AnalyzerOptions o = with_threads(1);
         o.landmark_method = "lem";
         o.pose_method = "svr";
@@ -205,8 +219,9 @@ TEST_CASE("a pipelined stream hands out, after wait(), what the serial one has a
     while (reader.read(frame)) {
         s.push(frame.bgr, frame.time_ms, frame.gray);
         p.push(frame.bgr, frame.time_ms, frame.gray);
-        // Without wait() the pipelined stream is behind by at most its workers' queue.
-        behind_at_most_bound = behind_at_most_bound && out_serial.size() - out_pipelined.size() <= 4;
+        // Without wait() the pipelined stream is behind by at most its worker's queue and the
+        // frame it keeps open.
+        behind_at_most_bound = behind_at_most_bound && out_serial.size() - out_pipelined.size() <= 5;
         p.wait();
         same_counts = same_counts && out_serial.size() == out_pipelined.size();
     }

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
@@ -64,7 +65,6 @@ struct VideoAnalyzer::Impl {
     LandmarkEnsemble ensemble;
     std::unique_ptr<StateClassifier> states;
     std::vector<double> kernel;
-    bool observe_reads_pixels;  // see reads_pixels
     // analyze_image's face detectors, built on first use: dlib's detector keeps scratch
     // buffers, so each call borrows one of its own (a video's FaceTracker has its own too).
     std::mutex detectors_mutex;
@@ -76,20 +76,7 @@ struct VideoAnalyzer::Impl {
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
           ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
           states(load_states(o)),
-          kernel(zero_phase_kernel(o.smoothing)),
-          observe_reads_pixels(reads_pixels(*pose, o.landmark_method)) {}
-
-    // Whether observe() looks at the image's pixels: "pnp" reads only the image's size
-    // (HeadPoseEstimator::estimate), and the ensemble reads pixels only for the groups it asks
-    // the LEM (pixel-based) for. When it does not, a worker needs no copy of a frame the caller
-    // may overwrite.
-    static bool reads_pixels(const HeadPoseEstimator& pose, const std::string& landmark_method) {
-        if (pose.name() != "pnp") return true;
-        const LandmarkMethod method = parse_landmark_method(landmark_method);
-        if (method != LandmarkMethod::ensemble) return method == LandmarkMethod::lem;
-        const EnsembleTable table = default_ensemble_table();
-        return std::any_of(table.best.begin(), table.best.end(), [](LandmarkMethod m) { return m == LandmarkMethod::lem; });
-    }
+          kernel(zero_phase_kernel(o.smoothing)) {}
 
     // A face detector for one analyze_image call, back to `idle_detectors` afterwards.
     struct BorrowedDetector {
@@ -224,22 +211,155 @@ std::vector<FaceObservation> VideoAnalyzer::analyze_image(const cv::Mat& image) 
 
 namespace {
 
+// Work for a WorkerPool; `done` and `error` are guarded by the pool's mutex.
+struct Task {
+    std::function<void()> work;
+    bool done = false;
+    std::exception_ptr error;
+};
+
+// Threads that run the stream's independent work (VideoAnalyzer::Impl::observe, and the 68-point
+// fits made ahead): functions of their inputs and of the analyzer's immutable models only.
+// A thread that waits for a task runs queued ones meanwhile (the caller's thread helps).
+class WorkerPool {
+public:
+    explicit WorkerPool(int workers) {
+        for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
+    }
+    ~WorkerPool() {
+        {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            stopping_ = true;
+        }
+        wake_.notify_all();
+        for (auto& t : threads_) t.join();
+    }
+    WorkerPool(const WorkerPool&) = delete;
+    WorkerPool& operator=(const WorkerPool&) = delete;
+
+    std::size_t workers() const { return threads_.size(); }
+    // `urgent` ones (a fit the caller's thread will wait for) go before the others.
+    void submit(std::shared_ptr<Task> task, bool urgent) {
+        {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            if (urgent) todo_.push_front(std::move(task));
+            else todo_.push_back(std::move(task));
+        }
+        wake_.notify_one();
+    }
+    bool done(const Task& task) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        return task.done;
+    }
+    void wait(const Task& task) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        while (!task.done) {
+            if (todo_.empty()) finished_.wait(lock);
+            else run_next(lock);
+        }
+    }
+
+private:
+    // Runs the first queued task with the lock released.
+    void run_next(std::unique_lock<std::mutex>& lock) {
+        const std::shared_ptr<Task> task = std::move(todo_.front());
+        todo_.pop_front();
+        lock.unlock();
+        std::exception_ptr error;
+        try {
+            task->work();
+        } catch (...) {
+            error = std::current_exception();
+        }
+        lock.lock();
+        task->error = error;
+        task->done = true;
+        finished_.notify_all();
+    }
+    void work() {
+        std::unique_lock<std::mutex> lock(mutex_);
+        for (;;) {
+            wake_.wait(lock, [&] { return stopping_ || !todo_.empty(); });
+            if (stopping_) return;
+            run_next(lock);
+        }
+    }
+
+    std::mutex mutex_;
+    std::condition_variable wake_, finished_;
+    std::deque<std::shared_ptr<Task>> todo_;
+    bool stopping_ = false;
+    std::vector<std::thread> threads_;
+};
+
 // One frame between push() and the smoothing: its result and, while the observation is still
 // to be made, what it is made from.
 struct PendingFrame {
     FrameResult result;
-    bool to_observe = false;
     cv::Mat image;  // the frame as given (colour), not written to by anyone until released
     Box box;
     TrackSource source = TrackSource::none;
     FaceLandmarks landmarks;
     std::optional<Visibility> seen;
+    bool to_observe = false;
     double seconds = 0.0;  // the observation's time
-    std::exception_ptr error;
-    bool done = false;  // set under ObservationPool's mutex once submitted to it
+    std::shared_ptr<Task> observation;  // when a worker makes it
 };
 
-// Frames a worker may have waiting before push() waits for the oldest.
+// The 68 points of a frame fitted ahead, on a worker, on the box the tracker is expected to give.
+struct Speculation {
+    struct Fit {
+        FaceLandmarks landmarks;
+        double seconds = 0.0;
+        std::atomic<bool> wanted{true};  // false: the box was not the tracker's, skip the fit
+    };
+    Box box;
+    std::shared_ptr<Fit> fit = std::make_shared<Fit>();
+    std::shared_ptr<Task> task = std::make_shared<Task>();
+};
+
+// FaceTracker's box calibration, copied (src/face/face_tracker.cpp, BoxCalibration: how a
+// detector box sits on the bounds of the points fitted in it, learnt from each detection):
+// while it tracks, the tracker's next box is apply(the points' bounds). The stream uses it only
+// to guess that box, to fit the next frame's points ahead; the guess is used only when the
+// tracker's box is exactly it, so a wrong one (a detection, a cover, a refit, or this copy
+// drifting from the tracker's) costs only that fit, never a difference in the results.
+struct BoxGuess {
+    double dx = -0.03, dy = 0.05, sw = 1.03, sh = 0.95;
+    bool learnt = false;
+
+    Box apply(const Box& bounds) const {
+        return {float(bounds.x + dx * bounds.width), float(bounds.y + dy * bounds.height), float(sw * bounds.width),
+                float(sh * bounds.height)};
+    }
+    void learn(const Box& detection, const Box& bounds) {
+        if (bounds.width < 1 || bounds.height < 1) return;
+        const double ndx = (detection.x - bounds.x) / bounds.width, ndy = (detection.y - bounds.y) / bounds.height;
+        const double nsw = detection.width / bounds.width, nsh = detection.height / bounds.height;
+        const double a = learnt ? 0.3 : 1.0;
+        dx += a * (ndx - dx);
+        dy += a * (ndy - dy);
+        sw += a * (nsw - sw);
+        sh += a * (nsh - sh);
+        learnt = true;
+    }
+    // The box the tracker gives the frame after one whose box was `face` and whose points are
+    // `lm`, when nothing is covered and no detector runs.
+    Box next_box(const TrackedFace& face, const FaceLandmarks& lm) const {
+        if (face.source == TrackSource::held) return face.box;  // a held box stays
+        BoxGuess after = *this;
+        if (face.source == TrackSource::detected) after.learn(face.box, lm.shape_bounds());
+        return after.apply(lm.shape_bounds());
+    }
+};
+
+bool same_box(const Box& a, const Box& b) { return a.x == b.x && a.y == b.y && a.width == b.width && a.height == b.height; }
+
+bool any_covered(const Visibility& v) {
+    return std::any_of(v.begin(), v.end(), [](const RegionVisibility& r) { return r.covered(); });
+}
+
+// Frames whose observation a worker may have waiting before push() waits for the oldest.
 constexpr std::size_t in_flight_per_worker = 4;
 
 // The worker threads of AnalyzerOptions::threads.
@@ -248,74 +368,6 @@ int worker_count(int threads) {
     return std::max(1, threads) - 1;
 }
 
-// Threads that make the frames' observations (VideoAnalyzer::Impl::observe, const and safe
-// from several threads at once) while the caller's thread tracks the next frames. The frames
-// are the caller's: they stay alive until done, and are read by the caller only once done.
-class ObservationPool {
-public:
-    ObservationPool(int workers, std::function<void(PendingFrame&)> observe) : observe_(std::move(observe)) {
-        for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
-    }
-    ~ObservationPool() {
-        {
-            const std::lock_guard<std::mutex> lock(mutex_);
-            stopping_ = true;
-        }
-        wake_.notify_all();
-        for (auto& t : threads_) t.join();
-    }
-    ObservationPool(const ObservationPool&) = delete;
-    ObservationPool& operator=(const ObservationPool&) = delete;
-
-    std::size_t workers() const { return threads_.size(); }
-    void submit(PendingFrame& frame) {
-        {
-            const std::lock_guard<std::mutex> lock(mutex_);
-            todo_.push_back(&frame);
-        }
-        wake_.notify_one();
-    }
-    bool done(const PendingFrame& frame) {
-        const std::lock_guard<std::mutex> lock(mutex_);
-        return frame.done;
-    }
-    void wait(const PendingFrame& frame) {
-        std::unique_lock<std::mutex> lock(mutex_);
-        finished_.wait(lock, [&] { return frame.done; });
-    }
-
-private:
-    void work() {
-        for (;;) {
-            PendingFrame* frame = nullptr;
-            {
-                std::unique_lock<std::mutex> lock(mutex_);
-                wake_.wait(lock, [&] { return stopping_ || !todo_.empty(); });
-                if (stopping_) return;
-                frame = todo_.front();
-                todo_.pop_front();
-            }
-            try {
-                observe_(*frame);
-            } catch (...) {
-                frame->error = std::current_exception();
-            }
-            {
-                const std::lock_guard<std::mutex> lock(mutex_);
-                frame->done = true;
-            }
-            finished_.notify_all();
-        }
-    }
-
-    std::function<void(PendingFrame&)> observe_;
-    std::mutex mutex_;
-    std::condition_variable wake_, finished_;
-    std::deque<PendingFrame*> todo_;
-    bool stopping_ = false;
-    std::vector<std::thread> threads_;
-};
-
 }  // namespace
 
 struct FrameStream::Impl {
@@ -323,6 +375,7 @@ struct FrameStream::Impl {
     FrameCallback on_frame;
     FaceTracker tracker;
     VisibilityModel visibility;
+    BoxGuess guess;  // follows the tracker's calibration
     long half;
     std::int64_t pushed = 0;
     // Frames wait here until the smoothing has seen `half` frames after them; the ones before
@@ -330,16 +383,28 @@ struct FrameStream::Impl {
     std::deque<FrameResult> buffer;
     long next_emit = 0;  // position in `buffer` of the next frame to hand out
     StreamTimings times;  // the detectors' times are the tracker's own (timings())
-    // Frames pushed and not yet in `buffer`, in order: at most max_in_flight of them wait for
-    // the pool; without a pool each one is observed in push() and passes straight through.
+
+    // With workers, the last frame pushed waits here with its box and its 68 points for its
+    // visibility and the tracker's update, done in the next push() while a worker fits the next
+    // frame's points ahead (the tracker, the points and the visibility still see the frames in
+    // the serial order, one after the other).
+    struct Open {
+        std::unique_ptr<PendingFrame> frame;
+        cv::Mat bgr, gray;
+        TrackedFace face;
+        FaceLandmarks landmarks;
+    };
+    std::optional<Open> open;
+    // Frames past the sequential part, not yet in `buffer`, in order: at most max_in_flight
+    // wait for their observation on the pool; without a pool each one passes straight through.
     std::deque<std::unique_ptr<PendingFrame>> in_flight;
     std::size_t max_in_flight = 0;
-    std::unique_ptr<ObservationPool> pool;  // declared last: its threads stop before the frames go
+    std::unique_ptr<WorkerPool> pool;  // declared last: its threads stop before the frames go
 
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
         : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {
         if (const int workers = worker_count(a.options.threads); workers > 0) {
-            pool = std::make_unique<ObservationPool>(workers, [this](PendingFrame& f) { observe(f); });
+            pool = std::make_unique<WorkerPool>(workers);
             max_in_flight = in_flight_per_worker * std::size_t(workers);
         }
     }
@@ -383,13 +448,13 @@ struct FrameStream::Impl {
     void collect(bool all) {
         while (!in_flight.empty()) {
             PendingFrame& head = *in_flight.front();
-            if (pool && head.to_observe && !pool->done(head)) {
+            if (head.observation && !pool->done(*head.observation)) {
                 if (!all && in_flight.size() <= max_in_flight) return;
                 const Stopwatch watch(times.waiting);
-                pool->wait(head);
+                pool->wait(*head.observation);
             }
             times.observation += head.seconds;
-            const std::exception_ptr error = head.error;
+            const std::exception_ptr error = head.observation ? head.observation->error : nullptr;
             if (!error) buffer.push_back(std::move(head.result));
             in_flight.pop_front();
             if (error) std::rethrow_exception(error);
@@ -397,29 +462,57 @@ struct FrameStream::Impl {
         }
     }
 
-    // The sequential part of a frame: the tracker, the 68 points and the visibility (each frame
-    // depends on the ones before). Leaves the observation to make in `f`.
-    void track(PendingFrame& f, const cv::Mat& bgr, const cv::Mat& gray) {
-        std::optional<TrackedFace> face = timed(times.tracker, [&] { return tracker.next(gray); });
-        std::optional<FaceLandmarks> lm;
+    // A frame past the sequential part: its observation made here, or handed to the pool.
+    void queue(std::unique_ptr<PendingFrame> f) {
+        if (f->to_observe && pool) {
+            PendingFrame* p = f.get();
+            f->observation = std::make_shared<Task>();
+            f->observation->work = [this, p] { observe(*p); };
+            pool->submit(f->observation, false);
+        } else if (f->to_observe) {
+            observe(*f);
+        }
+        in_flight.push_back(std::move(f));
+        collect(false);
+    }
+
+    std::optional<TrackedFace> next_face(const cv::Mat& gray) {
+        return timed(times.tracker, [&] { return tracker.next(gray); });
+    }
+    static bool fittable(const std::optional<TrackedFace>& face) { return face && face->source != TrackSource::profile; }
+
+    FaceLandmarks fit(const cv::Mat& gray, const Box& box) {
+        ++times.fits;
+        return timed(times.landmarks, [&] { return analyzer.landmarks.detect(gray, box); });
+    }
+
+    // What is seen of the points, and the tracker told both (a covered region keeps the box
+    // from following the points; a held box keeps its points, marked covered).
+    bool conclude(const cv::Mat& bgr, const TrackedFace& face, const FaceLandmarks& lm, std::optional<Visibility>& seen) {
+        seen = timed(times.visibility, [&] { return visibility.observe(bgr, lm); });
+        if (face.source == TrackSource::detected && !any_covered(*seen)) guess.learn(face.box, lm.shape_bounds());
+        return timed(times.tracker, [&] { return tracker.update(lm, *seen); });
+    }
+
+    // The sequential part of a frame after its box (`face`) and, for a box to fit, its points:
+    // the visibility, the tracker's update, and a second look when the points do not fit the
+    // box. Leaves the observation to make in `f`.
+    void complete(PendingFrame& f, const cv::Mat& bgr, const cv::Mat& gray, std::optional<TrackedFace> face,
+                  std::optional<FaceLandmarks> lm) {
         std::optional<Visibility> seen;
-        // The points, what is seen of them, and the tracker told both (a covered region keeps
-        // the box from following the points; a held box keeps its points, marked covered).
-        auto fit = [&] {
-            ++times.fits;
-            lm = timed(times.landmarks, [&] { return analyzer.landmarks.detect(gray, face->box); });
-            seen = timed(times.visibility, [&] { return visibility.observe(bgr, *lm); });
-            return timed(times.tracker, [&] { return tracker.update(*lm, *seen); });
-        };
-        if (face && face->source != TrackSource::profile && !fit()) {
-            face = timed(times.tracker, [&] { return tracker.next(gray); });  // the tracked box lost the face: look for it again
+        if (lm && !conclude(bgr, *face, *lm, seen)) {
+            face = next_face(gray);  // the tracked box lost the face: look for it again
             lm.reset();
-            if (face && face->source != TrackSource::profile) fit();
+            if (fittable(face)) {
+                lm = fit(gray, face->box);
+                conclude(bgr, *face, *lm, seen);
+            }
         }
         if (face && face->source == TrackSource::profile) {
             f.result.face = profile_observation(*face);
         } else if (face && lm) {
             f.to_observe = true;
+            f.image = bgr;
             f.box = face->box;
             f.source = face->source;
             f.landmarks = *lm;
@@ -427,29 +520,89 @@ struct FrameStream::Impl {
         }
     }
 
-    // `shared`: the caller never writes to `image`'s pixels (a VideoReader's frames), so a
-    // worker may read them without a copy.
+    // The open frame's visibility and update, and it goes on to its observation.
+    void close_open() {
+        if (!open) return;
+        Open o = std::move(*open);
+        open.reset();
+        complete(*o.frame, o.bgr, o.gray, o.face, o.landmarks);
+        queue(std::move(o.frame));
+    }
+
+    // Fits, on a worker, the points of the frame after the open one, on the box the tracker is
+    // expected to give it.
+    std::shared_ptr<Speculation> fit_ahead(const cv::Mat& gray) {
+        if (!open) return nullptr;
+        auto s = std::make_shared<Speculation>();
+        s->box = guess.next_box(open->face, open->landmarks);
+        s->task->work = [fit = s->fit, box = s->box, gray, &detector = analyzer.landmarks] {
+            if (!fit->wanted) return;
+            const Stopwatch watch(fit->seconds);
+            fit->landmarks = detector.detect(gray, box);
+        };
+        pool->submit(s->task, true);
+        ++times.speculative_fits;
+        return s;
+    }
+
+    // The frame's points: the ones fitted ahead when they were fitted on the tracker's box.
+    FaceLandmarks fit_or_take(const cv::Mat& gray, const Box& box, const std::shared_ptr<Speculation>& ahead) {
+        if (!ahead || !same_box(ahead->box, box)) {
+            if (ahead) ahead->fit->wanted = false;
+            return fit(gray, box);
+        }
+        {
+            const Stopwatch watch(times.waiting);
+            pool->wait(*ahead->task);
+        }
+        if (ahead->task->error) std::rethrow_exception(ahead->task->error);
+        ++times.fits;
+        ++times.speculative_hits;
+        times.landmarks += ahead->fit->seconds;
+        return ahead->fit->landmarks;
+    }
+
+    // With workers: this frame's points are fitted ahead while the open frame is completed;
+    // then this frame is tracked and stays open (or, without points, goes on at once).
+    void push_pipelined(std::unique_ptr<PendingFrame> f, const cv::Mat& bgr, const cv::Mat& gray) {
+        const std::shared_ptr<Speculation> ahead = fit_ahead(gray);
+        close_open();
+        std::optional<TrackedFace> face = next_face(gray);
+        if (fittable(face)) {
+            FaceLandmarks lm = fit_or_take(gray, face->box, ahead);
+            open = Open{std::move(f), bgr, gray, *face, std::move(lm)};
+            return;
+        }
+        complete(*f, bgr, gray, face, std::nullopt);
+        queue(std::move(f));
+    }
+
+    // `shared`: the caller never writes to the frame's pixels (a VideoReader's frames), so they
+    // may be read after push() returns without a copy.
     void push(const cv::Mat& image, double time_ms, const cv::Mat& given_gray, bool shared) {
         const Stopwatch watch(times.total);
         check_pixel_limit("FrameStream::push", image.cols, image.rows, ErrorCode::invalid_argument);
-        const cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
-        const cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
+        cv::Mat gray = given_gray.empty() ? detail::to_gray(image) : given_gray;
+        cv::Mat bgr = image.channels() == 4 ? detail::to_bgr(image) : image;
         auto f = std::make_unique<PendingFrame>();
         f->result.index = pushed++;
         f->result.time_ms = time_ms;
-        track(*f, bgr, gray);
-        if (f->to_observe && pool) {
-            // The caller may reuse its buffer once push() returns: a worker that reads the
-            // pixels reads a copy.
-            const bool ours = shared || bgr.data != image.data || !analyzer.observe_reads_pixels;
-            f->image = ours ? bgr : bgr.clone();
-            pool->submit(*f);
-        } else if (f->to_observe) {
-            f->image = bgr;
-            observe(*f);
+        if (!pool) {
+            std::optional<TrackedFace> face = next_face(gray);
+            std::optional<FaceLandmarks> lm;
+            if (fittable(face)) lm = fit(gray, face->box);
+            complete(*f, bgr, gray, face, lm);
+            queue(std::move(f));
+            return;
         }
-        in_flight.push_back(std::move(f));
-        collect(false);
+        // The frame is read after push() returns (the caller may reuse its buffers): a copy.
+        if (!shared) {
+            const bool one = gray.data == bgr.data;  // a grey frame
+            if (bgr.data == image.data) bgr = bgr.clone();
+            if (one) gray = bgr;
+            else if (gray.data == image.data || gray.data == given_gray.data) gray = gray.clone();
+        }
+        push_pipelined(std::move(f), bgr, gray);
     }
 
     StreamTimings timings() const {
@@ -467,11 +620,13 @@ struct FrameStream::Impl {
 
     void wait() {
         const Stopwatch watch(times.total);
+        close_open();
         collect(true);
     }
 
     void finish() {
         const Stopwatch watch(times.total);
+        close_open();
         collect(true);
         emit_ready(true);
         buffer.clear();

@@ -92,15 +92,21 @@ struct AnalyzerOptions {
     std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
     /// Threads per video (per FrameStream, and so per run() / analyze()). The tracker, the 68
     /// points and the visibility model are sequential (each frame's box and the visibility's
-    /// learning depend on the frames before) and run on the thread that calls push(); with
-    /// 2 or more, threads - 1 workers make each frame's head pose, 22 points and features
-    /// meanwhile, a few frames behind (at most 4 frames per worker wait: push() then waits).
-    /// The results are the same whatever the value, and the FrameCallback is still called on
-    /// the thread that calls push() / finish(), in frame order. 0 = automatic: 2 when the
-    /// machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on the
-    /// caller's thread (serial). More than 2 rarely helps: one worker keeps up (the
-    /// observation is under a tenth of a frame's time, StreamTimings::observation). A
-    /// VideoReader decodes on a thread of its own besides. Negative: Error(invalid_argument).
+    /// learning depend on the frames before) and run on the thread that calls push(), in the
+    /// serial order. With 2 or more, threads - 1 workers meanwhile
+    ///  - fit the 68 points of each new frame ahead on the box the tracker is expected to give
+    ///    it (the box the last frame's points imply), while the caller's thread finishes the
+    ///    last frame (its visibility, the tracker's update); the points are used only when the
+    ///    tracker then gives exactly that box (most tracked frames; not where a detector ran or
+    ///    something covers the face), and are fitted again otherwise;
+    ///  - make each frame's head pose, 22 points and features, a few frames behind (at most 4
+    ///    frames per worker wait, besides the last one pushed; push() then waits).
+    /// The results are the same whatever the value (tests/pipeline.test.cpp), and the
+    /// FrameCallback is still called on the thread that calls push() / wait() / finish(), in
+    /// frame order. 0 = automatic: 2 when the machine has 2 cores or more
+    /// (std::thread::hardware_concurrency), else 1; 1 = all on the caller's thread (serial).
+    /// More than 2 rarely helps (one worker keeps up with the caller's thread). A VideoReader
+    /// decodes on a thread of its own besides. Negative: Error(invalid_argument).
     int threads = 0;
 };
 
@@ -199,17 +205,23 @@ struct StreamTimings {
     double full_detection = 0;   ///< of which the frontal detector on the whole frame
     double region_detection = 0; ///< of which the frontal detector around the face
     double profile_detection = 0;///< of which the profile cascade
-    double landmarks = 0;        ///< the 68-point predictor
+    double landmarks = 0;        ///< the 68-point predictor (fits made ahead: their time on the worker)
     double visibility = 0;       ///< VisibilityModel::observe
     /// The head pose, the ensemble's 22 points and the features; with workers
     /// (AnalyzerOptions::threads), their time on the workers' threads, outside `total`.
     double observation = 0;
-    double waiting = 0;          ///< of `total`, push(), wait() and finish() waiting for the workers
+    /// Of `total`, push(), wait() and finish() waiting for the workers (or making their
+    /// queued work meanwhile).
+    double waiting = 0;
     double output = 0;           ///< the pose smoothing and the FrameCallback
     std::int64_t frames = 0;     ///< frames pushed
     std::int64_t fits = 0;       ///< 68-point fits (and visibility calls): one per frame with a box, two on a refit
     std::int64_t full_detections = 0, region_detections = 0, profile_detections = 0;  ///< runs
-    int workers = 0;             ///< the stream's observation workers (0: serial)
+    int workers = 0;             ///< the stream's worker threads (0: serial)
+    /// With workers: 68-point fits made ahead on a worker, on the box the tracker was expected
+    /// to give the next frame, and how many of them it did give (their points used, counted in
+    /// `fits` and `landmarks`; the others are discarded).
+    std::int64_t speculative_fits = 0, speculative_hits = 0;
 };
 
 /// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
@@ -229,9 +241,10 @@ public:
     /// Analyses the next frame (8-bit BGR, BGRA or grey) shown at `time_ms`. `gray`, when
     /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
     /// for a frame larger than max_image_pixels. The frame's pixels may be reused once push()
-    /// returns: a worker reads a copy (of a BGR or grey frame with a fitted face). An error of
-    /// a worker (an earlier frame's observation) is thrown from a later push(), wait() or
-    /// finish(), and that frame is not handed out, as push() would have done without workers.
+    /// returns: with workers the stream keeps a copy (of `frame` unless BGRA, which it
+    /// converts, and of `gray` when given) while it needs them. An error of the work on an
+    /// earlier frame may be thrown from a later push(), wait() or finish() (that frame is then
+    /// not handed out, as when push() throws without workers).
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
     /// Waits until every frame pushed so far has been analysed, and hands out those the
     /// look-ahead lets out (the others wait for later pushes or finish(), as without workers).
