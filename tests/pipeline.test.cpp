@@ -144,6 +144,8 @@ TEST_CASE("the pipelined stream gives the serial results, every field of every f
         CHECK(t.workers == 1);
         CHECK(t.speculative_hits <= t.speculative_fits);
         CHECK(t.speculative_hits > t.fits * 3 / 4);
+        CHECK(t.landmarks_ahead > 0);
+        CHECK(t.landmarks_ahead < t.landmarks);
         WARN(name << ": " << t.speculative_hits << " of " << t.fits << " fits made ahead (" << t.speculative_fits
                   << " tried)");
     }

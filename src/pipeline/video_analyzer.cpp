@@ -559,6 +559,7 @@ struct FrameStream::Impl {
         ++times.fits;
         ++times.speculative_hits;
         times.landmarks += ahead->fit->seconds;
+        times.landmarks_ahead += ahead->fit->seconds;
         return ahead->fit->landmarks;
     }
 

@@ -205,7 +205,8 @@ struct StreamTimings {
     double full_detection = 0;   ///< of which the frontal detector on the whole frame
     double region_detection = 0; ///< of which the frontal detector around the face
     double profile_detection = 0;///< of which the profile cascade
-    double landmarks = 0;        ///< the 68-point predictor (fits made ahead: their time on the worker)
+    double landmarks = 0;        ///< the 68-point predictor
+    double landmarks_ahead = 0;  ///< of `landmarks`, the fits made ahead on a worker (outside `total`)
     double visibility = 0;       ///< VisibilityModel::observe
     /// The head pose, the ensemble's 22 points and the features; with workers
     /// (AnalyzerOptions::threads), their time on the workers' threads, outside `total`.
