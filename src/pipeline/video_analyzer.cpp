@@ -6,7 +6,9 @@
 #include <exception>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -29,6 +31,12 @@ std::optional<double> angle_of(const FrameResult& f, int which) {
 }
 
 using detail::Stopwatch;
+
+// The worker threads of AnalyzerOptions::threads.
+int worker_count(int threads) {
+    if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
+    return std::max(1, threads) - 1;
+}
 
 // `f()`, its time added to `total`.
 template <class F>
@@ -60,6 +68,10 @@ double pose_confidence(const Visibility& v) {
 
 struct VideoAnalyzer::Impl {
     AnalyzerOptions options;
+    // With workers, the first stream's FaceTracker is built on another thread while the shape
+    // predictor loads (its detectors take about as long): start-up on two cores.
+    std::mutex spare_mutex;
+    std::future<FaceTracker> spare_tracker;
     LandmarkDetector landmarks;
     std::unique_ptr<HeadPoseEstimator> pose;
     LandmarkEnsemble ensemble;
@@ -72,11 +84,31 @@ struct VideoAnalyzer::Impl {
 
     explicit Impl(const AnalyzerOptions& o)
         : options(o),
+          spare_tracker(build_tracker_ahead(o)),
           landmarks(o.shape_predictor_path),
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
           ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
           states(load_states(o)),
           kernel(zero_phase_kernel(o.smoothing)) {}
+
+    static std::future<FaceTracker> build_tracker_ahead(const AnalyzerOptions& o) {
+        if (worker_count(o.threads) == 0) return {};
+        try {
+            return std::async(std::launch::async, [options = o.tracker] { return FaceTracker(options); });
+        } catch (const std::system_error&) {  // no thread to be had: the stream builds its own
+            return {};
+        }
+    }
+
+    // A FaceTracker for a new stream: the one built ahead (once), else a new one.
+    FaceTracker new_tracker() {
+        std::future<FaceTracker> ahead;
+        {
+            const std::lock_guard<std::mutex> lock(spare_mutex);
+            ahead = std::move(spare_tracker);
+        }
+        return ahead.valid() ? ahead.get() : FaceTracker(options.tracker);
+    }
 
     // A face detector for one analyze_image call, back to `idle_detectors` afterwards.
     struct BorrowedDetector {
@@ -362,12 +394,6 @@ bool any_covered(const Visibility& v) {
 // Frames whose observation a worker may have waiting before push() waits for the oldest.
 constexpr std::size_t in_flight_per_worker = 4;
 
-// The worker threads of AnalyzerOptions::threads.
-int worker_count(int threads) {
-    if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
-    return std::max(1, threads) - 1;
-}
-
 }  // namespace
 
 struct FrameStream::Impl {
@@ -402,7 +428,7 @@ struct FrameStream::Impl {
     std::unique_ptr<WorkerPool> pool;  // declared last: its threads stop before the frames go
 
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
-        : analyzer(a), on_frame(std::move(cb)), tracker(a.options.tracker), half(long(a.kernel.size() / 2)) {
+        : analyzer(a), on_frame(std::move(cb)), tracker(a.new_tracker()), half(long(a.kernel.size() / 2)) {
         if (const int workers = worker_count(a.options.threads); workers > 0) {
             pool = std::make_unique<WorkerPool>(workers);
             max_in_flight = in_flight_per_worker * std::size_t(workers);
