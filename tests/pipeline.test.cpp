@@ -112,13 +112,26 @@ std::size_t fitted_frames(const Track& t) {
 
 }  // namespace
 
-TEST_CASE("AnalyzerOptions::threads: negative is refused before any model loads", "[pipeline]") {
+TEST_CASE("threads: negative is refused (AnalyzerOptions before any model loads, FrameStream)", "[pipeline]") {
     CHECK_THROWS_AS(VideoAnalyzer(with_threads(-1)), Error);
     try {
         VideoAnalyzer bad(with_threads(-2));
+        FAIL("no exception");
     } catch (const Error& e) {
         CHECK(e.code() == ErrorCode::invalid_argument);
     }
+    VideoAnalyzer analyzer(with_threads(1));
+    try {
+        FrameStream bad(analyzer, {}, -1);
+        FAIL("no exception");
+    } catch (const Error& e) {
+        CHECK(e.code() == ErrorCode::invalid_argument);
+    }
+    CHECK(FrameStream(analyzer, {}).timings().workers == 0);  // serial unless asked
+    CHECK(FrameStream(analyzer, {}, 1).timings().workers == 0);
+    CHECK(FrameStream(analyzer, {}, 2).timings().workers == 1);
+    CHECK(FrameStream(analyzer, {}, 3).timings().workers == 2);
+    CHECK(FrameStream(analyzer, {}, 0).timings().workers == (std::thread::hardware_concurrency() >= 2 ? 1 : 0));
 }
 
 TEST_CASE("the pipelined stream gives the serial results, every field of every frame", "[pipeline]") {
@@ -130,7 +143,7 @@ TEST_CASE("the pipelined stream gives the serial results, every field of every f
         CHECK(fitted_frames(serial) > serial.frames.size() / 2);
         VideoAnalyzer pipelined(with_threads(2));
         std::vector<TrackFrame> frames;
-        FrameStream stream(pipelined, [&](const FrameResult& f) { frames.push_back(track_frame(f)); });
+        FrameStream stream(pipelined, [&](const FrameResult& f) { frames.push_back(track_frame(f)); }, 2);
         VideoReader reader(slface_test::media(name));
         DecodedFrame frame;
         while (reader.read(frame)) stream.push(frame.bgr, frame.time_ms, frame.gray);
@@ -166,10 +179,13 @@ void push_reused_buffer(const AnalyzerOptions& options, const Track& serial) {
     std::vector<TrackFrame> frames;
     const std::thread::id caller = std::this_thread::get_id();
     bool on_caller = true;
-    FrameStream stream(analyzer, [&](const FrameResult& f) {
-        on_caller = on_caller && std::this_thread::get_id() == caller;
-        frames.push_back(track_frame(f));
-    });
+    FrameStream stream(
+        analyzer,
+        [&](const FrameResult& f) {
+            on_caller = on_caller && std::this_thread::get_id() == caller;
+            frames.push_back(track_frame(f));
+        },
+        options.threads);
     cv::Mat frame;
     const uchar* buffer = nullptr;
     bool reused = true;
@@ -210,26 +226,26 @@ TEST_CASE("FrameStream::push keeps a copy of what it reads later: a reused frame
     }
 }
 
-TEST_CASE("a pipelined stream hands out, after wait(), what the serial one has after push()", "[pipeline]") {
-    VideoAnalyzer serial(with_threads(1)), pipelined(with_threads(2));
+TEST_CASE("frame i comes out at the push of frame i + latency(): the look-ahead, and one more with a worker",
+          "[pipeline]") {
+    VideoAnalyzer analyzer(with_threads(1));
     std::vector<std::int64_t> out_serial, out_pipelined;
-    FrameStream s(serial, [&](const FrameResult& f) { out_serial.push_back(f.index); });
-    FrameStream p(pipelined, [&](const FrameResult& f) { out_pipelined.push_back(f.index); });
+    FrameStream s(analyzer, [&](const FrameResult& f) { out_serial.push_back(f.index); });
+    FrameStream p(analyzer, [&](const FrameResult& f) { out_pipelined.push_back(f.index); }, 2);
+    CHECK(s.latency() == 5);  // half the default smoothing kernel
+    CHECK(p.latency() == 6);
     VideoReader reader(slface_test::media("cap13_edit2.mp4"), true, 200);
     DecodedFrame frame;
-    bool same_counts = true, behind_at_most_bound = true;
+    bool serial_on_time = true, pipelined_on_time = true;
+    auto expected = [](std::int64_t pushed, int latency) { return std::size_t(std::max<std::int64_t>(0, pushed - latency)); };
     while (reader.read(frame)) {
         s.push(frame.bgr, frame.time_ms, frame.gray);
         p.push(frame.bgr, frame.time_ms, frame.gray);
-        // Without wait() the pipelined stream is behind by at most its worker's queue and the
-        // frame it keeps open.
-        behind_at_most_bound = behind_at_most_bound && out_serial.size() - out_pipelined.size() <= 5;
-        p.wait();
-        same_counts = same_counts && out_serial.size() == out_pipelined.size();
+        serial_on_time = serial_on_time && out_serial.size() == expected(s.frames(), s.latency());
+        pipelined_on_time = pipelined_on_time && out_pipelined.size() == expected(p.frames(), p.latency());
     }
-    CHECK(behind_at_most_bound);
-    CHECK(same_counts);
-    CHECK(out_serial.size() < 200);  // the look-ahead keeps the last few
+    CHECK(serial_on_time);
+    CHECK(pipelined_on_time);
     s.finish();
     p.finish();
     REQUIRE(out_pipelined.size() == 200);
@@ -242,6 +258,7 @@ TEST_CASE("a pipelined stream hands out, after wait(), what the serial one has a
     CHECK(t.waiting <= t.total);
     CHECK(s.timings().workers == 0);
     CHECK(s.timings().waiting == 0);
+    CHECK(s.timings().speculative_fits == 0);
 }
 
 TEST_CASE("one analyzer, several threads at once: the results of one after the other", "[pipeline]") {

@@ -32,6 +32,13 @@ std::optional<double> angle_of(const FrameResult& f, int which) {
 
 using detail::Stopwatch;
 
+int checked_threads(const char* what, int threads) {
+    if (threads < 0)
+        throw Error(ErrorCode::invalid_argument,
+                    std::string(what) + ": threads must be 0 (automatic) or more, not " + std::to_string(threads));
+    return threads;
+}
+
 // The worker threads of AnalyzerOptions::threads.
 int worker_count(int threads) {
     if (threads == 0) threads = std::thread::hardware_concurrency() >= 2 ? 2 : 1;
@@ -187,9 +194,7 @@ struct VideoAnalyzer::Impl {
 
 namespace {
 const AnalyzerOptions& checked(const AnalyzerOptions& o) {
-    if (o.threads < 0)
-        throw Error(ErrorCode::invalid_argument, "AnalyzerOptions::threads must be 0 (automatic) or more, not " +
-                                                     std::to_string(o.threads));
+    checked_threads("AnalyzerOptions::threads", o.threads);
     return o;
 }
 }  // namespace
@@ -391,9 +396,6 @@ bool any_covered(const Visibility& v) {
     return std::any_of(v.begin(), v.end(), [](const RegionVisibility& r) { return r.covered(); });
 }
 
-// Frames whose observation a worker may have waiting before push() waits for the oldest.
-constexpr std::size_t in_flight_per_worker = 4;
-
 }  // namespace
 
 struct FrameStream::Impl {
@@ -421,18 +423,14 @@ struct FrameStream::Impl {
         FaceLandmarks landmarks;
     };
     std::optional<Open> open;
-    // Frames past the sequential part, not yet in `buffer`, in order: at most max_in_flight
-    // wait for their observation on the pool; without a pool each one passes straight through.
+    // Frames past the sequential part, not yet in `buffer`, in order (at most two: the last
+    // one closed, and one without points): each push() waits for their observations.
     std::deque<std::unique_ptr<PendingFrame>> in_flight;
-    std::size_t max_in_flight = 0;
     std::unique_ptr<WorkerPool> pool;  // declared last: its threads stop before the frames go
 
-    Impl(VideoAnalyzer::Impl& a, FrameCallback cb)
+    Impl(VideoAnalyzer::Impl& a, FrameCallback cb, int threads)
         : analyzer(a), on_frame(std::move(cb)), tracker(a.new_tracker()), half(long(a.kernel.size() / 2)) {
-        if (const int workers = worker_count(a.options.threads); workers > 0) {
-            pool = std::make_unique<WorkerPool>(workers);
-            max_in_flight = in_flight_per_worker * std::size_t(workers);
-        }
+        if (const int workers = worker_count(threads); workers > 0) pool = std::make_unique<WorkerPool>(workers);
     }
 
     // A far turn only the profile detector found: present, the turn's sign, nothing fitted.
@@ -468,14 +466,13 @@ struct FrameStream::Impl {
         }
     }
 
-    // Moves the observed frames at the head of `in_flight` to the smoothing, in order, handing
-    // out those it lets go; waits for the head when `all`, or while too many are in flight. A
-    // worker's exception is thrown here, on the caller's thread (that frame is dropped).
-    void collect(bool all) {
+    // Moves the frames of `in_flight` to the smoothing, in order, once observed, handing out
+    // those it lets go. A worker's exception is thrown here, on the caller's thread (that frame
+    // is dropped).
+    void collect() {
         while (!in_flight.empty()) {
             PendingFrame& head = *in_flight.front();
             if (head.observation && !pool->done(*head.observation)) {
-                if (!all && in_flight.size() <= max_in_flight) return;
                 const Stopwatch watch(times.waiting);
                 pool->wait(*head.observation);
             }
@@ -499,7 +496,6 @@ struct FrameStream::Impl {
             observe(*f);
         }
         in_flight.push_back(std::move(f));
-        collect(false);
     }
 
     std::optional<TrackedFace> next_face(const cv::Mat& gray) {
@@ -590,7 +586,8 @@ struct FrameStream::Impl {
     }
 
     // With workers: this frame's points are fitted ahead while the open frame is completed;
-    // then this frame is tracked and stays open (or, without points, goes on at once).
+    // then this frame is tracked and stays open (or, without points, goes on at once). The
+    // frames before it are handed out as far as the look-ahead lets them.
     void push_pipelined(std::unique_ptr<PendingFrame> f, const cv::Mat& bgr, const cv::Mat& gray) {
         const std::shared_ptr<Speculation> ahead = fit_ahead(gray);
         close_open();
@@ -598,10 +595,11 @@ struct FrameStream::Impl {
         if (fittable(face)) {
             FaceLandmarks lm = fit_or_take(gray, face->box, ahead);
             open = Open{std::move(f), bgr, gray, *face, std::move(lm)};
-            return;
+        } else {
+            complete(*f, bgr, gray, face, std::nullopt);
+            queue(std::move(f));
         }
-        complete(*f, bgr, gray, face, std::nullopt);
-        queue(std::move(f));
+        collect();
     }
 
     // `shared`: the caller never writes to the frame's pixels (a VideoReader's frames), so they
@@ -620,6 +618,7 @@ struct FrameStream::Impl {
             if (fittable(face)) lm = fit(gray, face->box);
             complete(*f, bgr, gray, face, lm);
             queue(std::move(f));
+            collect();
             return;
         }
         // The frame is read after push() returns (the caller may reuse its buffers): a copy.
@@ -645,29 +644,24 @@ struct FrameStream::Impl {
         return t;
     }
 
-    void wait() {
-        const Stopwatch watch(times.total);
-        close_open();
-        collect(true);
-    }
-
     void finish() {
         const Stopwatch watch(times.total);
         close_open();
-        collect(true);
+        collect();
         emit_ready(true);
         buffer.clear();
         next_emit = 0;
     }
 };
 
-FrameStream::FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame)
-    : impl_(std::make_unique<Impl>(*analyzer.impl_, std::move(on_frame))) {}
+FrameStream::FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame) : FrameStream(analyzer, std::move(on_frame), 1) {}
+FrameStream::FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame, int threads)
+    : impl_(std::make_unique<Impl>(*analyzer.impl_, std::move(on_frame), checked_threads("FrameStream", threads))) {}
 FrameStream::~FrameStream() = default;
 void FrameStream::push(const cv::Mat& frame, double time_ms, const cv::Mat& gray) {
     impl_->push(frame, time_ms, gray, false);
 }
-void FrameStream::wait() { impl_->wait(); }
+int FrameStream::latency() const { return int(impl_->half) + (impl_->pool ? 1 : 0); }
 void FrameStream::finish() { impl_->finish(); }
 std::int64_t FrameStream::frames() const { return impl_->pushed; }
 StreamTimings FrameStream::timings() const { return impl_->timings(); }
@@ -675,7 +669,7 @@ StreamTimings FrameStream::timings() const { return impl_->timings(); }
 VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_frame, const ProgressCallback& progress) {
     VideoReader reader(path, true, impl_->options.max_frames);
     VideoInfo info = reader.info();
-    FrameStream stream(*this, on_frame);
+    FrameStream stream(*this, on_frame, impl_->options.threads);
     DecodedFrame frame;
     const int every = std::max(1, impl_->options.progress_every);
     while (reader.read(frame)) {

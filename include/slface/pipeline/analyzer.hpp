@@ -90,7 +90,7 @@ struct AnalyzerOptions {
     TrackAnalysisOptions analysis;     ///< the whole-video analysis of every Track (analyze_track)
     int progress_every = 10;           ///< frames between progress calls
     std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
-    /// Threads per video (per FrameStream, and so per run() / analyze()). The tracker, the 68
+    /// Threads per video in run() and analyze() (FrameStream's `threads`). The tracker, the 68
     /// points and the visibility model are sequential (each frame's box and the visibility's
     /// learning depend on the frames before) and run on the thread that calls push(), in the
     /// serial order. With 2 or more, threads - 1 workers meanwhile
@@ -99,14 +99,15 @@ struct AnalyzerOptions {
     ///    last frame (its visibility, the tracker's update); the points are used only when the
     ///    tracker then gives exactly that box (most tracked frames; not where a detector ran or
     ///    something covers the face), and are fitted again otherwise;
-    ///  - make each frame's head pose, 22 points and features, a few frames behind (at most 4
-    ///    frames per worker wait, besides the last one pushed; push() then waits).
+    ///  - make the last frame's head pose, 22 points and features.
     /// The results are the same whatever the value (tests/pipeline.test.cpp), and the
-    /// FrameCallback is still called on the thread that calls push() / wait() / finish(), in
-    /// frame order. 0 = automatic: 2 when the machine has 2 cores or more
-    /// (std::thread::hardware_concurrency), else 1; 1 = all on the caller's thread (serial).
-    /// More than 2 rarely helps (one worker keeps up with the caller's thread). A VideoReader
-    /// decodes on a thread of its own besides. Negative: Error(invalid_argument).
+    /// FrameCallback is still called on the thread that calls run() or push() / finish(), in
+    /// frame order, one frame later than serially (FrameStream::latency). 0 = automatic: 2 when
+    /// the machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on
+    /// the caller's thread (serial). More than 2 does not help (one worker keeps up with the
+    /// caller's thread); with several videos at once on all the cores (a batch), 1 wastes
+    /// nothing (a guess that misses costs a fit). A VideoReader decodes on a thread of its own
+    /// besides. Negative: Error(invalid_argument).
     int threads = 0;
 };
 
@@ -211,8 +212,8 @@ struct StreamTimings {
     /// The head pose, the ensemble's 22 points and the features; with workers
     /// (AnalyzerOptions::threads), their time on the workers' threads, outside `total`.
     double observation = 0;
-    /// Of `total`, push(), wait() and finish() waiting for the workers (or making their
-    /// queued work meanwhile).
+    /// Of `total`, push() and finish() waiting for the workers (or making their queued work
+    /// meanwhile).
     double waiting = 0;
     double output = 0;           ///< the pose smoothing and the FrameCallback
     std::int64_t frames = 0;     ///< frames pushed
@@ -227,14 +228,18 @@ struct StreamTimings {
 
 /// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
 /// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
-/// the callback in order, a few frames after their push (the smoothing looks ahead, and with
-/// AnalyzerOptions::threads the observations are made a few frames behind), always on the
-/// thread that calls push(), wait() or finish(), and the last ones at finish(). The analyzer
-/// must outlive the stream. A stream is used by one thread at a time; several streams on one
+/// the callback in order, latency() frames after their push (the smoothing looks ahead), on
+/// the thread that calls push() or finish(), and the last ones at finish(). The analyzer must
+/// outlive the stream. A stream is used by one thread at a time; several streams on one
 /// analyzer may run at once (see VideoAnalyzer).
 class SLFACE_API FrameStream {
 public:
+    /// A serial stream (threads 1).
     FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);
+    /// With `threads` as AnalyzerOptions::threads describes (0: automatic, 1: serial, 2: one
+    /// worker); negative: Error(invalid_argument). The results are the same; only latency()
+    /// differs.
+    FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame, int threads);
     ~FrameStream();
     FrameStream(const FrameStream&) = delete;
     FrameStream& operator=(const FrameStream&) = delete;
@@ -243,14 +248,15 @@ public:
     /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
     /// for a frame larger than max_image_pixels. The frame's pixels may be reused once push()
     /// returns: with workers the stream keeps a copy (of `frame` unless BGRA, which it
-    /// converts, and of `gray` when given) while it needs them. An error of the work on an
-    /// earlier frame may be thrown from a later push(), wait() or finish() (that frame is then
-    /// not handed out, as when push() throws without workers).
+    /// converts, and of `gray` when given) until the next push. With workers the last frame
+    /// is finished in the next push() or finish(): an error of that work is thrown there (and
+    /// that frame is not handed out, as when push() throws without workers).
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
-    /// Waits until every frame pushed so far has been analysed, and hands out those the
-    /// look-ahead lets out (the others wait for later pushes or finish(), as without workers).
-    /// Nothing to wait for with AnalyzerOptions::threads 1.
-    void wait();
+    /// The push of frame i + latency() hands out frame i (frames are numbered from 0 in each
+    /// segment): the smoothing's look-ahead, half its kernel (5 frames by default), and one
+    /// more with workers (the last frame pushed is finished in the next push, while a worker
+    /// fits the points of the new one).
+    int latency() const;
     /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
     /// of the same video (the smoothing does not reach across).
     void finish();
