@@ -105,9 +105,10 @@ struct AnalyzerOptions {
     /// frame order, one frame later than serially (FrameStream::latency). 0 = automatic: 2 when
     /// the machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on
     /// the caller's thread (serial). More than 2 does not help (one worker keeps up with the
-    /// caller's thread); with several videos at once on all the cores (a batch), 1 wastes
-    /// nothing (a guess that misses costs a fit). A VideoReader decodes on a thread of its own
-    /// besides. Negative: Error(invalid_argument).
+    /// caller's thread). When every core already has a video of its own (a batch), 1 is the
+    /// better choice: workers then only add the fits of the guesses that missed (about 15% of
+    /// the fits on the sample videos). A VideoReader decodes on a thread of its own besides.
+    /// Negative: Error(invalid_argument).
     int threads = 0;
 };
 
@@ -210,7 +211,7 @@ struct StreamTimings {
     double landmarks_ahead = 0;  ///< of `landmarks`, the fits made ahead on a worker (outside `total`)
     double visibility = 0;       ///< VisibilityModel::observe
     /// The head pose, the ensemble's 22 points and the features; with workers
-    /// (AnalyzerOptions::threads), their time on the workers' threads, outside `total`.
+    /// (AnalyzerOptions::threads) made on a worker, or by the caller's thread while it waits.
     double observation = 0;
     /// Of `total`, push() and finish() waiting for the workers (or making their queued work
     /// meanwhile).
@@ -249,13 +250,14 @@ public:
     /// for a frame larger than max_image_pixels. The frame's pixels may be reused once push()
     /// returns: with workers the stream keeps a copy (of `frame` unless BGRA, which it
     /// converts, and of `gray` when given) until the next push. With workers the last frame
-    /// is finished in the next push() or finish(): an error of that work is thrown there (and
-    /// that frame is not handed out, as when push() throws without workers).
+    /// is finished in the next push() or finish(): an error of that work is thrown there, and
+    /// neither that frame nor the one being pushed is handed out (without workers, only the
+    /// frame whose push throws).
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
-    /// The push of frame i + latency() hands out frame i (frames are numbered from 0 in each
-    /// segment): the smoothing's look-ahead, half its kernel (5 frames by default), and one
-    /// more with workers (the last frame pushed is finished in the next push, while a worker
-    /// fits the points of the new one).
+    /// How many frames later a frame is handed out: within a segment (see finish), the push
+    /// of its frame k hands out its frame k - latency(), exactly. The smoothing's look-ahead,
+    /// half its kernel (5 frames by default), and one more with workers (the last frame pushed
+    /// is finished in the next push, while a worker fits the points of the new one).
     int latency() const;
     /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
     /// of the same video (the smoothing does not reach across).
