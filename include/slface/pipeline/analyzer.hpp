@@ -90,12 +90,40 @@ struct AnalyzerOptions {
     TrackAnalysisOptions analysis;     ///< the whole-video analysis of every Track (analyze_track)
     int progress_every = 10;           ///< frames between progress calls
     std::int64_t max_frames = 0;       ///< stop after this many frames (0 = the whole video)
+    /// Threads per video in run() and analyze() (FrameStream's `threads`). The tracker, the 68
+    /// points and the visibility model are sequential (each frame's box and the visibility's
+    /// learning depend on the frames before) and run on the thread that calls push(), in the
+    /// serial order. With 2 or more, threads - 1 workers meanwhile
+    ///  - fit the 68 points of each new frame ahead on the box the tracker is expected to give
+    ///    it (the box the last frame's points imply), while the caller's thread finishes the
+    ///    last frame (its visibility, the tracker's update); the points are used only when the
+    ///    tracker then gives exactly that box (most tracked frames; not where a detector ran or
+    ///    something covers the face), and are fitted again otherwise;
+    ///  - make the last frame's head pose, 22 points and features.
+    /// The results are the same whatever the value (tests/pipeline.test.cpp), and the
+    /// FrameCallback is still called on the thread that calls run() or push() / finish(), in
+    /// frame order, one frame later than serially (FrameStream::latency). 0 = automatic: 2 when
+    /// the machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on
+    /// the caller's thread (serial). More than 2 does not help (one worker keeps up with the
+    /// caller's thread). When every core already has a video of its own (a batch), 1 is the
+    /// better choice: workers then only add the fits of the guesses that missed (about 15% of
+    /// the fits on the sample videos). A VideoReader decodes on a thread of its own besides.
+    /// Negative: Error(invalid_argument).
+    int threads = 0;
 };
 
 class FrameStream;
 
 /// Streams videos through the components in bounded memory.
-/// Holds the models; not thread-safe (use one per thread).
+///
+/// Holds the models, which are immutable once loaded. Thread safety: run(), analyze(),
+/// analyze_image(), finish_track(), the accessors, and FrameStreams on one analyzer (each
+/// stream used by one thread at a time) are safe from several threads at once, with the same
+/// results as one after the other: each stream (each run) has its own FaceTracker (detectors
+/// included) and VisibilityModel, the LandmarkDetector, the pose estimator, the
+/// LandmarkEnsemble and the StateClassifier are const and hold no scratch state, and each
+/// analyze_image call borrows a FaceDetector of its own (built on first use, kept for the next
+/// call). Construction, assignment and destruction must not overlap any other use.
 class SLFACE_API VideoAnalyzer {
 public:
     /// Loads the models. Throws Error(ErrorCode::model) when one is missing or malformed.
@@ -180,30 +208,57 @@ struct StreamTimings {
     double region_detection = 0; ///< of which the frontal detector around the face
     double profile_detection = 0;///< of which the profile cascade
     double landmarks = 0;        ///< the 68-point predictor
+    double landmarks_ahead = 0;  ///< of `landmarks`, the fits made ahead on a worker (outside `total`)
     double visibility = 0;       ///< VisibilityModel::observe
-    double observation = 0;      ///< the head pose, the ensemble's 22 points and the features
+    /// The head pose, the ensemble's 22 points and the features; with workers
+    /// (AnalyzerOptions::threads) made on a worker, or by the caller's thread while it waits.
+    double observation = 0;
+    /// Of `total`, push() and finish() waiting for the workers (or making their queued work
+    /// meanwhile).
+    double waiting = 0;
     double output = 0;           ///< the pose smoothing and the FrameCallback
     std::int64_t frames = 0;     ///< frames pushed
     std::int64_t fits = 0;       ///< 68-point fits (and visibility calls): one per frame with a box, two on a refit
     std::int64_t full_detections = 0, region_detections = 0, profile_detections = 0;  ///< runs
+    int workers = 0;             ///< the stream's worker threads (0: serial)
+    /// With workers: 68-point fits made ahead on a worker, on the box the tracker was expected
+    /// to give the next frame, and how many of them it did give (their points used, counted in
+    /// `fits` and `landmarks`; the others are discarded).
+    std::int64_t speculative_fits = 0, speculative_hits = 0;
 };
 
 /// One video's analysis, fed frame by frame: for frames that come from elsewhere (a camera,
 /// another decoder). VideoAnalyzer::run is this fed by a VideoReader. Results come out through
-/// the callback in order, a few frames after their push (the smoothing looks ahead), and the
-/// last ones at finish(). The analyzer must outlive the stream; one stream at a time per
-/// analyzer thread.
+/// the callback in order, latency() frames after their push (the smoothing looks ahead), on
+/// the thread that calls push() or finish(), and the last ones at finish(). The analyzer must
+/// outlive the stream. A stream is used by one thread at a time; several streams on one
+/// analyzer may run at once (see VideoAnalyzer).
 class SLFACE_API FrameStream {
 public:
+    /// A serial stream (threads 1).
     FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame);
+    /// With `threads` as AnalyzerOptions::threads describes (0: automatic, 1: serial, 2: one
+    /// worker); negative: Error(invalid_argument). The results are the same; only latency()
+    /// differs.
+    FrameStream(VideoAnalyzer& analyzer, FrameCallback on_frame, int threads);
     ~FrameStream();
     FrameStream(const FrameStream&) = delete;
     FrameStream& operator=(const FrameStream&) = delete;
 
     /// Analyses the next frame (8-bit BGR, BGRA or grey) shown at `time_ms`. `gray`, when
     /// given, is the same frame in grey (saves a conversion). Throws Error(invalid_argument)
-    /// for a frame larger than max_image_pixels.
+    /// for a frame larger than max_image_pixels. The frame's pixels may be reused once push()
+    /// returns: with workers the stream keeps a copy (of `frame` unless BGRA, which it
+    /// converts, and of `gray` when given) until the next push. With workers the last frame
+    /// is finished in the next push() or finish(): an error of that work is thrown there, and
+    /// neither that frame nor the one being pushed is handed out (without workers, only the
+    /// frame whose push throws).
     void push(const cv::Mat& frame, double time_ms, const cv::Mat& gray = cv::Mat());
+    /// How many frames later a frame is handed out: within a segment (see finish), the push
+    /// of its frame k hands out its frame k - latency(), exactly. The smoothing's look-ahead,
+    /// half its kernel (5 frames by default), and one more with workers (the last frame pushed
+    /// is finished in the next push, while a worker fits the points of the new one).
+    int latency() const;
     /// Hands out the frames still waiting for look-ahead. Further pushes start a new segment
     /// of the same video (the smoothing does not reach across).
     void finish();
@@ -214,6 +269,7 @@ public:
     StreamTimings timings() const;
 
 private:
+    friend class VideoAnalyzer;
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
