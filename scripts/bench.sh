@@ -2,13 +2,14 @@
 # The speed and memory figures of docs/RESULTS.md ("Whole corpora"), on the sample video:
 #   scripts/bench.sh [OUT_DIR] [BUILD_DIR]          (default .cache/bench and build)
 # 1. franck.mp4 (360x288, 4800 frames) scaled with ffmpeg to 720x576 and 1920x1080 (H.264);
-# 2. `slface bench` three times at each size (1920x1080: the baseline timed on every 8th frame),
+# 2. `slface bench` three times at each size (the baseline timed on every 4th frame at 720x576,
+#    every 16th at 1920x1080: its cost per frame does not depend on the frames before),
 #    the median of the speed-up over the naive baseline and of the share of decoding speed;
-# 3. memory: franck.mp4 at 720x576 looped with ffmpeg -stream_loop to 5 and to 20 minutes,
+# 3. memory: franck.mp4 at 720x576 looped with ffmpeg -stream_loop to 5 and to 15 minutes,
 #    `slface annotate --csv` on each, peak RSS (/usr/bin/time -f %M) and its slope per frame;
 # 4. start-up: 8 clips of 100 frames annotated by 8 `slface annotate` calls, then by one
 #    `slface batch --jobs 1` and one `slface batch --jobs 2` (models loaded once).
-# Installs ffmpeg (Debian) when it is missing. Takes about 40 minutes on 2 cores; run it on a
+# Installs ffmpeg (Debian) when it is missing. Takes about 20 minutes on 2 cores; run it on a
 # quiet machine (everything is timed). Environment: BENCH_RUNS (default 3), BENCH_SIZES
 # (default "360x288 720x576 1920x1080"), BENCH_STEPS (default "speed memory startup").
 set -euo pipefail
@@ -43,7 +44,8 @@ if [[ " $steps " == *" speed "* ]]; then
   for size in $sizes; do
     video=$(video_at "$size")
     every=1
-    [ "$size" = "1920x1080" ] && every=8
+    [ "$size" = "720x576" ] && every=4
+    [ "$size" = "1920x1080" ] && every=16
     for run in $(seq 1 "$runs"); do
       "$slface" bench "$video" --baseline-every "$every" >"$out/bench_${size}_$run.txt"
     done
@@ -55,7 +57,7 @@ fi
 
 if [[ " $steps " == *" memory "* ]]; then
   base=$(video_at 720x576)
-  for minutes in 5 20; do
+  for minutes in 5 15; do
     long="$out/franck_720x576_${minutes}min.mp4"
     [ -f "$long" ] || ffmpeg -v error -y -stream_loop -1 -i "$base" -t $((minutes * 60)) -c copy "$long"
     /usr/bin/time -f "%M" -o "$out/rss_${minutes}min.txt" "$slface" annotate "$long" -o "$out/long_${minutes}min.eaf" \
@@ -65,7 +67,7 @@ if [[ " $steps " == *" memory "* ]]; then
     echo "$frames $(cat "$out/rss_${minutes}min.txt")" >"$out/rss_${minutes}min.frames"
   done
   read -r f1 r1 <"$out/rss_5min.frames"
-  read -r f2 r2 <"$out/rss_20min.frames"
+  read -r f2 r2 <"$out/rss_15min.frames"
   awk -v f1="$f1" -v r1="$r1" -v f2="$f2" -v r2="$r2" \
     'BEGIN {printf "memory slope: %.0f bytes per frame (%.0f MB per hour at 25 fps)\n", (r2-r1)*1024/(f2-f1), (r2-r1)*1024/(f2-f1)*90000/1e6}'
 fi

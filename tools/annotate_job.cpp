@@ -17,7 +17,7 @@ const std::set<std::string>& analysis_valued_options() {
         "--pose", "--yaw-threshold", "--pitch-threshold", "--roll-threshold", "--hysteresis", "--min-duration",
         "--cutoff", "--verify-interval", "--redetect-interval", "--max-frames", "--models", "--shape-predictor",
         "--states", "--landmarks", "--nod-swing", "--shake-swing", "--min-swings", "--tilt-threshold",
-        "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window"};
+        "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window", "--threads"};
     return names;
 }
 
@@ -83,6 +83,7 @@ AnalyzerOptions analyzer_options(const Args& args) {
     options.smoothing.enabled = !args.flag("--no-smoothing");
     options.smoothing.cutoff = args.number("--cutoff", options.smoothing.cutoff, 1e-3, 0.499);
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
+    options.threads = int(args.integer("--threads", 0, 0, 64));
     options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
     if (args.value("--median-window")) {

@@ -96,6 +96,8 @@ const char* annotate_help =
     "  --verify-interval N      check the tracked face with the detector every N frames (8)\n"
     "  --redetect-interval N    run the full-frame detector every N frames (96)\n"
     "  --max-frames N           analyse only the first N frames\n"
+    "  --threads N              threads for the video (1: serial; default 0, automatic: 2 on a\n"
+    "                           machine with 2 cores or more); the results are the same\n"
     "  --models DIR             folder of the shipped models\n"
     "  --shape-predictor FILE   dlib's 68-point model\n"
     "  --progress / --quiet     force / suppress the progress line (default: on a terminal)\n";

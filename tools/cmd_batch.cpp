@@ -92,7 +92,8 @@ const char* batch_help =
     "                           Then: sbatch FILE; when it is done: slface batch --summary DIR\n"
     "\n"
     "Annotate's analysis options (--pose, --landmarks, --states, the thresholds, ...; see\n"
-    "slface annotate --help) apply to every video; a manifest's options column adds to them.\n";
+    "slface annotate --help) apply to every video; a manifest's options column adds to them.\n"
+    "--threads (per video) defaults to the cores divided by --jobs (at least 1).\n";
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
@@ -170,7 +171,7 @@ Args video_args(const BatchSettings& s, const BatchEntry& e) {
 std::string options_text(const Args& args, const BatchSettings& s) {
     std::string text = "slface " + version();
     for (const auto& name : analysis_valued_options())
-        if (const auto v = args.value(name)) text += " " + name + "=" + *v;
+        if (const auto v = args.value(name); v && name != "--threads") text += " " + name + "=" + *v;  // threads: same results
     for (const auto& name : analysis_flag_options())
         if (args.flag(name)) text += " " + name;
     if (s.csv) text += " --csv";
@@ -294,6 +295,12 @@ AnnotateJob make_job(const BatchSettings& s, const BatchEntry& e, const Args& ar
         throw Error(ErrorCode::invalid_argument, std::string("the options column: ") + err.what());
     }
     job.options.progress_every = 25;
+    // Threads per video: the cores left to each of the videos at a time (1 when every core has
+    // a video: workers would only add the fits of missed guesses).
+    if (!args.value("--threads")) {
+        const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+        job.options.threads = std::max(1, cores / std::max(1, s.jobs));
+    }
     return job;
 }
 

@@ -19,7 +19,7 @@ namespace slface::cli {
 namespace {
 const char* bench_help =
     "usage: slface bench VIDEO [--max-frames N] [--baseline-every N] [--verify-interval N]\n"
-    "                          [--redetect-interval N]\n"
+    "                          [--redetect-interval N] [--threads N]\n"
     "\n"
     "Times, in this one process and one after the other on the same file, end to end (decoding\n"
     "included, on its own thread ahead of the work, as annotate decodes):\n"
@@ -34,7 +34,8 @@ const char* bench_help =
     "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
     "distance). --baseline-every N times the baseline on every N-th frame only (its cost per\n"
     "frame does not depend on the frames before: the time is scaled to all frames; for large\n"
-    "videos, where it takes long).\n"
+    "videos, where it takes long). --threads N: slface's threads per video, as annotate takes\n"
+    "them (default 0: automatic).\n"
     "\n"
     "Then where each pipeline's time goes, timed stage by stage (ms per frame and share of that\n"
     "pipeline's time; FrameStream::timings for slface):\n"
@@ -85,6 +86,7 @@ AnalyzerOptions bench_options(const Args& args) {
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
     options.shape_predictor_path = args.value_or("--shape-predictor", "");
     options.models_dir = args.value_or("--models", "");
+    options.threads = int(args.integer("--threads", 0, 0, 64));
     return options;
 }
 
@@ -156,7 +158,7 @@ BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& optio
 
 int cmd_bench(const std::vector<std::string>& argv) {
     const Args args(argv, {"--max-frames", "--verify-interval", "--redetect-interval", "--shape-predictor", "--models",
-                           "--baseline-every"},
+                           "--baseline-every", "--threads"},
                     {"--help"}, {{"-h", "--help"}});
     if (args.flag("--help")) {
         std::cout << bench_help;
@@ -186,7 +188,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
             sum += std::hypot(f.face->landmarks.shape[k].x - ref[k].x, f.face->landmarks.shape[k].y - ref[k].y);
         error_sum += sum / shape_point_count / std::max(1.0, iod);
         ++compared;
-    });
+    }, options.threads);
     const auto t0 = clock_type::now();
     VideoReader reader(video, true, options.max_frames);
     DecodedFrame frame;
