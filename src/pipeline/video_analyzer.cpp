@@ -404,6 +404,7 @@ struct FrameStream::Impl {
     FaceTracker tracker;
     VisibilityModel visibility;
     BoxGuess guess;  // follows the tracker's calibration
+    std::int64_t last_detected = -1;  // the last frame whose box the frontal detector gave
     long half;
     std::int64_t pushed = 0;
     // Frames wait here until the smoothing has seen `half` frames after them; the ones before
@@ -555,6 +556,11 @@ struct FrameStream::Impl {
     // expected to give it.
     std::shared_ptr<Speculation> fit_ahead(const cv::Mat& gray) {
         if (!open) return nullptr;
+        if (open->face.source == TrackSource::detected) last_detected = open->frame->result.index;
+        // The tracker checks its box with the detector every verify_interval frames: the box it
+        // gives then is the detector's, no guess (a fit ahead would only be wasted).
+        const int every = analyzer.options.tracker.verify_interval;
+        if (every > 0 && last_detected >= 0 && (pushed - 1 - last_detected) % every == 0) return nullptr;
         auto s = std::make_shared<Speculation>();
         s->box = guess.next_box(open->face, open->landmarks);
         s->task->work = [fit = s->fit, box = s->box, gray, &detector = analyzer.landmarks] {

@@ -98,7 +98,9 @@ struct AnalyzerOptions {
     ///    it (the box the last frame's points imply), while the caller's thread finishes the
     ///    last frame (its visibility, the tracker's update); the points are used only when the
     ///    tracker then gives exactly that box (most tracked frames; not where a detector ran or
-    ///    something covers the face), and are fitted again otherwise;
+    ///    something covers the face), and are fitted again otherwise; no fit is made ahead
+    ///    for the frames where the tracker's regular check with the detector is due
+    ///    (TrackerOptions::verify_interval);
     ///  - make the last frame's head pose, 22 points and features.
     /// The results are the same whatever the value (tests/pipeline.test.cpp), and the
     /// FrameCallback is still called on the thread that calls run() or push() / finish(), in
@@ -106,8 +108,9 @@ struct AnalyzerOptions {
     /// the machine has 2 cores or more (std::thread::hardware_concurrency), else 1; 1 = all on
     /// the caller's thread (serial). More than 2 does not help (one worker keeps up with the
     /// caller's thread). When every core already has a video of its own (a batch), 1 is the
-    /// better choice: workers then only add the fits of the guesses that missed (about 15% of
-    /// the fits on the sample videos). A VideoReader decodes on a thread of its own besides.
+    /// better choice: workers then only add the fits of the guesses that missed (3% of the
+    /// fits on franck.mp4, none on cap13_edit2.mp4) and the hand-overs. A VideoReader decodes
+    /// on a thread of its own besides.
     /// Negative: Error(invalid_argument).
     int threads = 0;
 };
