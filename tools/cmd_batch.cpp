@@ -1,5 +1,6 @@
 // slface batch: many videos in one process (the models loaded once), several at a time, resumable,
 // with a summary; shards of a batch for a cluster, and the sbatch script that runs them on Slurm.
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -65,7 +66,8 @@ const char* batch_help =
     "  --manifest LIST.csv      the videos and their outputs (instead of FOLDER)\n"
     "  --out-dir DIR            where the outputs (FOLDER, or manifest rows without output) and\n"
     "                           the summary go (created when missing)\n"
-    "  --jobs N                 videos analysed at a time (default: the number of cores)\n"
+    "  --jobs N                 videos analysed at a time (default: the cores this process may\n"
+    "                           use, its CPU affinity: a cluster task's allocation)\n"
     "  --ext LIST               FOLDER: the extensions to take, comma-separated (e.g. mp4,mov)\n"
     "  --csv                    also each video's per-frame CSV, OUT.csv beside OUT.eaf\n"
     "  --no-timeseries, --no-occlusion, --replace-ours   as in annotate\n"
@@ -155,6 +157,15 @@ private:
     std::mutex mutex_;
     std::map<std::string, std::unique_ptr<VideoAnalyzer>> analyzers_;
 };
+
+// The cores this process may run on (its CPU affinity: a Slurm task's allocation where the
+// cluster pins tasks), at least 1.
+int available_cores() {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (::sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+    return int(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 // The analysis options of one video: the batch's, then the manifest row's (a later value wins).
 Args video_args(const BatchSettings& s, const BatchEntry& e) {
@@ -298,7 +309,7 @@ AnnotateJob make_job(const BatchSettings& s, const BatchEntry& e, const Args& ar
     // Threads per video: the cores left to each of the videos at a time (1 when every core has
     // a video: workers would only add the fits of missed guesses).
     if (!args.value("--threads")) {
-        const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+        const int cores = available_cores();
         job.options.threads = std::max(1, cores / std::max(1, s.jobs));
     }
     return job;
@@ -677,8 +688,7 @@ BatchSettings parse_settings(const Args& args, std::vector<BatchEntry>& all) {
         s.entries = shard_entries(all, k, n);
         s.summary_prefix += "-shard-" + std::to_string(k) + "-of-" + std::to_string(n);
     }
-    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-    s.jobs = int(args.integer("--jobs", long(cores), 1, 1024));
+    s.jobs = int(args.integer("--jobs", long(available_cores()), 1, 1024));
     for (const auto& name : analysis_valued_options())
         for (const auto& v : args.values(name)) s.analysis_argv.insert(s.analysis_argv.end(), {name, v});
     for (const auto& name : analysis_flag_options())
