@@ -165,6 +165,7 @@ slface_layer_library(slface_io
     exporters/elan/eaf_merge.cpp
     exporters/elan/eaf_xml.cpp
     exporters/elan/state_tiers.cpp
+    exporters/elan/avatech.cpp
     exporters/csv/frames_csv.cpp
   PUBLIC_DEPS slface_core
   PRIVATE_DEPS pugixml::pugixml)

@@ -264,3 +264,9 @@ add_test(NAME slurm_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/self
 add_test(NAME slurm_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/batch_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${SLFACE_MEDIA_DIR})
 set_tests_properties(slurm_selftest slurm_batch PROPERTIES TIMEOUT 900 RESOURCE_LOCK slurm)
+
+# Issue 13: ELAN's Recognizer mode, ELAN's side played as its source has it (the descriptor
+# parsed, the parameters written, the lines read, the outputs loaded) against slface annotate.
+slface_catch_test(elan_recognizer)
+target_link_libraries(test_elan_recognizer PRIVATE pugixml::pugixml)
+add_dependencies(test_elan_recognizer slface_cli)

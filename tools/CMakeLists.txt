@@ -12,9 +12,10 @@ add_executable(slface_cli
   cmd_pose_training.cpp
   cmd_landmarks.cpp
   cmd_states.cpp
-  cmd_occlusion.cpp)
+  cmd_occlusion.cpp
+  cmd_recognize.cpp)
 set_target_properties(slface_cli PROPERTIES OUTPUT_NAME slface)
-target_link_libraries(slface_cli PRIVATE slface::slface opencv_imgcodecs opencv_videoio opencv_imgproc)
+target_link_libraries(slface_cli PRIVATE slface::slface pugixml::pugixml opencv_imgcodecs opencv_videoio opencv_imgproc)
 slface_warnings(slface_cli)
 if(SLFACE_INSTALL)
   set_target_properties(slface_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")

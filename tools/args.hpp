@@ -52,6 +52,7 @@ int cmd_landmarks(const std::vector<std::string>& argv);
 int cmd_eval_landmarks(const std::vector<std::string>& argv);
 int cmd_train_states(const std::vector<std::string>& argv);
 int cmd_eval_states(const std::vector<std::string>& argv);
+int cmd_recognize(const std::vector<std::string>& argv);
 
 /// True when standard error is a terminal (progress is drawn only there).
 bool stderr_is_terminal();

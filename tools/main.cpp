@@ -22,6 +22,7 @@ const char* usage =
     "\n"
     "commands:\n"
     "  annotate VIDEO -o OUT.eaf   analyse a video and write ELAN tiers (and a per-frame CSV)\n"
+    "  recognize                   ELAN's Recognizer mode: parameters on stdin, tiers to ELAN's files\n"
     "  batch FOLDER --out-dir DIR  annotate many videos (a folder or a manifest), resumable, on\n"
     "                              several cores, in shards, or as a Slurm job array\n"
     "  pose IMAGE...               head pose of every face in still images\n"
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
         }
         if (command == "pose") return slface::cli::cmd_pose(args);
         if (command == "annotate") return slface::cli::cmd_annotate(args);
+        if (command == "recognize") return slface::cli::cmd_recognize(args);
         if (command == "batch") return slface::cli::cmd_batch(args);
         if (command == "bench") return slface::cli::cmd_bench(args);
         if (command == "check-eaf") return slface::cli::cmd_check_eaf(args);
