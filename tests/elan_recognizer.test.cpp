@@ -30,6 +30,7 @@
 
 #include <pugixml.hpp>
 
+#include "slface/io/avatech.hpp"
 #include "slface/io/eaf.hpp"
 #include "slface/pipeline/analyzer.hpp"
 #include "test_support.hpp"
@@ -599,4 +600,40 @@ TEST_CASE("a failing recognizer says RESULT: FAILED. and touches none of the use
         const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
         CHECK(s.result == "failed");
     }
+}
+
+TEST_CASE("AVATecH tier XML: what ELAN's reader needs, and refusals", "[elan_recognizer]") {
+    using slface::EafTier;
+    const EafTier one{"Blink", "", {{0.4, 40.6, "blink"}, {80.2, 80.4, "gone"}, {100.0, 140.0, "a<b & \"c\""}}};
+    const std::string single = slface::avatech_tiers_xml({one});
+    CHECK(single.find("<TIER xmlns:xsi") != std::string::npos);
+    CHECK(single.find("columns=\"Blink\"") != std::string::npos);
+    CHECK(single.find("<span start=\"0\" end=\"41\"><v>blink</v></span>") != std::string::npos);
+    CHECK(single.find("gone") == std::string::npos);  // 80.2..80.4 rounds to nothing, as in the .eaf
+    CHECK(single.find("<v>a&lt;b &amp; &quot;c&quot;</v>") != std::string::npos);
+    const fs::path dir = scratch_dir("elan_recognizer_avatech");
+    slface::write_avatech_tiers({one, EafTier{"Eyes", "", {{0, 40, "open"}}}}, (dir / "two.xml").string());
+    Tiers tiers;
+    load_tiers(dir / "two.xml", tiers);
+    CHECK(tiers.at("Blink") == std::vector<Annotation>{{0, 41, "blink"}, {100, 140, "a<b & \"c\""}});
+    CHECK(tiers.at("Eyes") == std::vector<Annotation>{{0, 40, "open"}});
+    CHECK_THROWS_AS(slface::write_avatech_tiers({one}, (dir / "two.xml").string()), slface::Error);  // exists
+    // Why whole milliseconds: ELAN reads "s.mmm" through a float and truncates.
+    CHECK(parse_time("0.251") == 250);
+    CHECK(parse_time("251") == 251);
+    long early = 0;  // docs/ELAN_RECOGNIZER.md: how many "s.mmm" times of the first hour ELAN reads 1 ms early
+    for (long ms = 0; ms < 3600L * 1000; ++ms) {
+        char text[32];
+        std::snprintf(text, sizeof text, "%ld.%03ld", ms / 1000, ms % 1000);
+        early += (long)(1000.0f * std::strtof(text, nullptr)) != ms;
+    }
+    CHECK(early == 23595);
+    CHECK_THROWS_AS(slface::avatech_tiers_xml({EafTier{"Head Yaw", "", {}}}), slface::Error);
+    CHECK_THROWS_AS(slface::avatech_tiers_xml({EafTier{"X", "", {{50, 90, "a"}, {60, 100, "b"}}}}), slface::Error);
+    slface::TimeSeries ts;
+    ts.times_ms = {0.0, 40.0};
+    ts.columns = {{"yaw", {1.5, std::nullopt}}};
+    CHECK(slface::avatech_time_series_csv(ts) == "#timestamp;yaw\n0;1.5\n40;NaN\n");
+    ts.columns[0].name = "a;b";
+    CHECK_THROWS_AS(slface::avatech_time_series_csv(ts), slface::Error);
 }
