@@ -59,7 +59,7 @@ configure_file(cmake/version.h.in "${PROJECT_BINARY_DIR}/generated/include/slfac
 #   slface::core      analysis: core, face, headpose, ensemble, features, states, pipeline
 #                     (include/slface/<layer>/, src/<layer>/); OpenCV, dlib, Eigen, libsvm
 #   slface::io        the file formats, pure mappings of a Track: EAF, CSV, time series
-#                     (include/slface/io/, exporters/elan, exporters/csv); pugixml
+#                     (include/slface/io/, exporters/elan, exporters/csv, exporters/pose); pugixml
 #   slface::views     pictures of a Track: timeline, box plots, overlay video
 #                     (include/slface/views/, exporters/plot, exporters/video)
 #   slface::research  training and evaluation harnesses (include/slface/research/, src/research/)
@@ -166,6 +166,7 @@ slface_layer_library(slface_io
     exporters/elan/eaf_xml.cpp
     exporters/elan/state_tiers.cpp
     exporters/csv/frames_csv.cpp
+    exporters/pose/pose_file.cpp
   PUBLIC_DEPS slface_core
   PRIVATE_DEPS pugixml::pugixml)
 

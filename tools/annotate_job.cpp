@@ -2,6 +2,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <iostream>
+#include <utility>
 
 #include <unistd.h>
 
@@ -108,7 +110,7 @@ namespace {
 struct AnnotateOutputs {
     std::size_t eaf = 0;
     std::string series_path, tsconf_path;
-    std::optional<std::size_t> series, tsconf, csv, timeline, overlay;
+    std::optional<std::size_t> series, tsconf, csv, timeline, overlay, pose;
 };
 
 // Every file the run reads and writes, before any work: no output may be an input or another
@@ -135,9 +137,10 @@ AnnotateOutputs register_files(const AnnotateJob& job, OutputSet& files) {
         out.series = files.add_output(out.series_path, "the time-series CSV");
         out.tsconf = files.add_output(out.tsconf_path, "the time-series configuration");
     }
-    if (job.csv) out.csv = files.add_output(*job.csv, "the --csv file");
+    if (job.csv && !is_stdout(job.csv)) out.csv = files.add_output(*job.csv, "the --csv file");
     if (job.timeline) out.timeline = files.add_output(*job.timeline, "the --timeline file");
     if (job.overlay) out.overlay = files.add_output(*job.overlay, "the --overlay file");
+    if (job.pose_file && !is_stdout(job.pose_file)) out.pose = files.add_output(*job.pose_file, "the --pose-file file");
     return out;
 }
 
@@ -158,7 +161,9 @@ EafDocument write_outputs(const AnnotateJob& job, const Track& track, const std:
         files.write(out.eaf, [&](const std::string& tmp) { merged = merge_eaf(*job.merge, doc, tmp, merge_options); });
     else
         files.write(out.eaf, [&](const std::string& tmp) { write_eaf(doc, tmp, true); });
-    if (out.csv) files.write(*out.csv, [&](const std::string& tmp) { write_frames_csv(track, tmp, true); });
+    if (out.csv)
+        files.write(*out.csv, [&](const std::string& tmp) { write_frames_csv(track, tmp, job.csv_format, true); });
+    if (out.pose) files.write(*out.pose, [&](const std::string& tmp) { write_pose_file(track, tmp, job.pose_points, true); });
     if (out.timeline)
         files.write(*out.timeline, [&](const std::string& tmp) {
             write_timeline_png(track_timeline(track, truth_eaf ? &*truth_eaf : nullptr), tmp, {}, true);
@@ -172,30 +177,34 @@ EafDocument write_outputs(const AnnotateJob& job, const Track& track, const std:
 }  // namespace
 
 namespace {
-void print_summary(const AnnotateJob& job, const Track& track, const EafDocument& doc, const MergeResult& merged,
-                   bool have_states, const std::string& backup) {
+void print_summary(std::FILE* to, const AnnotateJob& job, const Track& track, const EafDocument& doc,
+                   const MergeResult& merged, bool have_states, const std::string& backup) {
     std::size_t annotations = 0;
     for (const auto& t : doc.tiers) annotations += t.segments.size();
     const double found = track.frames.empty() ? 0.0 : 100.0 * double(track.faces_found()) / double(track.frames.size());
     // Frames decoded, against the container's count when it gives one.
     const std::string of_container =
         track.video.container_frames > 0 ? " of " + std::to_string(track.video.container_frames) + " in the container" : "";
-    std::printf("%s: %zu frames decoded%s, face found in %zu (%.1f%%)\n", job.video.c_str(), track.frames.size(),
+    std::fprintf(to, "%s: %zu frames decoded%s, face found in %zu (%.1f%%)\n", job.video.c_str(), track.frames.size(),
                 of_container.c_str(), track.faces_found(), found);
-    if (!have_states) std::printf("no facial-state models (see --states): the state tiers are left out\n");
+    if (!have_states) std::fprintf(to, "no facial-state models (see --states): the state tiers are left out\n");
     if (job.merge) {
-        std::printf("wrote %s: %s with %zu tiers added (%zu annotations)%s\n", job.output.c_str(), job.merge->c_str(),
+        std::fprintf(to, "wrote %s: %s with %zu tiers added (%zu annotations)%s\n", job.output.c_str(), job.merge->c_str(),
                     merged.added_tiers.size() + merged.replaced_tiers.size(), annotations,
                     backup.empty() ? "" : (", original kept as " + backup).c_str());
     } else {
-        std::printf("wrote %s (%zu tiers, %zu annotations)\n", job.output.c_str(), doc.tiers.size(), annotations);
+        std::fprintf(to, "wrote %s (%zu tiers, %zu annotations)\n", job.output.c_str(), doc.tiers.size(), annotations);
     }
-    for (const auto& lf : doc.linked_files) std::printf("wrote %s\n", lf.path.c_str());
-    for (const auto& p : {job.csv, job.timeline, job.overlay})
-        if (p) std::printf("wrote %s\n", p->c_str());
+    for (const auto& lf : doc.linked_files) std::fprintf(to, "wrote %s\n", lf.path.c_str());
+    for (const auto& [p, option] : {std::pair{job.csv, "--csv"}, std::pair{job.timeline, "--timeline"},
+                                    std::pair{job.overlay, "--overlay"}, std::pair{job.pose_file, "--pose-file"}})
+        if (is_stdout(p))
+            std::fprintf(to, "wrote %s to standard output\n", option);
+        else if (p)
+            std::fprintf(to, "wrote %s\n", p->c_str());
     // A truncated or damaged video is still a result (exit 0), but it says so (issue 9).
     if (track.video.ended_early) {
-        std::fflush(stdout);
+        std::fflush(to);
         std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
                      job.video.c_str(), track.frames.size(), (long long)track.video.container_frames);
     }
@@ -219,8 +228,8 @@ std::vector<std::string> annotate_output_paths(const AnnotateJob& job) {
         paths.push_back(tsconf.substr(0, tsconf.size() - std::string("_tsconf.xml").size()) + "_timeseries.csv");
         paths.push_back(tsconf);
     }
-    for (const auto& p : {job.csv, job.timeline, job.overlay})
-        if (p) paths.push_back(*p);
+    for (const auto& p : {job.csv, job.timeline, job.overlay, job.pose_file})
+        if (p && !is_stdout(p)) paths.push_back(*p);
     return paths;
 }
 
@@ -252,11 +261,26 @@ AnnotateResult run_annotate(const AnnotateJob& job, const std::function<VideoAna
     if (hooks.written) hooks.written(files, result);
     files.commit();
     result.backup = files.backup_path(out.eaf);
+    // Standard output last, once every file is in place (it cannot be taken back).
+    if (is_stdout(job.csv)) write_frames_csv(result.track, std::cout, job.csv_format);
+    if (is_stdout(job.pose_file)) write_pose_file(result.track, std::cout, job.pose_points);
     return result;
 }
 
+void check_stdout_outputs(const AnnotateJob& job) {
+    if (job.output == "-")
+        throw UsageError("-o - is refused: an .eaf goes with its time-series files (OUT_timeseries.csv, OUT_tsconf.xml) "
+                         "beside it; give a file name (--csv - or --pose-file - write to standard output)");
+    for (const auto& [path, option] : {std::pair{job.timeline, "--timeline"}, std::pair{job.overlay, "--overlay"},
+                                       std::pair{job.truth, "--truth"}, std::pair{job.merge, "--merge"}})
+        if (is_stdout(path)) throw UsageError(std::string(option) + " - is refused: give a file name");
+    if (is_stdout(job.csv) && is_stdout(job.pose_file))
+        throw UsageError("--csv - and --pose-file - cannot both go to standard output");
+}
+
 void print_annotate_summary(const AnnotateJob& job, const AnnotateResult& result) {
-    print_summary(job, result.track, result.doc, result.merged, result.have_states, result.backup);
+    std::FILE* to = is_stdout(job.csv) || is_stdout(job.pose_file) ? stderr : stdout;
+    print_summary(to, job, result.track, result.doc, result.merged, result.have_states, result.backup);
 }
 
 }  // namespace slface::cli

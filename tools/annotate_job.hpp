@@ -11,7 +11,9 @@
 
 #include "args.hpp"
 #include "outputs.hpp"
+#include "slface/io/csv.hpp"
 #include "slface/io/eaf.hpp"
+#include "slface/io/pose_file.hpp"
 #include "slface/io/track_eaf.hpp"
 #include "slface/pipeline/analyzer.hpp"
 
@@ -23,9 +25,15 @@ const std::set<std::string>& analysis_valued_options();
 const std::set<std::string>& analysis_flag_options();
 
 /// What one annotate run reads, writes and how.
+/// An output path that means standard output ("-": --csv and --pose-file only).
+inline bool is_stdout(const std::optional<std::string>& path) { return path && *path == "-"; }
+
 struct AnnotateJob {
     std::string video, output;
     std::optional<std::string> csv, merge, timeline, truth, overlay;
+    std::optional<std::string> pose_file;  ///< the .pose file ("-": standard output)
+    CsvFormat csv_format = CsvFormat::slface;
+    PosePoints pose_points = PosePoints::shape68;
     bool timeseries = true, force = false, replace_ours = false;
     AnalyzerOptions options;
     TrackDocumentOptions document;
@@ -57,7 +65,7 @@ struct AnnotateHooks {
 };
 
 /// The output paths of `job`, as run_annotate writes them: the .eaf, the time-series pair (when
-/// job.timeseries), then --csv, --timeline, --overlay when given.
+/// job.timeseries), then --csv, --timeline, --overlay, --pose-file when given and not "-".
 std::vector<std::string> annotate_output_paths(const AnnotateJob& job);
 
 /// Annotates job.video with `analyzer` (made with job.options; `analyzer()` is called once, after
@@ -67,7 +75,12 @@ std::vector<std::string> annotate_output_paths(const AnnotateJob& job);
 AnnotateResult run_annotate(const AnnotateJob& job, const std::function<VideoAnalyzer&()>& analyzer, OutputSet& files,
                             const ProgressCallback& progress, const AnnotateHooks& hooks = {});
 
-/// The summary annotate prints on stdout (and the warning for a truncated video on stderr).
+/// Refuses "-" where it cannot be standard output (-o, --timeline, --overlay, --truth, --merge)
+/// and two outputs to standard output (UsageError, one line).
+void check_stdout_outputs(const AnnotateJob& job);
+
+/// The summary annotate prints on stdout (and the warning for a truncated video on stderr); on
+/// stderr when an output went to standard output, so that stdout holds only that output.
 void print_annotate_summary(const AnnotateJob& job, const AnnotateResult& result);
 
 }  // namespace slface::cli

@@ -37,17 +37,18 @@ const char* annotate_help =
     "the .eaf, with OUT_tsconf.xml for ELAN's time-series viewer.\n"
     "\n"
     "Nothing of yours is overwritten: no output (OUT.eaf, its two time-series files, --csv,\n"
-    "--timeline, --overlay) may be an input (VIDEO, the --merge file unless merged in place,\n"
-    "--truth, the state models, the files in --models, the shape predictor) or another output,\n"
-    "under any name (a symbolic or hard link): that is refused, --force or not. An existing\n"
-    "file at an output path is refused unless --force. The outputs are written to temporary\n"
-    "files beside them and renamed into place together at the end: a run that fails or is\n"
-    "interrupted (Ctrl-C, SIGTERM, SIGHUP) leaves none of them (only SIGKILL, which no program\n"
-    "can catch, leaves hidden .slface-tmp-* files). These refusals, a missing or read-only\n"
-    "output folder, and a --merge file the merge would refuse (not EAF, a tier name it has)\n"
-    "come before the analysis.\n"
+    "--timeline, --overlay, --pose-file) may be an input (VIDEO, the --merge file unless\n"
+    "merged in place, --truth, the state models, the files in --models, the shape predictor)\n"
+    "or another output, under any name (a symbolic or hard link): that is refused, --force or\n"
+    "not. An existing file at an output path is refused unless --force. The outputs are\n"
+    "written to temporary files beside them and renamed into place together at the end: a run\n"
+    "that fails or is interrupted (Ctrl-C, SIGTERM, SIGHUP) leaves none of them (only SIGKILL,\n"
+    "which no program can catch, leaves hidden .slface-tmp-* files). These refusals, a missing\n"
+    "or read-only output folder, and a --merge file the merge would refuse (not EAF, a tier\n"
+    "name it has) come before the analysis.\n"
     "\n"
-    "  -o, --output OUT.eaf     the ELAN file to write (required)\n"
+    "  -o, --output OUT.eaf     the ELAN file to write (required; not '-': its time-series\n"
+    "                           files go beside it)\n"
     "  --merge EXISTING.eaf     add the tiers to a copy of EXISTING.eaf written as OUT.eaf (give\n"
     "                           the same path to merge in place: the original is kept as\n"
     "                           EXISTING.eaf.bak, or .bak.1, ... when that exists; a backup is\n"
@@ -62,7 +63,17 @@ const char* annotate_help =
     "                           angles in degrees; face_source detected / tracked / held /\n"
     "                           profile; pose_confidence and vis_* (the probability that the\n"
     "                           region is visible, covered below 0.5) in 0..1; the events and\n"
-    "                           the occlusion as the .eaf has them)\n"
+    "                           the occlusion as the .eaf has them); '-': to standard output\n"
+    "                           (the summary then goes to standard error)\n"
+    "  --format FORMAT          the --csv layout: slface (default, above) or openface: OpenFace\n"
+    "                           2.2's CSV as FeatureExtraction -pose -2Dfp writes it (frame,\n"
+    "                           face_id, timestamp, confidence, success, pose_Tx..pose_Rz in\n"
+    "                           radians, x_0..x_67, y_0..y_67; \", \" between cells), then the\n"
+    "                           slface columns from yaw on; no gaze, 3D points or action units\n"
+    "  --pose-file OUT.pose     the points of every frame as a pose-format (v0.2) .pose file,\n"
+    "                           confidence 0 where there is no face; '-': standard output\n"
+    "  --pose-points N          the points of --pose-file: 68 (dlib's, default) or 22 (the\n"
+    "                           extended points of the states)\n"
     "  --timeline OUT.png       the states over time (paper Figure 5), with --truth below\n"
     "  --truth A.eaf            hand-annotated state tiers to draw under the timeline\n"
     "  --overlay OUT.mp4        the video with the landmarks and states drawn on it (covered\n"
@@ -120,6 +131,20 @@ AnnotateJob parse_annotate(const Args& args) {
     job.replace_ours = args.flag("--replace-ours");
     if (job.truth && !job.timeline) throw UsageError("--truth draws under the timeline: give --timeline OUT.png too");
     if (job.replace_ours && !job.merge) throw UsageError("--replace-ours goes with --merge");
+    job.pose_file = args.value("--pose-file");
+    if (const auto format = args.value("--format")) {
+        if (!job.csv) throw UsageError("--format is the layout of --csv: give --csv FILE too");
+        const auto parsed = parse_csv_format(*format);
+        if (!parsed) throw UsageError("--format must be slface or openface, not '" + *format + "'");
+        job.csv_format = *parsed;
+    }
+    if (const auto points = args.value("--pose-points")) {
+        if (!job.pose_file) throw UsageError("--pose-points goes with --pose-file");
+        const auto parsed = parse_pose_points(*points);
+        if (!parsed) throw UsageError("--pose-points must be 68 or 22, not '" + *points + "'");
+        job.pose_points = *parsed;
+    }
+    check_stdout_outputs(job);
     job.options = analyzer_options(args);
     return job;
 }
@@ -159,7 +184,8 @@ ProgressCallback progress_printer(const std::string& video) {
 
 int cmd_annotate(const std::vector<std::string>& argv) {
     std::set<std::string> valued = analysis_valued_options(), flags = analysis_flag_options();
-    valued.insert({"--output", "--csv", "--merge", "--timeline", "--truth", "--overlay"});
+    valued.insert({"--output", "--csv", "--merge", "--timeline", "--truth", "--overlay", "--format", "--pose-file",
+                   "--pose-points"});
     flags.insert({"--force", "--progress", "--quiet", "--help", "--replace-ours", "--no-timeseries", "--no-occlusion"});
     const Args args(argv, valued, flags, {{"-o", "--output"}, {"-h", "--help"}, {"-f", "--force"}, {"-q", "--quiet"}});
     if (args.flag("--help")) {

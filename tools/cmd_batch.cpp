@@ -70,6 +70,9 @@ const char* batch_help =
     "                           use, its CPU affinity: a cluster task's allocation)\n"
     "  --ext LIST               FOLDER: the extensions to take, comma-separated (e.g. mp4,mov)\n"
     "  --csv                    also each video's per-frame CSV, OUT.csv beside OUT.eaf\n"
+    "  --format FORMAT          with --csv: slface (default) or openface, as in annotate\n"
+    "  --pose-files             also each video's .pose file, OUT.pose beside OUT.eaf\n"
+    "                           (annotate's --pose-file; --pose-points 68 or 22 as there)\n"
     "  --no-timeseries, --no-occlusion, --replace-ours   as in annotate\n"
     "  --force                  replace existing outputs that no earlier batch run wrote\n"
     "  --shard K/N              only the K-th of N shares of the videos (1 <= K <= N): the same\n"
@@ -107,6 +110,8 @@ struct BatchSettings {
     std::vector<std::string> analysis_argv;  // the command line's analysis options, as given
     int jobs = 1;
     bool csv = false, timeseries = true, occlusion = true, force = false, replace_ours = false;
+    CsvFormat csv_format = CsvFormat::slface;
+    std::optional<PosePoints> pose;  // --pose-files: OUT.pose beside each OUT.eaf, these points
     bool progress_lines = false, redraw = false, quiet = false;
 };
 
@@ -186,6 +191,8 @@ std::string options_text(const Args& args, const BatchSettings& s) {
     for (const auto& name : analysis_flag_options())
         if (args.flag(name)) text += " " + name;
     if (s.csv) text += " --csv";
+    if (s.csv_format != CsvFormat::slface) text += std::string(" --format=") + csv_format_name(s.csv_format);
+    if (s.pose) text += std::string(" --pose-files --pose-points=") + pose_points_name(*s.pose);
     if (!s.timeseries) text += " --no-timeseries";
     if (!s.occlusion) text += " --no-occlusion";
     return text;
@@ -297,6 +304,11 @@ AnnotateJob make_job(const BatchSettings& s, const BatchEntry& e, const Args& ar
     job.output = e.output;
     job.merge = e.merge;
     if (s.csv) job.csv = (fs::path(e.output).replace_extension(".csv")).string();
+    job.csv_format = s.csv_format;
+    if (s.pose) {
+        job.pose_file = (fs::path(e.output).replace_extension(".pose")).string();
+        job.pose_points = *s.pose;
+    }
     job.timeseries = s.timeseries;
     job.document.occlusion = s.occlusion;
     job.replace_ours = s.replace_ours && e.merge;
@@ -552,8 +564,8 @@ std::vector<std::pair<std::int64_t, std::int64_t>> shard_frames(const std::vecto
 }
 const std::set<std::string> batch_valued = {"--manifest", "--out-dir", "--jobs", "--ext", "--shard", "--summary",
                                             "--slurm-script", "--shards", "--time-per-task", "--mem-per-task",
-                                            "--cpus-per-task", "--partition"};
-const std::set<std::string> batch_flags = {"--dry-run", "--csv", "--no-timeseries", "--no-occlusion", "--replace-ours", "--force",
+                                            "--cpus-per-task", "--partition", "--format", "--pose-points", "--pose-file"};
+const std::set<std::string> batch_flags = {"--dry-run", "--csv", "--pose-files", "--no-timeseries", "--no-occlusion", "--replace-ours", "--force",
                                            "--progress", "--quiet", "--help"};
 // What the sbatch script passes on to each task: the batch, without the options of the script itself.
 const std::set<std::string> not_passed_on = {"--shard", "--summary", "--slurm-script", "--shards", "--time-per-task",
@@ -695,6 +707,21 @@ BatchSettings parse_settings(const Args& args, std::vector<BatchEntry>& all) {
         if (args.flag(name)) s.analysis_argv.push_back(name);
     (void)analyzer_options(Args(s.analysis_argv, analysis_valued_options(), analysis_flag_options()));  // usage errors now
     s.csv = args.flag("--csv");
+    if (args.value("--pose-file"))
+        throw UsageError("batch writes one .pose per video: give --pose-files (OUT.pose beside each OUT.eaf), not --pose-file");
+    if (const auto format = args.value("--format")) {
+        if (!s.csv) throw UsageError("--format is the layout of --csv: give --csv too");
+        const auto parsed = parse_csv_format(*format);
+        if (!parsed) throw UsageError("--format must be slface or openface, not '" + *format + "'");
+        s.csv_format = *parsed;
+    }
+    if (args.flag("--pose-files")) s.pose = PosePoints::shape68;
+    if (const auto points = args.value("--pose-points")) {
+        if (!s.pose) throw UsageError("--pose-points goes with --pose-files");
+        const auto parsed = parse_pose_points(*points);
+        if (!parsed) throw UsageError("--pose-points must be 68 or 22, not '" + *points + "'");
+        s.pose = *parsed;
+    }
     s.timeseries = !args.flag("--no-timeseries");
     s.occlusion = !args.flag("--no-occlusion");
     s.force = args.flag("--force");
