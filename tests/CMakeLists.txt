@@ -264,3 +264,7 @@ add_test(NAME slurm_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/self
 add_test(NAME slurm_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/batch_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${SLFACE_MEDIA_DIR})
 set_tests_properties(slurm_selftest slurm_batch PROPERTIES TIMEOUT 900 RESOURCE_LOCK slurm)
+slface_catch_test(openface_csv)
+add_dependencies(test_openface_csv slface_cli)
+slface_catch_test(pose_file)
+add_dependencies(test_pose_file slface_cli)
