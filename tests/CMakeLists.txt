@@ -270,3 +270,10 @@ set_tests_properties(slurm_selftest slurm_batch PROPERTIES TIMEOUT 900 RESOURCE_
 slface_catch_test(elan_recognizer)
 target_link_libraries(test_elan_recognizer PRIVATE pugixml::pugixml)
 add_dependencies(test_elan_recognizer slface_cli)
+
+# Issue 13: the OpenFace-compatible CSV and the .pose file, read back by readers written from
+# their formats' rules; standard output and input.
+slface_catch_test(openface_csv)
+add_dependencies(test_openface_csv slface_cli)
+slface_catch_test(pose_file)
+add_dependencies(test_pose_file slface_cli)

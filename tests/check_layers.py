@@ -30,6 +30,7 @@ PROGRAMS = len(LAYERS)  # capi, tools, examples, tests, fuzz: above every layer
 FOLDER_LAYER = {
     "exporters/elan": "io",
     "exporters/csv": "io",
+    "exporters/pose": "io",
     "exporters/plot": "views",
     "exporters/video": "views",
 }
