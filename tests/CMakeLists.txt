@@ -45,6 +45,8 @@ if(TARGET slface_synth_core)
   add_dependencies(test_pose_cli slface_cli slface_synth)
 endif()
 add_dependencies(test_cli slface_cli)
+slface_catch_test(help)
+add_dependencies(test_help slface_cli)
 
 # Fixtures for the C ABI's tests: C and stdlib Python cannot decode PNG or MP4 themselves.
 add_executable(slface_to_ppm tools/to_ppm.cpp)

@@ -15,6 +15,9 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv);  // cmd_occlusion.
 
 namespace {
 
+// The general usage: also the source of the man page's command list and of the bash
+// completion's commands (cmake/SlfaceDocs.cmake reads `slface help`), so every command
+// listed here must answer `slface help CMD`.
 const char* usage =
     "usage: slface <command> [options]\n"
     "\n"
@@ -30,14 +33,79 @@ const char* usage =
     "  train-pose ... -o MODEL     train the SVR head pose on ground truth\n"
     "  eval-pose ...               the paper's Tables 1 and 2 on ground truth\n"
     "  eval-track VIDEO --truth T  the paper's Table 3 against a per-frame ground truth\n"
-  "  landmarks IMAGE...          the 22 extended landmarks (LEM, dlib or the ensemble)\n"
-  "  eval-landmarks              landmark errors against hand-placed points\n"
-  "  train-states ... -o DIR     train the facial-state classifiers from ELAN tiers\n"
-  "  eval-states ...             leave-one-video-out MCC of the facial-state classifiers\n"
-  "  eval-occlusion ...          hands over the face and far turns against their truth\n"
+    "  landmarks IMAGE...          the 22 extended landmarks (LEM, dlib or the ensemble)\n"
+    "  eval-landmarks              landmark errors against hand-placed points\n"
+    "  train-states ... -o DIR     train the facial-state classifiers from ELAN tiers\n"
+    "  eval-states ...             leave-one-video-out MCC of the facial-state classifiers\n"
+    "  eval-occlusion ...          hands over the face and far turns against their truth\n"
+    "  help [COMMAND]              this text, or a command's options (as slface COMMAND --help)\n"
     "  version                     print the version\n"
     "\n"
     "Run 'slface <command> --help' for a command's options.\n";
+
+int cmd_version(const std::vector<std::string>& argv) {
+    const slface::cli::Args args(argv, {}, {"--help"}, {{"-h", "--help"}});
+    if (args.flag("--help")) {
+        std::cout << "usage: slface version\n\nPrints the version of slface and libslface.\n";
+        return 0;
+    }
+    if (!args.positionals().empty())
+        throw slface::cli::UsageError("unexpected argument '" + args.positionals().front() + "'");
+    std::cout << "slface " << slface::version() << "\n";
+    return 0;
+}
+
+using Command = int (*)(const std::vector<std::string>&);
+struct Entry {
+    const char* name;
+    Command run;
+};
+
+// Every command of the usage above but help.
+const Entry commands[] = {
+    {"pose", slface::cli::cmd_pose},
+    {"annotate", slface::cli::cmd_annotate},
+    {"batch", slface::cli::cmd_batch},
+    {"bench", slface::cli::cmd_bench},
+    {"check-eaf", slface::cli::cmd_check_eaf},
+    {"train-pose", slface::cli::cmd_train_pose},
+    {"eval-pose", slface::cli::cmd_eval_pose},
+    {"eval-track", slface::cli::cmd_eval_track},
+    {"landmarks", slface::cli::cmd_landmarks},
+    {"eval-landmarks", slface::cli::cmd_eval_landmarks},
+    {"train-states", slface::cli::cmd_train_states},
+    {"eval-states", slface::cli::cmd_eval_states},
+    {"eval-occlusion", slface::cli::cmd_eval_occlusion},
+    {"version", cmd_version},
+};
+
+Command find_command(const std::string& name) {
+    for (const Entry& e : commands)
+        if (name == e.name) return e.run;
+    return nullptr;
+}
+
+const char* help_help =
+    "usage: slface help [COMMAND]\n"
+    "\n"
+    "Prints the general usage, or with COMMAND the same text as 'slface COMMAND --help'.\n";
+
+// `slface help [COMMAND]`: a command's own --help, so that the two never differ.
+int cmd_help(const std::vector<std::string>& argv) {
+    if (argv.empty()) {
+        std::cout << usage;
+        return 0;
+    }
+    if (argv.size() > 1) throw slface::cli::UsageError("expected at most one COMMAND (see slface help help)");
+    const std::string& name = argv.front();
+    if (name == "help" || name == "--help" || name == "-h") {
+        std::cout << help_help;
+        return 0;
+    }
+    const Command run = find_command(name);
+    if (!run) throw slface::cli::UsageError("unknown command '" + name + "' (see slface help)");
+    return run({"--help"});
+}
 
 }  // namespace
 
@@ -50,27 +118,10 @@ int main(int argc, char** argv) {
     const std::string command = args.front();
     args.erase(args.begin());
     try {
-        if (command == "--help" || command == "-h" || command == "help") {
-            std::cout << usage;
-            return 0;
-        }
-        if (command == "--version" || command == "version") {
-            std::cout << "slface " << slface::version() << "\n";
-            return 0;
-        }
-        if (command == "pose") return slface::cli::cmd_pose(args);
-        if (command == "annotate") return slface::cli::cmd_annotate(args);
-        if (command == "batch") return slface::cli::cmd_batch(args);
-        if (command == "bench") return slface::cli::cmd_bench(args);
-        if (command == "check-eaf") return slface::cli::cmd_check_eaf(args);
-        if (command == "train-pose") return slface::cli::cmd_train_pose(args);
-        if (command == "eval-pose") return slface::cli::cmd_eval_pose(args);
-        if (command == "eval-track") return slface::cli::cmd_eval_track(args);
-        if (command == "landmarks") return slface::cli::cmd_landmarks(args);
-        if (command == "eval-landmarks") return slface::cli::cmd_eval_landmarks(args);
-        if (command == "train-states") return slface::cli::cmd_train_states(args);
-        if (command == "eval-states") return slface::cli::cmd_eval_states(args);
-        if (command == "eval-occlusion") return slface::cli::cmd_eval_occlusion(args);
+        if (command == "--help" || command == "-h") return cmd_help({});
+        if (command == "help") return cmd_help(args);
+        if (command == "--version") return cmd_version({});
+        if (const Command run = find_command(command)) return run(args);
         std::cerr << "slface: unknown command '" << command << "' (see slface --help)\n";
         return 2;
     } catch (const slface::cli::UsageError& e) {
