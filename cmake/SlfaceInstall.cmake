@@ -13,6 +13,11 @@ install(FILES capi/include/slface/slface.h "${PROJECT_BINARY_DIR}/generated/incl
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/slface)
 install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/slface/models
   FILES_MATCHING PATTERN "*.txt" PATTERN "*.md")
+# The ELAN extension folder (a local recognizer's CMDI descriptor and help, issue 13): copy it
+# into ELAN's extensions/ folder to see slface in ELAN's Recognizers tab.
+if(EXISTS "${PROJECT_SOURCE_DIR}/tools/elan-recognizer")
+  install(DIRECTORY tools/elan-recognizer/ DESTINATION ${CMAKE_INSTALL_DATADIR}/slface/elan-recognizer)
+endif()
 
 install(EXPORT slfaceTargets NAMESPACE slface:: DESTINATION ${SLFACE_CMAKE_DIR})
 configure_package_config_file(cmake/slfaceConfig.cmake.in

@@ -20,6 +20,7 @@ if(SLFACE_INSTALL)
   set_target_properties(slface_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   install(TARGETS slface_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
+include(SlfaceDocs)  # slface.1 and the bash completion, from slface's --help
 
 # Development aid for labelling video by eye: contact sheets of face crops (data/annotations).
 add_executable(slface_sheet contact_sheet.cpp)

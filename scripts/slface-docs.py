@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""The man page slface.1 and the bash completion of slface, both from the program's own help.
+
+    scripts/slface-docs.py --slface build/bin/slface --man OUT.1 --completion OUT.bash
+
+Runs `slface help` (the general usage) and `slface help CMD` for every command its
+"commands:" list names (the same text as `slface CMD --help`), and turns that text into
+  - a man page: NAME and DESCRIPTION from the usage, then one subsection per command with its
+    usage lines, its paragraphs (filled) and its option lists (tagged paragraphs);
+  - a bash completion script: the commands, each command's options (from its usage lines and
+    option lists; a command whose usage says "[annotate options]" also gets annotate's), and
+    the values of options written as `--opt a|b|c`.
+Nothing here repeats the help: a command added to the usage, or an option added to a
+command's help, appears in both on the next build. The date of the man page is
+SOURCE_DATE_EPOCH's when set (reproducible builds), else none.
+"""
+import argparse
+import datetime
+import os
+import re
+import subprocess
+import sys
+
+ITEM = re.compile(r"^( {1,4})(\S(?:.*?\S)?)( {2,})(\S.*)$")
+LONG_OPTION = re.compile(r"(?<![\w-])(--[a-z0-9][a-z0-9-]*)")
+SHORT_OPTION = re.compile(r"(?<![\w-])(-[a-zA-Z])(?![\w-])")
+CHOICES = re.compile(r"(?<![\w-])(--[a-z0-9][a-z0-9-]*)[ =]([a-z0-9]+(?:\|[a-z0-9]+)+)(?![\w|-])")
+
+
+def run_help(slface, *args):
+    proc = subprocess.run([slface, "help", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          universal_newlines=True)
+    if proc.returncode != 0:
+        sys.exit("slface-docs: 'slface help %s' failed (%d): %s" % (" ".join(args), proc.returncode, proc.stderr))
+    return proc.stdout
+
+
+def parse(text):
+    """Blocks of a help text: ('usage', lines), ('prose', lines), ('items', [(tag, [text lines])]),
+    ('literal', lines), in order. The usage block is everything before the first blank line."""
+    lines = text.rstrip("\n").split("\n")
+    end = lines.index("") if "" in lines else len(lines)
+    blocks = [("usage", lines[:end])]
+    items = None
+    fresh = True  # after a blank line: a new block
+    for line in lines[end:]:
+        if not line.strip():
+            items, fresh = None, True
+            continue
+        was_fresh, fresh = fresh, False
+        if not line.startswith(" "):
+            items = None
+            if blocks[-1][0] == "prose" and not was_fresh:
+                blocks[-1][1].append(line)
+            else:
+                blocks.append(("prose", [line]))
+            continue
+        indent = len(line) - len(line.lstrip(" "))
+        match = ITEM.match(line)
+        if items is not None and indent > items[0]:
+            items[1][-1][1].append(line.strip())  # a continuation of the item's text
+        elif match:
+            if items is None or indent != items[0] or was_fresh:
+                items = (indent, [])
+                blocks.append(("items", items[1]))
+            items[1].append((match.group(2), [match.group(4)]))
+        else:
+            items = None
+            if blocks[-1][0] == "literal" and not was_fresh:
+                blocks[-1][1].append(line)
+            else:
+                blocks.append(("literal", [line]))
+    return blocks
+
+
+def roff(text):
+    text = text.replace("\\", "\\e").replace("-", "\\-")
+    return "\\&" + text if text[:1] in (".", "'") else text
+
+
+def roff_tag(tag):
+    """Option names bold, their arguments (upper case or METAVARS) italic, the rest roman."""
+    out = []
+    for word in re.split(r"(\s+|,|/)", tag):
+        if not word or re.fullmatch(r"\s+|,|/", word):
+            out.append(roff(word))
+        elif word.startswith("-") or re.fullmatch(r"[a-z][a-z0-9-]*", word):
+            out.append("\\fB" + roff(word) + "\\fR")
+        else:
+            out.append("\\fI" + roff(word) + "\\fR")
+    return "".join(out)
+
+
+def man_blocks(blocks, skip_usage=True):
+    out = []
+    for kind, content in blocks:
+        if kind == "usage" and skip_usage:
+            continue
+        if kind == "usage":
+            out += [".nf"] + ["\\fB" + roff(l.strip()) + "\\fR" if i == 0 else roff(l) for i, l in enumerate(content)] + [".fi"]
+        elif kind == "prose":
+            out += [".PP"] + [roff(l) for l in content]
+        elif kind == "literal":
+            out += [".PP", ".nf"] + [roff(l) for l in content] + [".fi"]
+        else:
+            for tag, text in content:
+                out += [".TP", roff_tag(tag)] + [roff(l) for l in text]
+    return out
+
+
+def usage_lines(blocks):
+    lines = blocks[0][1]
+    return [re.sub(r"^usage: ", "", lines[0])] + [l.strip() for l in lines[1:]]
+
+
+def man_page(general, helps, version, date):
+    blocks = parse(general)
+    prose = [c for k, c in blocks if k == "prose"]
+    summary = prose[0][0].rstrip(".") if prose else "the command line of libslface"
+    out = ['.TH SLFACE 1 "%s" "slface %s" "User Commands"' % (date, version),
+           ".\\\" Generated by scripts/slface-docs.py from `slface help` and `slface help COMMAND`.",
+           ".nh", ".ad l",
+           ".SH NAME", "slface \\- " + roff(summary[:1].lower() + summary[1:]),
+           ".SH SYNOPSIS", ".nf"]
+    for name, text in helps:
+        for line in usage_lines(parse(text)):
+            out.append("\\fB" + roff(line) + "\\fR" if line.startswith("slface") else roff("       " + line))
+    out += [".fi", ".SH DESCRIPTION"]
+    out += man_blocks([b for b in blocks if b[0] != "usage"])
+    out.append(".SH COMMANDS")
+    for name, text in helps:
+        cmd_blocks = parse(text)
+        out += [".SS " + roff(name), ".nf"]
+        out += ["\\fB" + roff(l) + "\\fR" if l.startswith("slface") else roff("       " + l) for l in usage_lines(cmd_blocks)]
+        out.append(".fi")
+        out += man_blocks(cmd_blocks)
+    out += [".SH ENVIRONMENT",
+            ".TP", "\\fBSLFACE_MODELS_DIR\\fR",
+            "the folder of libslface's models, instead of the one installed with the library",
+            "(\\fIlibdir\\fR/" + roff("../share/slface/models") + ", e.g. " + roff("/usr/share/slface/models") + ").",
+            ".TP", "\\fBSLFACE_SHAPE_PREDICTOR\\fR",
+            "dlib's 68\\-point model, instead of " + roff("/usr/share/dlib/shape_predictor_68_face_landmarks.dat") + ".",
+            ".SH SEE ALSO",
+            "The README of libslface; " + roff("/usr/share/slface/elan-recognizer/") + " for ELAN's Recognizers tab."]
+    return "\n".join(out) + "\n"
+
+
+def options_of(text):
+    """The options a command's help names: in its usage lines and its option lists (not in its
+    prose, which also names other programs' options), and the values of `--opt a|b|c`."""
+    blocks = parse(text)
+    where = list(blocks[0][1])
+    for kind, content in blocks:
+        if kind == "items":
+            for tag, lines in content:
+                if tag.startswith("-"):
+                    where.append(tag)
+                    where.extend(lines)
+    joined = "\n".join(where)
+    options = set(LONG_OPTION.findall(joined))
+    options |= {s for tag in where for s in SHORT_OPTION.findall(tag.split("  ")[0])}
+    choices = {}
+    for option, values in CHOICES.findall(joined):
+        choices.setdefault(option, []).extend(v for v in values.split("|") if v not in choices.get(option, []))
+    for kind, content in blocks:  # "--protocol identity" and "--protocol sample" as two items
+        if kind == "items":
+            for tag, _ in content:
+                m = re.fullmatch(r"(--[a-z0-9-]+) ([a-z][a-z0-9]*)", tag)
+                if m and m.group(2) not in choices.get(m.group(1), []):
+                    choices.setdefault(m.group(1), []).append(m.group(2))
+    options.discard("--")
+    options.add("--help")  # every command takes it ("Run 'slface <command> --help'")
+    return sorted(options), choices
+
+
+def completion(helps):
+    names = [name for name, _ in helps]
+    table = {name: options_of(text) for name, text in helps}
+    for name, text in helps:  # batch takes annotate's options too, as its usage says
+        if "[annotate options]" in text and "annotate" in table:
+            opts, choices = table[name]
+            a_opts, a_choices = table["annotate"]
+            table[name] = (sorted(set(opts) | set(a_opts)), {**a_choices, **choices})
+    out = ["# bash completion for slface: generated by scripts/slface-docs.py from `slface help`",
+           "# and `slface help COMMAND` (the same text as `slface COMMAND --help`).",
+           "_slface_commands='%s'" % " ".join(names),
+           "",
+           "_slface_options() {",
+           '  case "$1" in']
+    for name in names:
+        out.append("    %s) echo '%s' ;;" % (name, " ".join(table[name][0])))
+    out += ["  esac", "}", "", "_slface_values() {", '  case "$1 $2" in']
+    for name in names:
+        for option, values in sorted(table[name][1].items()):
+            out.append("    '%s %s') echo '%s' ;;" % (name, option, " ".join(values)))
+    out += ["  esac", "}", "",
+            "_slface() {",
+            '  local cur="${COMP_WORDS[COMP_CWORD]}" prev="${COMP_WORDS[COMP_CWORD-1]}" cmd="${COMP_WORDS[1]}" words',
+            "  COMPREPLY=()",
+            "  if ((COMP_CWORD == 1)); then",
+            '    words="$_slface_commands --help --version"',
+            '  elif [[ $cmd == help ]]; then',
+            "    ((COMP_CWORD == 2)) || return 0",
+            '    words="$_slface_commands"',
+            "  else",
+            '    words="$(_slface_values "$cmd" "$prev")"',
+            '    if [[ -z $words ]]; then',
+            '      [[ $cur == -* ]] || return 0  # a file: complete\'s -o default',
+            '      words="$(_slface_options "$cmd")"',
+            "    fi",
+            "  fi",
+            '  COMPREPLY=($(compgen -W "$words" -- "$cur"))',
+            "}",
+            "complete -o bashdefault -o default -F _slface slface"]
+    return "\n".join(out) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--slface", required=True, help="the slface program to ask")
+    parser.add_argument("--man", help="the man page to write")
+    parser.add_argument("--completion", help="the bash completion script to write")
+    args = parser.parse_args()
+    general = run_help(args.slface)
+    commands = []
+    for kind, content in parse(general):
+        if kind == "items":
+            commands += [tag.split()[0] for tag, _ in content]
+    if not commands:
+        sys.exit("slface-docs: no commands in 'slface help'")
+    helps = [(name, run_help(args.slface, name)) for name in commands]
+    version = subprocess.run([args.slface, "version"], stdout=subprocess.PIPE, universal_newlines=True,
+                             check=True).stdout.split()[-1]
+    date = ""
+    if os.environ.get("SOURCE_DATE_EPOCH"):
+        stamp = datetime.datetime.fromtimestamp(int(os.environ["SOURCE_DATE_EPOCH"]), datetime.timezone.utc)
+        date = stamp.strftime("%Y-%m-%d")
+    if args.man:
+        with open(args.man, "w") as f:
+            f.write(man_page(general, helps, version, date))
+    if args.completion:
+        with open(args.completion, "w") as f:
+            f.write(completion(helps))
+
+
+if __name__ == "__main__":
+    main()
