@@ -16,7 +16,8 @@ install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/slface/models
 # The ELAN extension folder (a local recognizer's CMDI descriptor and help, issue 13): copy it
 # into ELAN's extensions/ folder to see slface in ELAN's Recognizers tab.
 if(EXISTS "${PROJECT_SOURCE_DIR}/tools/elan-recognizer")
-  install(DIRECTORY tools/elan-recognizer/ DESTINATION ${CMAKE_INSTALL_DATADIR}/slface/elan-recognizer)
+  install(DIRECTORY tools/elan-recognizer/ DESTINATION ${CMAKE_INSTALL_DATADIR}/slface/elan-recognizer
+    USE_SOURCE_PERMISSIONS)
 endif()
 
 install(EXPORT slfaceTargets NAMESPACE slface:: DESTINATION ${SLFACE_CMAKE_DIR})

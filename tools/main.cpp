@@ -25,6 +25,7 @@ const char* usage =
     "\n"
     "commands:\n"
     "  annotate VIDEO -o OUT.eaf   analyse a video and write ELAN tiers (and a per-frame CSV)\n"
+    "  recognize                   ELAN's Recognizer mode: parameters on stdin, tiers to ELAN's files\n"
     "  batch FOLDER --out-dir DIR  annotate many videos (a folder or a manifest), resumable, on\n"
     "                              several cores, in shards, or as a Slurm job array\n"
     "  pose IMAGE...               head pose of every face in still images\n"
@@ -65,6 +66,7 @@ struct Entry {
 const Entry commands[] = {
     {"pose", slface::cli::cmd_pose},
     {"annotate", slface::cli::cmd_annotate},
+    {"recognize", slface::cli::cmd_recognize},
     {"batch", slface::cli::cmd_batch},
     {"bench", slface::cli::cmd_bench},
     {"check-eaf", slface::cli::cmd_check_eaf},
