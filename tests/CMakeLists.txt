@@ -272,3 +272,12 @@ set_tests_properties(slurm_selftest slurm_batch PROPERTIES TIMEOUT 900 RESOURCE_
 slface_catch_test(elan_recognizer)
 target_link_libraries(test_elan_recognizer PRIVATE pugixml::pugixml)
 add_dependencies(test_elan_recognizer slface_cli)
+
+# Issue 13: the Debian packages (debian/, scripts/deb.sh) built with dpkg-buildpackage, unpacked
+# with dpkg -x into a scratch root, and run from there with the source and build trees hidden
+# (tests/package/deb_test.sh). Both cores (PROCESSORS 2: it compiles the project), and the apt
+# lock shared with the Slurm tests (RESOURCE_LOCK slurm: it may apt-get the build dependencies).
+add_test(NAME package_deb
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/deb_test.sh ${PROJECT_SOURCE_DIR}
+    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_CURRENT_BINARY_DIR}/package_deb ${SLFACE_MEDIA_DIR})
+set_tests_properties(package_deb PROPERTIES TIMEOUT 1800 PROCESSORS 2 RESOURCE_LOCK slurm)
