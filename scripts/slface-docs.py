@@ -140,6 +140,8 @@ def man_page(general, helps, version, date):
             "(\\fIlibdir\\fR/" + roff("../share/slface/models") + ", e.g. " + roff("/usr/share/slface/models") + ").",
             ".TP", "\\fBSLFACE_SHAPE_PREDICTOR\\fR",
             "dlib's 68\\-point model, instead of " + roff("/usr/share/dlib/shape_predictor_68_face_landmarks.dat") + ".",
+            ".TP", "\\fBSLFACE_PROFILE_CASCADE\\fR",
+            "OpenCV's profile\\-face cascade, instead of " + roff("/usr/share/opencv4/haarcascades/haarcascade_profileface.xml") + ".",
             ".SH SEE ALSO",
             "The README of libslface; " + roff("/usr/share/slface/elan-recognizer/") + " for ELAN's Recognizers tab."]
     return "\n".join(out) + "\n"
