@@ -45,6 +45,8 @@ if(TARGET slface_synth_core)
   add_dependencies(test_pose_cli slface_cli slface_synth)
 endif()
 add_dependencies(test_cli slface_cli)
+slface_catch_test(help)
+add_dependencies(test_help slface_cli)
 
 # Fixtures for the C ABI's tests: C and stdlib Python cannot decode PNG or MP4 themselves.
 add_executable(slface_to_ppm tools/to_ppm.cpp)
@@ -277,3 +279,12 @@ slface_catch_test(openface_csv)
 add_dependencies(test_openface_csv slface_cli)
 slface_catch_test(pose_file)
 add_dependencies(test_pose_file slface_cli)
+
+# Issue 13: the Debian packages (debian/, scripts/deb.sh) built with dpkg-buildpackage, unpacked
+# with dpkg -x into a scratch root, and run from there with the source and build trees hidden
+# (tests/package/deb_test.sh). Both cores (PROCESSORS 2: it compiles the project), and the apt
+# lock shared with the Slurm tests (RESOURCE_LOCK slurm: it may apt-get the build dependencies).
+add_test(NAME package_deb
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/deb_test.sh ${PROJECT_SOURCE_DIR}
+    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_CURRENT_BINARY_DIR}/package_deb ${SLFACE_MEDIA_DIR})
+set_tests_properties(package_deb PROPERTIES TIMEOUT 1800 PROCESSORS 2 RESOURCE_LOCK slurm)
