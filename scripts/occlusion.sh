@@ -60,4 +60,34 @@ for v in franck cap13_edit2; do
     END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
           for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$out/clean_$v.csv" | tee "$out/clean_$v.txt"
 done
+# Larger faces (docs/RESULTS.md, "Larger faces"): the same material scaled to twice its size with
+# ffmpeg (720x576 and 800x600; H.264 at CRF 14), the eval again, and whole clean videos at 720x576
+# and 1920x1080 (as scripts/bench.sh scales them) with their occlusion labels counted.
+if command -v ffmpeg >/dev/null; then
+  x2() {  # IN OUT [FRAMES]
+    [ -s "$2" ] || ffmpeg -v error -y -i "$1" ${3:+-frames:v $3} -vf scale=iw*2:ih*2:flags=bicubic \
+      -c:v libx264 -crf 14 -preset veryfast -pix_fmt yuv420p "$2"
+  }
+  x2 "$media/franck.mp4" "$out/franck_x2.mp4" 1500
+  x2 "$out/franck/franck_hands.mkv" "$out/franck_hands_x2.mp4" 1500
+  x2 "$media/cap13_edit2.mp4" "$out/cap13_edit2_x2.mp4"
+  x2 "$out/cap13_s1/cap13_edit2_hands.mkv" "$out/cap13_s1_hands_x2.mp4"
+  "$slface" eval-occlusion --clean "$out/franck_x2.mp4" --occluded "$out/franck_hands_x2.mp4" \
+    --truth "$out/franck/truth.csv" --labels "$labels/franck.labels.csv" | tee "$out/eval_franck_x2.txt"
+  "$slface" eval-occlusion --clean "$out/cap13_edit2_x2.mp4" --occluded "$out/cap13_s1_hands_x2.mp4" \
+    --truth "$out/cap13_s1/truth.csv" --labels "$labels/cap13_edit2.labels.csv" | tee "$out/eval_cap13_s1_x2.txt"
+  for size in 720x576 1920x1080; do
+    [ -s "$out/franck_$size.mp4" ] || ffmpeg -v error -y -i "$media/franck.mp4" -vf "scale=${size%x*}:${size#*x}" \
+      -c:v libx264 -crf 18 -preset veryfast -pix_fmt yuv420p "$out/franck_$size.mp4"
+    "$slface" annotate "$out/franck_$size.mp4" -o "$out/clean_franck_$size.eaf" --csv "$out/clean_franck_$size.csv" \
+      --force >/dev/null
+    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "occlusion") c = i; next }
+      { n++; if ($c != "") { k++; by[$c]++ } }
+      END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
+            for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$out/clean_franck_$size.csv" \
+      | tee "$out/clean_franck_$size.txt"
+  done
+else
+  echo "occlusion.sh: no ffmpeg: the larger-face part is left out (apt-get install ffmpeg)"
+fi
 echo "occlusion.sh: material and figures in $out"

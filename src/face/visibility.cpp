@@ -209,6 +209,7 @@ double edge_support(const cv::Mat& grey, const FaceLandmarks& lm, FaceRegion r, 
 constexpr std::size_t history_size = 300;
 constexpr std::size_t onset_frames = 6;  // a region turns covered only if it looked like itself within these frames
 constexpr double band_threshold = 3.0;  // band z above which something has come over the face's outline
+constexpr double strong_band_threshold = 12.0;  // ... so clearly that the mouth needs no weakened contour
 constexpr double eye_line_ratio = 1.2;  // both eye contours this much stronger than usual: closing eyes
 constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)
 constexpr float doubt_level = 0.9f;   // a region less visible than this is doubtful: nothing around it is learnt
@@ -253,12 +254,26 @@ struct VisibilityModel::Impl {
         w.origin = {double(r.x), double(r.y)};
         cv::Mat roi = image(r);
         if (roi.channels() == 1) cv::cvtColor(roi, roi, cv::COLOR_GRAY2BGR);
-        // Down to half size linear interpolation (with the blur below) is enough; INTER_AREA at a
-        // non-integer scale took 0.6 ms a frame on franck's faces (most of this model's time).
-        if (w.scale < 1.0)
-            cv::resize(roi, w.bgr, cv::Size(), w.scale, w.scale, w.scale >= 0.5 ? cv::INTER_LINEAR : cv::INTER_AREA);
-        else
+        // Down to half size linear interpolation (with the blur below) is enough. Below it, the
+        // face is first halved with 2x2 averages (OpenCV's fast INTER_AREA path, which needs even
+        // sizes: the odd last row or column, in the padding, is dropped; the scale stays exact)
+        // until the rest of the way is half or more: one INTER_AREA resize at a non-integer scale
+        // took 0.87 ms on a 1080p face against 0.13 ms this way.
+        if (w.scale < 1.0) {
+            cv::Mat src = roi;
+            double rest = w.scale;
+            while (rest < 0.5 && src.cols >= 8 && src.rows >= 8) {
+                cv::Mat half;
+                cv::resize(src(cv::Rect(0, 0, src.cols & ~1, src.rows & ~1)), half, cv::Size(src.cols / 2, src.rows / 2), 0, 0,
+                           cv::INTER_AREA);
+                src = half;
+                rest *= 2.0;
+            }
+            if (rest < 1.0) cv::resize(src, w.bgr, cv::Size(), rest, rest, rest >= 0.5 ? cv::INTER_LINEAR : cv::INTER_AREA);
+            else w.bgr = src.clone();
+        } else {
             w.bgr = roi.clone();
+        }
         cv::cvtColor(w.bgr, w.grey, cv::COLOR_BGR2GRAY);
         w.grey.convertTo(w.grey, CV_32F);
         cv::GaussianBlur(w.grey, w.grey, cv::Size(3, 3), 0.8);
@@ -393,8 +408,19 @@ struct VisibilityModel::Impl {
         if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye) || r == int(FaceRegion::face))
             return std::min(z - options.threshold - eye_margin, intrusion);
         const double weak = (0.55 - ratio) / 0.08;
-        if (r == int(FaceRegion::mouth)) return std::max(weak, std::min(z - options.threshold, intrusion));
-        // A brow's look changes much with the brow's own movement: it also needs weakened contour.
+        // The mouth's and a brow's look change much with their own movement (speech, mouthings,
+        // raised brows: looks the bank may not have yet), so unlike its looks with something
+        // across the outline is not enough: the contour must also be weaker than usual, for a
+        // brow clearly (0.8), for the mouth at all (1.0: a hand over the lips weakens their
+        // contour, a mouth opened wide strengthens it), unless the band says loudly that
+        // something came over the outline (a textured occluder, a photo or a sleeve, shows edges
+        // where the lip points are). Without the mouth's gate a look the bank lacked locked the
+        // mouth "covered" on larger faces (clean franck.mp4 at 720x576: 356 of its 4800 frames;
+        // docs/OCCLUSION.md).
+        if (r == int(FaceRegion::mouth)) {
+            const double contour = std::max((1.0 - ratio) / 0.08, band_z - strong_band_threshold);
+            return std::max(weak, std::min({z - options.threshold, intrusion, contour}));
+        }
         return std::max(weak, std::min({z - options.threshold, intrusion, (0.8 - ratio) / 0.08}));
     }
 
