@@ -19,7 +19,8 @@ namespace slface::cli {
 namespace {
 const char* bench_help =
     "usage: slface bench VIDEO [--max-frames N] [--baseline-every N] [--verify-interval N]\n"
-    "                          [--redetect-interval N] [--threads N]\n"
+    "                          [--redetect-interval N] [--threads N] [--models DIR]\n"
+    "                          [--shape-predictor FILE]\n"
     "\n"
     "Times, in this one process and one after the other on the same file, end to end (decoding\n"
     "included, on its own thread ahead of the work, as annotate decodes):\n"
@@ -45,7 +46,15 @@ const char* bench_help =
     "            on the whole frame, around the face, and the profile cascade (with their runs);\n"
     "            the 68-point predictor (fits: one per frame with a box, two on a refit); the\n"
     "            visibility model; the head pose, the 22 points and the features; the smoothing\n"
-    "            and the frame callback; the rest (conversions, copies, waiting for the decoder).\n";
+    "            and the frame callback; the rest (conversions, copies, waiting for the decoder).\n"
+    "\n"
+    "  --max-frames N           time only the first N frames\n"
+    "  --baseline-every N       time the baseline on every N-th frame (default 1)\n"
+    "  --verify-interval N      slface's tracker: check the face with the detector every N frames\n"
+    "  --redetect-interval N    slface's tracker: the full-frame detector every N frames\n"
+    "  --threads N              slface's threads per video (default 0: automatic)\n"
+    "  --models DIR             folder of the shipped models\n"
+    "  --shape-predictor FILE   dlib's 68-point model (both pipelines)\n";
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }

@@ -11,14 +11,15 @@ namespace slface::cli {
 
 namespace {
 const char* pose_help =
-    "usage: slface pose IMAGE... [--csv] [--pose pnp] [--models DIR] [--shape-predictor FILE]\n"
+    "usage: slface pose IMAGE... [--csv] [--pose pnp|svr] [--models DIR] [--shape-predictor FILE]\n"
     "\n"
     "Finds every face in each image and prints its box and head pose, one line per face.\n"
     "Angles are degrees: yaw > 0 nose toward the image's right, pitch > 0 face tilted up,\n"
     "roll > 0 counter-clockwise in the image (the eye on the image's right is higher).\n"
     "\n"
     "  --csv                  CSV with the header image,face,x,y,w,h,yaw,pitch,roll\n"
-    "  --pose METHOD          yaw/pitch method: svr (the paper's regression) or pnp\n"
+    "  --pose pnp|svr         yaw/pitch method: pnp (default: a 3D mean face fitted to the points)\n"
+    "                         or svr (the paper's regression)\n"
     "  --models DIR           folder of the shipped models (default: the installed ones)\n"
     "  --shape-predictor FILE dlib's 68-point model (default: /usr/share/dlib/...)\n"
     "\n"

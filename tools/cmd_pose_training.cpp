@@ -121,6 +121,7 @@ int cmd_eval_pose(const std::vector<std::string>& argv) {
                      "  --protocol sample      leave one sample out (the paper's; slow: one training per sample)\n"
                      "  --variants LIST        e.g. 1,2,6 (default: all 16)\n"
                      "  --threads N            (default 2)\n"
+                     "  --seed N               for set B and the folds (default 1)\n"
                      "  --no-mirror            train without the mirrored copies of the samples\n"
                      "  --box-corners          add the face box's corners to every variant (the paper's features)\n";
         return 0;
@@ -186,7 +187,10 @@ int cmd_eval_track(const std::vector<std::string>& argv) {
         std::cout << "usage: slface eval-track VIDEO --truth TRUTH.csv [--pose pnp|svr]\n\n"
                      "Analyses VIDEO and compares the low-pass filtered angles with a per-frame ground truth\n"
                      "(header frame,yaw,pitch,roll): the correlation and the standard deviation of the\n"
-                     "difference per angle, as the paper's Table 3, over the frames with a face.\n";
+                     "difference per angle, as the paper's Table 3, over the frames with a face.\n\n"
+                     "  --truth TRUTH.csv      the per-frame ground truth (required)\n"
+                     "  --pose pnp|svr         yaw/pitch method (default pnp)\n"
+                     "  --models DIR           folder of the shipped models (default: the installed ones)\n";
         return 0;
     }
     if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
