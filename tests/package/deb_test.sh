@@ -11,7 +11,9 @@
 #     `slface pose` (LD_LIBRARY_PATH = its lib folder) finds the face of audrey.jpg with the
 #     same pose as the build tree's slface, every libslface library it loads is the scratch
 #     root's, and with the scratch root's models moved away it fails naming
-#     <root>/usr/share/slface/models: the models are found relative to the library there;
+#     <root>/usr/share/slface/models: the models are found relative to the library there; the
+#     installed ELAN extension's script, run in its folder as ELAN runs it, finds the root's
+#     slface and answers RESULT: DONE. with a Blink tier for cap13_edit2.mp4;
 #  4. the man page renders (man -l) with a section for every command `slface help` lists;
 #  5. the completion parses (bash -n) and completes commands, options and option values.
 #   deb_test.sh SOURCE_DIR BUILD_BIN_DIR WORK_DIR MEDIA_DIR
@@ -73,6 +75,7 @@ pc_lib="$(realpath -m "$(PKG_CONFIG_PATH="$lib/pkgconfig" pkg-config --libs-only
 
 # ---------------------------------------------------------------- 3. run with no tree in reach
 cp "$image" "$root/audrey.jpg"
+cp "$media/cap13_edit2.mp4" "$root/clip.mp4"
 expected="$("$bin_dir/slface" pose "$root/audrey.jpg")"
 hidden=("$source_dir")
 case "$build_dir/" in "$source_dir/"*) ;; *) hidden+=("$build_dir") ;; esac
@@ -95,6 +98,15 @@ mv "$root/models.away" "$root/usr/share/slface/models"
 echo "== status $status"
 echo "== help"
 run help
+echo "== recognizer"
+# ELAN's Recognizer mode: the installed extension's script, run in its folder as ELAN runs it,
+# must find the root's own slface (PREFIX/share/slface/elan-recognizer -> PREFIX/bin/slface).
+cd "$root/usr/share/slface/elan-recognizer"
+: >"$root/blink.xml"
+printf '%s\n' '<?xml version="1.0" encoding="UTF-8"?>' '<PARAM>' \
+  "<param name=\"source\">$root/clip.mp4</param>" "<param name=\"blink\">$root/blink.xml</param>" '</PARAM>' |
+  env -i PATH=/usr/bin:/bin LD_LIBRARY_PATH="$lib" ./slface-recognizer 2>&1 | tail -n 2
+head -c 300 "$root/blink.xml"; echo
 EOF
 out="$(unshare --mount --propagation private sh "$root/run.sh" "$root" "$lib" "${hidden[@]}" 2>&1)" ||
   fail "the run from the scratch root failed: $out"
@@ -110,6 +122,10 @@ no_models="$(section 'no models')"
 [[ $out == *"== status 1"* ]] || fail "slface pose without its models did not fail with status 1"
 [[ $no_models == *"looked in $root/usr/share/slface/models"* ]] ||
   fail "without the models the error does not name $root/usr/share/slface/models: $no_models"
+
+recognizer="$(section recognizer)"
+[[ $recognizer == *"RESULT: DONE."* ]] || fail "the installed ELAN recognizer did not finish: $recognizer"
+[[ $recognizer == *'<TIER '*'columns="Blink"'* ]] || fail "the installed ELAN recognizer wrote no Blink tier: $recognizer"
 
 # ---------------------------------------------------------------- 4. the man page
 commands="$(section help | sed -n '/^commands:$/,/^$/p' | sed -n 's/^  \([a-z][a-z-]*\).*/\1/p')"
