@@ -93,8 +93,9 @@ std::string trim(const std::string& s) {
     return s.substr(b, s.find_last_not_of(" \t\r\n") - b + 1);
 }
 
-// ELAN before 4.8 wrote the values without XML escaping (a path with "&" is then not XML):
-// read such a text line by line, <param name="N">V</param> per line, V as it is.
+// Older ELAN (before its 2014 change that added InvocationContext) wrote the values without XML
+// escaping (a path with "&" is then not XML): such a text is read line by line,
+// <param name="N">V</param> per line, V as it is.
 std::map<std::string, std::string> params_by_line(const std::string& text) {
     std::map<std::string, std::string> params;
     std::istringstream in(text);
