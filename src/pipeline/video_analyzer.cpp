@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <new>
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
@@ -697,8 +698,24 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
 
 Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& progress) {
     std::vector<TrackFrame> frames;
+    // The frames' room is taken once, from the container's count (with 5% for an estimated
+    // one), as soon as the first progress report gives it: a vector left to double holds up to
+    // twice the frames' bytes, and both buffers during its last copy (on franck.mp4 at 720x576
+    // looped to 15 minutes, 21602 frames, the peak held 32768 TrackFrames; docs/RESULTS.md).
+    // Pages never written cost no memory; a count past 2^20 frames (11 hours at 25 fps) or a
+    // reservation the system refuses leaves the vector to grow as before.
+    const ProgressCallback reserving = [&frames, &progress](const Progress& p) {
+        if (p.frames_total > 0 && frames.capacity() < std::size_t(p.frames_total)) {
+            const auto want = std::size_t(std::min<std::int64_t>(p.frames_total + p.frames_total / 20 + 16, 1 << 20));
+            try {
+                if (want > frames.capacity()) frames.reserve(want);
+            } catch (const std::bad_alloc&) {
+            }
+        }
+        return progress ? progress(p) : true;
+    };
     VideoInfo video = run(
-        path, [&frames](const FrameResult& f) { frames.push_back(track_frame(f)); }, progress);
+        path, [&frames](const FrameResult& f) { frames.push_back(track_frame(f)); }, reserving);
     return finish_track(std::move(video), std::move(frames));
 }
 
