@@ -521,14 +521,26 @@ TEST_CASE("the extension folder is what ELAN detects and parses, with annotate's
     CHECK(numbers >= 14);
 }
 
-TEST_CASE("ELAN's session: the recognizer's tiers are annotate's for cap13_edit2.mp4", "[elan_recognizer]") {
-    const fs::path dir = scratch_dir("elan_recognizer_session");
-    const std::string video = media("cap13_edit2.mp4");
-    const Cmdi c = parse_cmdi(find_cmdi(extension_folder()));
+// What the user chose in ELAN's panel for cap13_edit2.mp4: every output (files created empty,
+// as ELAN creates them), the video as the source, and `changed` parameters.
+struct Setup {
+    fs::path dir;
+    std::string video = media("cap13_edit2.mp4");
+    Cmdi c = parse_cmdi(find_cmdi(extension_folder()));
     Outputs out;
-    auto values = with_outputs(c, dir, out);
-    values["source"] = video;
-    const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
+    std::map<std::string, std::string> values;
+    explicit Setup(const std::string& name, const std::map<std::string, std::string>& changed = {})
+        : dir(scratch_dir(name)) {
+        values = with_outputs(c, dir, out);
+        values["source"] = video;
+        for (const auto& [k, v] : changed) values[k] = v;
+    }
+};
+
+TEST_CASE("ELAN's session: the recognizer's tiers are annotate's for cap13_edit2.mp4", "[elan_recognizer]") {
+    const Setup u("elan_recognizer_session");
+    const Cmdi& c = u.c;
+    const Session s = run_recognizer(extension_folder(), c, param_xml(c, u.values));
     INFO("report:\n" << [&] { std::string r; for (auto& l : s.lines) r += l + "\n"; return r; }());
     REQUIRE(s.result == "done");
     CHECK(s.exit_status == 0);
@@ -537,68 +549,53 @@ TEST_CASE("ELAN's session: the recognizer's tiers are annotate's for cap13_edit2
     CHECK(s.progress.back() <= 1.0f);
     CHECK(s.messages.size() == s.progress.size());
     std::vector<TsTrack> series;
-    const Tiers tiers = loaded_tiers(c, out, s.start_ms, series);
-    compare_with_annotate(dir, video, "", tiers, series);
+    const Tiers tiers = loaded_tiers(c, u.out, s.start_ms, series);
+    compare_with_annotate(u.dir, u.video, "", tiers, series);
 }
 
 TEST_CASE("ELAN's parameters change the analysis as annotate's options do", "[elan_recognizer]") {
-    const fs::path dir = scratch_dir("elan_recognizer_options");
-    const std::string video = media("cap13_edit2.mp4");
-    const Cmdi c = parse_cmdi(find_cmdi(extension_folder()));
-    Outputs out;
-    auto values = with_outputs(c, dir, out);
-    values["source"] = video;
-    values["pose"] = "svr";
-    values["smoothing"] = "off";
-    values["yaw-threshold"] = "6";
-    values["min-swings"] = "3";
-    values["max-blink"] = "300";
-    const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
+    const Setup u("elan_recognizer_options", {{"pose", "svr"}, {"smoothing", "off"}, {"yaw-threshold", "6"},
+                                              {"min-swings", "3"}, {"max-blink", "300"}});
+    const Session s = run_recognizer(extension_folder(), u.c, param_xml(u.c, u.values));
     REQUIRE(s.result == "done");
     std::vector<TsTrack> series;
-    const Tiers tiers = loaded_tiers(c, out, s.start_ms, series);
-    compare_with_annotate(dir, video, "--pose svr --no-smoothing --yaw-threshold 6 --min-swings 3 --max-blink 300", tiers,
-                          series);
+    const Tiers tiers = loaded_tiers(u.c, u.out, s.start_ms, series);
+    compare_with_annotate(u.dir, u.video, "--pose svr --no-smoothing --yaw-threshold 6 --min-swings 3 --max-blink 300",
+                          tiers, series);
 }
 
 TEST_CASE("a failing recognizer says RESULT: FAILED. and touches none of the user's files", "[elan_recognizer]") {
-    const fs::path dir = scratch_dir("elan_recognizer_failures");
-    const Cmdi c = parse_cmdi(find_cmdi(extension_folder()));
-    SECTION("a video that is not there") {
-        Outputs out;
-        auto values = with_outputs(c, dir, out);
-        values["source"] = (dir / "no such video.mp4").string();
-        const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
+    auto fails = [](const Setup& u) {
+        const Session s = run_recognizer(extension_folder(), u.c, param_xml(u.c, u.values));
         CHECK(s.result == "failed");
+        return s;
+    };
+    SECTION("a video that is not there") {
+        Setup u("elan_recognizer_failures");
+        u.values["source"] = (u.dir / "no such video.mp4").string();
+        const Session s = fails(u);
         CHECK(s.exit_status == 1);
         bool named = false;
         for (const auto& l : s.lines) named |= l.find("no such video.mp4") != std::string::npos;
         CHECK(named);
-        for (const auto& [param, f] : out.files) CHECK(fs::file_size(f) == 0);
+        for (const auto& [param, f] : u.out.files) CHECK(fs::file_size(f) == 0);
     }
     SECTION("an output path that holds the linguist's own file") {
-        Outputs out;
-        auto values = with_outputs(c, dir, out);
-        values["source"] = media("cap13_edit2.mp4");
-        fs::copy_file(linguist_eaf(), out.files.at("states"), fs::copy_options::overwrite_existing);
-        const std::string before = slurp(out.files.at("states"));
-        const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
-        CHECK(s.result == "failed");
-        CHECK(slurp(out.files.at("states")) == before);
-        for (const auto& [param, f] : out.files)
+        const Setup u("elan_recognizer_failures");
+        fs::copy_file(linguist_eaf(), u.out.files.at("states"), fs::copy_options::overwrite_existing);
+        const std::string before = slurp(u.out.files.at("states"));
+        fails(u);
+        CHECK(slurp(u.out.files.at("states")) == before);
+        for (const auto& [param, f] : u.out.files)
             if (param != "states") CHECK(fs::file_size(f) == 0);
     }
     SECTION("no output asked for") {
-        const Session s = run_recognizer(extension_folder(), c, param_xml(c, {{"source", media("cap13_edit2.mp4")}}));
-        CHECK(s.result == "failed");
+        Setup u("elan_recognizer_failures");
+        u.values = {{"source", u.video}};
+        fails(u);
     }
     SECTION("a parameter out of range") {
-        Outputs out;
-        auto values = with_outputs(c, dir, out);
-        values["source"] = media("cap13_edit2.mp4");
-        values["smoothing"] = "sometimes";
-        const Session s = run_recognizer(extension_folder(), c, param_xml(c, values));
-        CHECK(s.result == "failed");
+        fails(Setup("elan_recognizer_failures", {{"smoothing", "sometimes"}}));
     }
 }
 

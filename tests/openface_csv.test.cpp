@@ -25,6 +25,8 @@ namespace fs = std::filesystem;
 namespace {
 using slface_test::Run;
 using slface_test::slurp;
+using slface_test::cells;
+using slface_test::lines_of;
 
 // OpenFace's header for a sequence with -pose -2Dfp and 68 landmarks, as RecorderCSV::Open
 // builds it.
@@ -34,22 +36,6 @@ std::string openface_header() {
     for (int i = 0; i < 68; ++i) h += ", x_" + std::to_string(i);
     for (int i = 0; i < 68; ++i) h += ", y_" + std::to_string(i);
     return h;
-}
-
-// A line split at ", " (OpenFace's separator; its cells hold no comma).
-std::vector<std::string> cells(const std::string& line) {
-    std::vector<std::string> out;
-    std::size_t from = 0;
-    for (std::size_t at; (at = line.find(", ", from)) != std::string::npos; from = at + 2) out.push_back(line.substr(from, at - from));
-    out.push_back(line.substr(from));
-    return out;
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-    std::vector<std::string> out;
-    std::istringstream in(text);
-    for (std::string line; std::getline(in, line);) out.push_back(line);
-    return out;
 }
 
 // OpenFace's Utilities::Euler2RotationMatrix (RotationHelpers.h): R = Rx * Ry * Rz.

@@ -20,6 +20,8 @@ namespace fs = std::filesystem;
 namespace {
 using slface_test::Run;
 using slface_test::slurp;
+using slface_test::cells;
+using slface_test::lines_of;
 
 // ---- the specification's reader: every number little-endian ("<" in pose-format's structs).
 struct PoseComponent {
@@ -113,21 +115,6 @@ PoseFile read_pose(const std::string& bytes) {
     for (std::size_t i = 0; i < n; ++i) p.confidence.push_back(r.f32());
     if (r.left() != 0) throw std::runtime_error("bytes after the body");
     return p;
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-    std::vector<std::string> out;
-    std::istringstream in(text);
-    for (std::string line; std::getline(in, line);) out.push_back(line);
-    return out;
-}
-
-std::vector<std::string> cells(const std::string& line) {
-    std::vector<std::string> out;
-    std::size_t from = 0;
-    for (std::size_t at; (at = line.find(", ", from)) != std::string::npos; from = at + 2) out.push_back(line.substr(from, at - from));
-    out.push_back(line.substr(from));
-    return out;
 }
 
 void check_component(const PoseComponent& c, std::size_t points) {

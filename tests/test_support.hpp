@@ -89,6 +89,23 @@ inline std::string slurp(const std::filesystem::path& p) {
     return s.str();
 }
 
+/// The lines of `text` (without their '\n').
+inline std::vector<std::string> lines_of(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) out.push_back(line);
+    return out;
+}
+
+/// A line of an OpenFace CSV split at ", " (OpenFace's separator; its cells hold no comma).
+inline std::vector<std::string> cells(const std::string& line) {
+    std::vector<std::string> out;
+    std::size_t from = 0;
+    for (std::size_t at; (at = line.find(", ", from)) != std::string::npos; from = at + 2) out.push_back(line.substr(from, at - from));
+    out.push_back(line.substr(from));
+    return out;
+}
+
 /// What a program run printed and how it ended.
 struct Run {
     int status = -1;  ///< the exit code; -1 when it did not exit normally
