@@ -20,7 +20,7 @@ using slface_test::Run;
 
 namespace {
 
-Run run_slface(const std::string& args, const fs::path& dir) { return slface_test::run_program("slface", args, dir); }
+using slface_test::run_slface;
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 fs::path annotations() { return fs::path(SLFACE_TEST_SOURCE_DIR).parent_path() / "data" / "annotations"; }
 

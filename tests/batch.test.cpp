@@ -24,7 +24,7 @@ using slface_test::slurp;
 
 namespace {
 
-Run run_slface(const std::string& args, const fs::path& dir) { return slface_test::run_program("slface", args, dir); }
+using slface_test::run_slface;
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
 // A clip of `frames` frames of a sample video from frame `start`, written with OpenCV.

@@ -20,13 +20,9 @@ namespace fs = std::filesystem;
 namespace {
 using slface_test::Run;
 using slface_test::slurp;
-Run run_slface(const std::string& args, const fs::path& dir) { return slface_test::run_program("slface", args, dir); }
+using slface_test::run_slface;
 
-std::size_t count_lines(const std::string& s) {
-    std::size_t n = 0;
-    for (char c : s) n += c == '\n';
-    return n;
-}
+using slface_test::count_lines;
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 }  // namespace

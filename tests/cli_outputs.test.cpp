@@ -25,14 +25,10 @@ using slface_test::slurp;
 
 namespace {
 
-Run run_slface(const std::string& args, const fs::path& dir) { return slface_test::run_program("slface", args, dir); }
+using slface_test::run_slface;
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
-std::size_t count_lines(const std::string& s) {
-    std::size_t n = 0;
-    for (char c : s) n += c == '\n';
-    return n;
-}
+using slface_test::count_lines;
 
 // Every name in `dir` (hidden ones too: the temporaries start with a dot), but the files the
 // runs' own output goes to.

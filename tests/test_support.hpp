@@ -126,6 +126,16 @@ inline Run run_program(const std::string& program, const std::string& args, cons
     return r;
 }
 
+/// `slface ARGS` from the build (run_program's rules).
+inline Run run_slface(const std::string& args, const std::filesystem::path& dir) { return run_program("slface", args, dir); }
+
+/// The number of '\n' in `s`.
+inline std::size_t count_lines(const std::string& s) {
+    std::size_t n = 0;
+    for (char c : s) n += c == '\n';
+    return n;
+}
+
 /// Starts bin_dir()/program with `args` (no shell), standard input /dev/null, its output to
 /// dir/spawn.out and dir/spawn.err; returns the process id (for kill and waitpid).
 inline pid_t spawn_program(const std::string& program, const std::vector<std::string>& args,
