@@ -257,8 +257,8 @@ struct VisibilityModel::Impl {
         // Down to half size linear interpolation (with the blur below) is enough. Below it, the
         // face is first halved with 2x2 averages (OpenCV's fast INTER_AREA path, which needs even
         // sizes: the odd last row or column, in the padding, is dropped; the scale stays exact)
-        // until the rest of the way is half or more: one INTER_AREA resize at a non-integer scale
-        // took 0.87 ms on a 1080p face against 0.13 ms this way.
+        // until the rest of the way is half or more: with one INTER_AREA resize at a non-integer
+        // scale the model took 3.56 ms a frame at 1920x1080, 0.74 this way (docs/RESULTS.md).
         if (w.scale < 1.0) {
             cv::Mat src = roi;
             double rest = w.scale;
