@@ -142,6 +142,7 @@ slface_layer_library(slface_core
     src/pipeline/segments.cpp
     src/pipeline/video_analyzer.cpp
     src/pipeline/track_analysis.cpp
+    src/pipeline/track_frames.cpp
   PUBLIC_DEPS opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d opencv_objdetect dlib::dlib Eigen3::Eigen
                Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})

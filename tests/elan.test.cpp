@@ -561,9 +561,19 @@ TEST_CASE("frames CSV: the header, one row per frame, empty cells without a face
 TEST_CASE("time series for ELAN: CSV, _tsconf.xml and linked files in the EAF", "[elan]") {
     const auto dir = slface_test::scratch_dir("elan_time_series");
     const Track track = sample_track((dir / "v.mp4").string());
-    const TimeSeries series = head_pose_time_series(track);
+    const TimeSeries series = head_pose_time_series(track);  // made on demand from the track
     REQUIRE(series.columns.size() == 3);
-    REQUIRE(series.times_ms.size() == track.frames.size());
+    REQUIRE(series.size() == track.frames.size());
+    CHECK(series.times_ms.empty());
+    const TimeSeries held = series.held();
+    REQUIRE(held.times_ms.size() == track.frames.size());
+    for (std::size_t i = 0; i < track.frames.size(); ++i) {
+        CHECK(held.times_ms[i] == track.frames[i].time_ms);
+        const auto& p = track.frames[i].smoothed;
+        CHECK(held.columns[0].values[i].has_value() == p.has_value());
+        if (p) CHECK((*held.columns[0].values[i] == p->yaw && *held.columns[1].values[i] == p->pitch &&
+                      *held.columns[2].values[i] == p->roll));
+    }
 
     const auto eaf = dir / "v.eaf";
     EafDocument doc = head_pose_document(track);
@@ -640,13 +650,16 @@ TEST_CASE("time series for ELAN: CSV, _tsconf.xml and linked files in the EAF", 
 
     // Refused: existing files without overwrite, and malformed series.
     CHECK_THROWS_AS(write_time_series_files(series, eaf.string()), Error);
-    TimeSeries bad = series;
+    // The vector form writes the same bytes as the series made on demand.
+    write_time_series_csv(held, (dir / "held.csv").string());
+    CHECK(read(dir / "held.csv") == read(dir / "v_timeseries.csv"));
+    TimeSeries bad = held;
     bad.columns[0].values.pop_back();
     CHECK_THROWS_AS(write_time_series_csv(bad, (dir / "bad.csv").string()), Error);
-    bad = series;
+    bad = held;
     bad.columns[1].name = "yaw";
     CHECK_THROWS_AS(write_tsconf(bad, (dir / "x.csv").string(), (dir / "bad_tsconf.xml").string()), Error);
-    bad = series;
+    bad = held;
     std::swap(bad.times_ms[3], bad.times_ms[4]);
     CHECK_THROWS_AS(write_time_series_csv(bad, (dir / "bad.csv").string()), Error);
     CHECK_FALSE(fs::exists(dir / "bad.csv"));

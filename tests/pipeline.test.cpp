@@ -167,6 +167,28 @@ TEST_CASE("the pipelined stream gives the serial results, every field of every f
     require_same(serial_track("cap13_edit2.mp4"), three.analyze(slface_test::media("cap13_edit2.mp4")));
 }
 
+TEST_CASE("a long video's frames in a file (spill_after_frames) give the same track", "[pipeline]") {
+    // cap13_edit2.mp4's 765 frames past a limit of 200: the analysis and the whole-video steps
+    // (states in slices, events, runs) read them from the file.
+    AnalyzerOptions options = with_threads(1);
+    options.spill_after_frames = 200;
+    options.spill_dir = slface_test::scratch_dir("pipeline_spill").string();
+    VideoAnalyzer analyzer(options);
+    const Track spilled = analyzer.analyze(slface_test::media("cap13_edit2.mp4"));
+    CHECK(spilled.frames.spilled());
+    const Track& memory = serial_track("cap13_edit2.mp4");
+    CHECK_FALSE(memory.frames.spilled());
+    require_same(memory, spilled);
+    for (std::size_t e = 0; e < spilled.state_segments.size(); ++e) {
+        REQUIRE(spilled.state_segments[e].size() == memory.state_segments[e].size());
+        for (std::size_t k = 0; k < spilled.state_segments[e].size(); ++k) {
+            CHECK(spilled.state_segments[e][k].start_ms == memory.state_segments[e][k].start_ms);
+            CHECK(spilled.state_segments[e][k].value == memory.state_segments[e][k].value);
+        }
+    }
+    require_same(memory, Track(spilled));  // a copy has its own file
+}
+
 namespace {
 
 // The common OpenCV loop: every frame decoded into the same Mat; here also blanked as soon as

@@ -446,7 +446,7 @@ TEST_CASE("the confidence of every frame and the Occlusion tier: CSV, time serie
     CHECK(no_occlusion.tiers.size() + 1 == doc.tiers.size());
 
     // The time series: pose_confidence and the six visibilities, no value where the frame has none.
-    const TimeSeries series = track_time_series(track);
+    const TimeSeries series = track_time_series(track).held();
     std::map<std::string, const TimeSeriesColumn*> by_name;
     for (const auto& c : series.columns) by_name[c.name] = &c;
     REQUIRE(by_name.count("pose_confidence"));

@@ -19,7 +19,7 @@ const std::set<std::string>& analysis_valued_options() {
         "--pose", "--yaw-threshold", "--pitch-threshold", "--roll-threshold", "--hysteresis", "--min-duration",
         "--cutoff", "--verify-interval", "--redetect-interval", "--max-frames", "--models", "--shape-predictor",
         "--states", "--landmarks", "--nod-swing", "--shake-swing", "--min-swings", "--tilt-threshold",
-        "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window", "--threads"};
+        "--turn-threshold", "--min-hold", "--min-blink", "--max-blink", "--median-window", "--threads", "--spill-dir"};
     return names;
 }
 
@@ -86,6 +86,7 @@ AnalyzerOptions analyzer_options(const Args& args) {
     options.smoothing.cutoff = args.number("--cutoff", options.smoothing.cutoff, 1e-3, 0.499);
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     options.threads = int(args.integer("--threads", 0, 0, 64));
+    options.spill_dir = args.value_or("--spill-dir", "");
     options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 0, 100000));
     options.tracker.redetect_interval = int(args.integer("--redetect-interval", options.tracker.redetect_interval, 0, 100000));
     if (args.value("--median-window")) {

@@ -109,6 +109,8 @@ const char* annotate_help =
     "  --max-frames N           analyse only the first N frames\n"
     "  --threads N              threads for the video (1: serial; default 0, automatic: 2 on a\n"
     "                           machine with 2 cores or more); the results are the same\n"
+    "  --spill-dir DIR          where a long video's frame records go past 16384 frames\n"
+    "                           (1.2 KB a frame, unlinked at once; default $TMPDIR, else /tmp)\n"
     "  --models DIR             folder of the shipped models\n"
     "  --shape-predictor FILE   dlib's 68-point model\n"
     "  --progress / --quiet     force / suppress the progress line (default: on a terminal)\n";

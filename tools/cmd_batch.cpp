@@ -187,7 +187,8 @@ Args video_args(const BatchSettings& s, const BatchEntry& e) {
 std::string options_text(const Args& args, const BatchSettings& s) {
     std::string text = "slface " + version();
     for (const auto& name : analysis_valued_options())
-        if (const auto v = args.value(name); v && name != "--threads") text += " " + name + "=" + *v;  // threads: same results
+        if (const auto v = args.value(name); v && name != "--threads" && name != "--spill-dir")
+            text += " " + name + "=" + *v;  // threads, spill folder: the same results
     for (const auto& name : analysis_flag_options())
         if (args.flag(name)) text += " " + name;
     if (s.csv) text += " --csv";

@@ -88,21 +88,23 @@ std::string avatech_time_series_csv(const TimeSeries& series) {
     for (const TimeSeriesColumn& c : series.columns) {
         if (c.name.empty() || c.name.find_first_of(";\r\n") != std::string::npos)
             invalid("time-series column \"" + c.name + "\" is empty or has \";\" or a line break");
-        if (c.values.size() != series.times_ms.size())
+        if (series.sample ? !c.values.empty() : c.values.size() != series.times_ms.size())
             invalid("time-series column " + c.name + " has " + std::to_string(c.values.size()) + " values for " +
-                    std::to_string(series.times_ms.size()) + " times");
+                    std::to_string(series.sample ? 0 : series.times_ms.size()) + " times");
         out += ";" + c.name;
     }
     out += "\n";
     double previous = -1.0;
-    for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
-        const double t = series.times_ms[i];
+    std::vector<std::optional<double>> row(series.columns.size());
+    for (std::size_t i = 0; i < series.size(); ++i) {
+        double t = 0.0;
+        series.at(i, t, row.data());
         if (!std::isfinite(t) || t < 0.0 || t < previous) invalid("time-series times must be finite, >= 0 and ascending");
         previous = t;
         out += std::to_string(std::llround(t));
-        for (const TimeSeriesColumn& c : series.columns) {
-            const auto& v = c.values[i];
-            if (v && !std::isfinite(*v)) invalid("time-series column " + c.name + " has a non-finite value");
+        for (std::size_t c = 0; c < row.size(); ++c) {
+            const auto& v = row[c];
+            if (v && !std::isfinite(*v)) invalid("time-series column " + series.columns[c].name + " has a non-finite value");
             out += ";" + (v ? number_text(*v) : std::string("NaN"));
         }
         out += "\n";

@@ -644,21 +644,27 @@ std::string general(double v) {
 
 void check_series(const TimeSeries& series, const char* fn) {
     auto bad = [&](const std::string& what) { throw Error(ErrorCode::invalid_argument, std::string(fn) + ": " + what); };
-    for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
-        if (!std::isfinite(series.times_ms[i]) || series.times_ms[i] < 0.0) bad("time " + std::to_string(i) + " is not a finite time >= 0");
-        if (i > 0 && series.times_ms[i] < series.times_ms[i - 1]) bad("times do not ascend at sample " + std::to_string(i));
-    }
     std::set<std::string> names;
     for (const auto& c : series.columns) {
         if (c.name.empty()) bad("a column has no name");
         if (c.name.find_first_of(",\t;\n\r") != std::string::npos) bad("column name \"" + c.name + "\" has a separator in it");
         if (!names.insert(c.name).second) bad("two columns are named " + c.name);
-        if (c.values.size() != series.times_ms.size())
+        if (series.sample ? !c.values.empty() : c.values.size() != series.times_ms.size())
             bad("column " + c.name + " has " + std::to_string(c.values.size()) + " values for " +
-                std::to_string(series.times_ms.size()) + " times");
-        for (const auto& v : c.values)
-            if (v && !std::isfinite(*v)) bad("column " + c.name + " has a non-finite value");
+                std::to_string(series.sample ? 0 : series.times_ms.size()) + " times");
         if (!(std::isfinite(c.min) && std::isfinite(c.max) && c.max > c.min)) bad("column " + c.name + ": range max <= min");
+    }
+    if (series.sample && !series.times_ms.empty()) bad("a series made on demand has times_ms too");
+    std::vector<std::optional<double>> row(series.columns.size());
+    double previous = 0.0;
+    for (std::size_t i = 0; i < series.size(); ++i) {
+        double t = 0.0;
+        series.at(i, t, row.data());
+        if (!std::isfinite(t) || t < 0.0) bad("time " + std::to_string(i) + " is not a finite time >= 0");
+        if (i > 0 && t < previous) bad("times do not ascend at sample " + std::to_string(i));
+        previous = t;
+        for (std::size_t c = 0; c < row.size(); ++c)
+            if (row[c] && !std::isfinite(*row[c])) bad("column " + series.columns[c].name + " has a non-finite value");
     }
 }
 
@@ -666,17 +672,19 @@ void check_series(const TimeSeries& series, const char* fn) {
 
 TimeSeries head_pose_time_series(const Track& track) {
     TimeSeries ts;
-    TimeSeriesColumn yaw{"yaw", {}, "degrees", "head yaw, smoothed: > 0 the nose turns toward the image's right", -60.0, 60.0, {220, 40, 40}};
-    TimeSeriesColumn pitch{"pitch", {}, "degrees", "head pitch, smoothed: > 0 the face tilts up", -60.0, 60.0, {40, 160, 40}};
-    TimeSeriesColumn roll{"roll", {}, "degrees", "head roll, smoothed: > 0 the head leans toward the image's left", -45.0, 45.0, {40, 80, 220}};
-    for (const auto& f : track.frames) {
-        ts.times_ms.push_back(f.time_ms);
+    ts.columns = {
+        {"yaw", {}, "degrees", "head yaw, smoothed: > 0 the nose turns toward the image's right", -60.0, 60.0, {220, 40, 40}},
+        {"pitch", {}, "degrees", "head pitch, smoothed: > 0 the face tilts up", -60.0, 60.0, {40, 160, 40}},
+        {"roll", {}, "degrees", "head roll, smoothed: > 0 the head leans toward the image's left", -45.0, 45.0, {40, 80, 220}}};
+    ts.count = track.frames.size();
+    ts.sample = [&track](std::size_t i, double& time_ms, std::optional<double>* v) {
+        const TrackFrame& f = track.frames[i];
+        time_ms = f.time_ms;
         const auto& p = f.smoothed;
-        yaw.values.push_back(p ? std::optional<double>(p->yaw) : std::nullopt);
-        pitch.values.push_back(p ? std::optional<double>(p->pitch) : std::nullopt);
-        roll.values.push_back(p ? std::optional<double>(p->roll) : std::nullopt);
-    }
-    ts.columns = {yaw, pitch, roll};
+        v[0] = p ? std::optional<double>(p->yaw) : std::nullopt;
+        v[1] = p ? std::optional<double>(p->pitch) : std::nullopt;
+        v[2] = p ? std::optional<double>(p->roll) : std::nullopt;
+    };
     return ts;
 }
 
@@ -685,18 +693,27 @@ void write_time_series_csv(const TimeSeries& series, const std::string& csv_path
     // ELAN's CSVReader skips lines starting with "#", guesses the separator by counting, reads
     // a time with a "." as seconds.milliseconds and parses values with Float.parseFloat, which
     // takes "NaN" (an empty cell would be a parse error, and a missing trailing cell 0).
+    slface::detail::AtomicFileWriter file(csv_path, overwrite);
     std::string out = "# time_s";
     for (const auto& c : series.columns) out += "," + slface::detail::csv_field(c.name);
     out += "\n";
-    for (std::size_t i = 0; i < series.times_ms.size(); ++i) {
-        out += fixed(series.times_ms[i] / 1000.0, 3);
-        for (const auto& c : series.columns) {
+    std::vector<std::optional<double>> row(series.columns.size());
+    for (std::size_t i = 0; i < series.size(); ++i) {
+        double t = 0.0;
+        series.at(i, t, row.data());
+        out += fixed(t / 1000.0, 3);
+        for (const auto& v : row) {
             out.push_back(',');
-            out += c.values[i] ? fixed(*c.values[i], 3) : std::string("NaN");
+            out += v ? fixed(*v, 3) : std::string("NaN");
         }
         out.push_back('\n');
+        if (out.size() >= (1u << 16)) {  // written as it goes: hours of samples are never one string
+            file.write(out);
+            out.clear();
+        }
     }
-    slface::detail::write_file_atomically(csv_path, out, overwrite);
+    file.write(out);
+    file.commit();
 }
 
 std::string tsconf_path_for(const std::string& eaf_path) {

@@ -50,11 +50,9 @@ std::string tier_title(FacialElement e) {
 
 // pose_confidence and the visible probability of each FaceRegion (vis_mouth .. vis_face), as
 // the frames CSV has them: no value without a pose / without visibility.
-void add_confidence_columns(TimeSeries& series, const Track& track) {
-    TimeSeriesColumn pose{"pose_confidence", {}, "", "how far the head pose can be trusted (below 0.5 it is flagged: "
-                          "estimated under a hand or approximated in a far turn)", 0.0, 1.0, {90, 90, 90}};
-    for (const auto& f : track.frames) pose.values.push_back(f.pose ? std::optional<double>(f.pose_confidence) : std::nullopt);
-    series.columns.push_back(std::move(pose));
+void add_confidence_columns(TimeSeries& series) {
+    series.columns.push_back({"pose_confidence", {}, "", "how far the head pose can be trusted (below 0.5 it is flagged: "
+                              "estimated under a hand or approximated in a far turn)", 0.0, 1.0, {90, 90, 90}});
     static const char* const what[face_region_count] = {"the mouth", "the eye on the image's left", "the eye on the image's right",
                                                         "the brow on the image's left", "the brow on the image's right",
                                                         "the whole face"};
@@ -67,9 +65,6 @@ void add_confidence_columns(TimeSeries& series, const Track& track) {
         c.min = 0.0;
         c.max = 1.0;
         c.colour = colours[r];
-        c.values.reserve(track.frames.size());
-        for (const auto& f : track.frames)
-            c.values.push_back(f.visibility ? std::optional<double>((*f.visibility)[std::size_t(r)].visible) : std::nullopt);
         series.columns.push_back(std::move(c));
     }
 }
@@ -179,6 +174,10 @@ TimeSeries track_time_series(const Track& track) {
         {feat_mouth_lower, "lip_lower", "lower lip height / mouth width (eq. 18)", 0.0, 0.8, {120, 60, 200}},
         {feat_mouth_inner_gap, "lip_gap", "gap between the inner lip contours / mouth width", 0.0, 0.6, {60, 120, 220}},
     };
+    // Made on demand, frame by frame, like head_pose_time_series: the pose's three columns,
+    // then the features', then the confidences' (add_confidence_columns).
+    const std::size_t pose_columns = series.columns.size();
+    std::vector<int> features;
     for (const Pick& p : picks) {
         TimeSeriesColumn c;
         c.name = p.name;
@@ -186,14 +185,23 @@ TimeSeries track_time_series(const Track& track) {
         c.min = p.min;
         c.max = p.max;
         c.colour = p.colour;
-        c.values.reserve(track.frames.size());
-        for (const auto& f : track.frames)
-            c.values.push_back(f.features && f.features->measured[std::size_t(p.feature)]
-                                   ? std::optional<double>(f.features->value[std::size_t(p.feature)])
-                                   : std::nullopt);
         series.columns.push_back(std::move(c));
+        features.push_back(p.feature);
     }
-    add_confidence_columns(series, track);
+    add_confidence_columns(series);
+    const auto pose_sample = series.sample;
+    series.sample = [&track, pose_sample, pose_columns, features](std::size_t i, double& time_ms, std::optional<double>* v) {
+        pose_sample(i, time_ms, v);
+        const TrackFrame& f = track.frames[i];
+        v += pose_columns;
+        for (const int feature : features)
+            *v++ = f.features && f.features->measured[std::size_t(feature)]
+                       ? std::optional<double>(f.features->value[std::size_t(feature)])
+                       : std::nullopt;
+        *v++ = f.pose ? std::optional<double>(f.pose_confidence) : std::nullopt;
+        for (int r = 0; r < face_region_count; ++r)
+            *v++ = f.visibility ? std::optional<double>((*f.visibility)[std::size_t(r)].visible) : std::nullopt;
+    };
     return series;
 }
 

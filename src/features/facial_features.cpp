@@ -243,6 +243,11 @@ bool baseline_scaled(int feature, const BaselineOptions& options) {
 }
 
 FeatureBaseline FeatureBaseline::compute(const std::vector<FacialFeatures>& frames, const BaselineOptions& options) {
+    return compute(frames.size(), [&frames](std::size_t i) { return &frames[i]; }, options);
+}
+
+FeatureBaseline FeatureBaseline::compute(std::size_t n, const std::function<const FacialFeatures*(std::size_t)>& frame,
+                                         const BaselineOptions& options) {
     if (options.frames < 0 || (options.method == BaselineMethod::first_frames_mean && options.frames < 1))
         throw Error(ErrorCode::invalid_argument, "baseline: frames must be >= 1 for the first-frames mean and >= 0 for the median");
     FeatureBaseline b;
@@ -250,24 +255,28 @@ FeatureBaseline FeatureBaseline::compute(const std::vector<FacialFeatures>& fram
     for (int f = 0; f < facial_feature_count; ++f) {
         if (!baseline_scaled(f, options)) continue;
         std::vector<double> values;
-        if (options.method == BaselineMethod::first_frames_mean) {
-            for (const auto& fr : frames) {
-                if (int(values.size()) >= options.frames) break;
-                if (fr.measured[std::size_t(f)]) values.push_back(fr.value[std::size_t(f)]);
-            }
-        } else {
-            const std::size_t n = options.frames == 0 ? frames.size() : std::min(frames.size(), std::size_t(options.frames));
-            for (std::size_t i = 0; i < n; ++i)
-                if (frames[i].measured[std::size_t(f)]) values.push_back(frames[i].value[std::size_t(f)]);
+        // first_frames_mean: the first `frames` frames where f is measured; median: f where
+        // measured in the leading `frames` frames with features (0: all).
+        const auto leading = std::size_t(options.frames);
+        std::size_t seen = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (options.method == BaselineMethod::first_frames_mean ? values.size() >= leading
+                                                                    : leading > 0 && seen >= leading)
+                break;
+            const FacialFeatures* fr = frame(i);
+            if (!fr) continue;
+            ++seen;
+            if (fr->measured[std::size_t(f)]) values.push_back(fr->value[std::size_t(f)]);
         }
         double ref = 0.0;
         if (!values.empty()) {
             if (options.method == BaselineMethod::first_frames_mean) {
                 for (double v : values) ref += v / double(values.size());
             } else {
-                std::sort(values.begin(), values.end());
                 const std::size_t m = values.size() / 2;
-                ref = values.size() % 2 ? values[m] : (values[m - 1] + values[m]) / 2.0;
+                std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(m), values.end());
+                ref = values[m];
+                if (values.size() % 2 == 0) ref = (*std::max_element(values.begin(), values.begin() + std::ptrdiff_t(m)) + ref) / 2.0;
             }
         }
         const bool ok = !values.empty() && std::isfinite(ref) && std::abs(ref) >= 1e-9;

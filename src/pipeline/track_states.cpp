@@ -26,11 +26,16 @@ std::optional<FacialFeatures> classified_features(const TrackFrame& f) {
 }
 
 void estimate_states(Track& track, const StateClassifier& classifier, std::optional<int> median_window) {
-    std::vector<std::optional<FacialFeatures>> features;
-    features.reserve(track.frames.size());
-    for (const TrackFrame& f : track.frames) features.push_back(classified_features(f));
-    const std::vector<FrameStates> states = classifier.classify(features, median_window);
-    for (std::size_t i = 0; i < track.frames.size(); ++i) track.frames[i].states = states[i];
+    // Frame by frame (StateClassifier's streaming classify), so that a long video's frames,
+    // kept in a file (TrackFrames), are never all in memory at once.
+    std::optional<FacialFeatures> current;
+    classifier.classify(
+        track.frames.size(),
+        [&](std::size_t i) -> const FacialFeatures* {
+            current = classified_features(track.frames[i]);
+            return current ? &*current : nullptr;
+        },
+        [&](std::size_t i, const FrameStates& states) { track.frames[i].states = states; }, median_window);
     track.state_labels = classifier.labels();
 }
 

@@ -697,15 +697,20 @@ VideoInfo VideoAnalyzer::run(const std::string& path, const FrameCallback& on_fr
 }
 
 Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& progress) {
-    std::vector<TrackFrame> frames;
+    TrackFrames frames;
+    frames.spill_after(impl_->options.spill_after_frames, impl_->options.spill_dir);
     // The frames' room is taken once, from the container's count (with 5% for an estimated
     // one), as soon as the first progress report gives it: a vector left to double holds up to
     // twice the frames' bytes, and both buffers during its last copy (on franck.mp4 at 720x576
     // looped to 15 minutes, 21602 frames, the peak held 32768 TrackFrames; docs/RESULTS.md).
-    // Pages never written cost no memory; a count past 2^20 frames (11 hours at 25 fps) or a
-    // reservation the system refuses leaves the vector to grow as before.
-    const ProgressCallback reserving = [&frames, &progress](const Progress& p) {
-        if (p.frames_total > 0 && frames.capacity() < std::size_t(p.frames_total)) {
+    // Pages never written cost no memory. Past spill_after_frames this makes the spill file at
+    // once (and takes its room on the disk), so a folder that cannot hold it fails early; in
+    // memory, a count past 2^20 frames (11 hours at 25 fps) or a reservation the system refuses
+    // leaves the vector to grow.
+    bool reserved = false;
+    const ProgressCallback reserving = [&frames, &progress, &reserved](const Progress& p) {
+        if (!reserved && p.frames_total > 0) {
+            reserved = true;
             const auto want = std::size_t(std::min<std::int64_t>(p.frames_total + p.frames_total / 20 + 16, 1 << 20));
             try {
                 if (want > frames.capacity()) frames.reserve(want);
@@ -719,7 +724,7 @@ Track VideoAnalyzer::analyze(const std::string& path, const ProgressCallback& pr
     return finish_track(std::move(video), std::move(frames));
 }
 
-Track VideoAnalyzer::finish_track(VideoInfo video, std::vector<TrackFrame> frames) const {
+Track VideoAnalyzer::finish_track(VideoInfo video, TrackFrames frames) const {
     Track track;
     track.video = std::move(video);
     track.frames = std::move(frames);

@@ -142,22 +142,48 @@ std::array<std::optional<LabelSet>, facial_element_count> StateClassifier::label
 
 std::vector<FrameStates> StateClassifier::classify(const std::vector<std::optional<FacialFeatures>>& frames,
                                                    std::optional<int> median_window) const {
+    std::vector<FrameStates> out(frames.size());
+    classify(
+        frames.size(), [&frames](std::size_t i) { return frames[i] ? &*frames[i] : nullptr; },
+        [&out](std::size_t i, const FrameStates& states) { out[i] = states; }, median_window);
+    return out;
+}
+
+void StateClassifier::classify(std::size_t n, const std::function<const FacialFeatures*(std::size_t)>& frame,
+                               const std::function<void(std::size_t, const FrameStates&)>& out,
+                               std::optional<int> median_window) const {
     const int window = median_window.value_or(impl_->median_window);
     check_median_window(window);
-    std::vector<FrameStates> out(frames.size());
-    const FeatureBaseline baseline = baseline_of(frames, impl_->baseline);
-    std::vector<FacialFeatures> baselined(frames.size());
-    for (std::size_t i = 0; i < frames.size(); ++i)
-        if (frames[i]) baselined[i] = baseline.apply(*frames[i]);
-    std::vector<StatePrediction> raw(frames.size());
-    for (int e = 0; e < facial_element_count; ++e) {
-        const ElementModel* model = impl_->models[std::size_t(e)].get();
-        if (!model) continue;
-        for (std::size_t i = 0; i < frames.size(); ++i) raw[i] = frames[i] ? model->predict(baselined[i]) : StatePrediction{};
-        const std::vector<StatePrediction> filtered = median_filter_states(raw, window);
-        for (std::size_t i = 0; i < frames.size(); ++i) out[i][std::size_t(e)] = filtered[i];
+    const FeatureBaseline baseline = FeatureBaseline::compute(n, frame, impl_->baseline);
+    // In slices of `slice` frames, each with the median filter's half window of frames on
+    // either side (the filter looks no further), so a slice's states are the whole video's.
+    const std::size_t half = window > 1 ? std::size_t(window / 2) : 0, slice = 4096;
+    std::vector<FacialFeatures> baselined;
+    std::vector<char> has;
+    std::vector<StatePrediction> raw;
+    std::vector<FrameStates> states;
+    for (std::size_t start = 0; start < n; start += slice) {
+        const std::size_t end = std::min(n, start + slice);
+        const std::size_t from = start >= half ? start - half : 0, to = std::min(n, end + half);
+        baselined.assign(to - from, FacialFeatures{});
+        has.assign(to - from, 0);
+        for (std::size_t i = from; i < to; ++i)
+            if (const FacialFeatures* f = frame(i)) {
+                baselined[i - from] = baseline.apply(*f);
+                has[i - from] = 1;
+            }
+        states.assign(end - start, FrameStates{});
+        for (int e = 0; e < facial_element_count; ++e) {
+            const ElementModel* model = impl_->models[std::size_t(e)].get();
+            if (!model) continue;
+            raw.assign(to - from, StatePrediction{});
+            for (std::size_t k = 0; k < raw.size(); ++k)
+                if (has[k]) raw[k] = model->predict(baselined[k]);
+            const std::vector<StatePrediction> filtered = median_filter_states(raw, window);
+            for (std::size_t i = start; i < end; ++i) states[i - start][std::size_t(e)] = filtered[i - from];
+        }
+        for (std::size_t i = start; i < end; ++i) out(i, states[i - start]);
     }
-    return out;
 }
 
 StateClassifier StateClassifier::train(const std::vector<LabelledSequence>& videos, const StateTrainingOptions& options,

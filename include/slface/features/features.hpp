@@ -4,6 +4,8 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -168,6 +170,12 @@ public:
     /// Ensures: a scaled feature with no measured frame, or whose reference is below 1e-9, has
     /// no divisor (defined(f) is false) and apply() leaves it unmeasured.
     static FeatureBaseline compute(const std::vector<FacialFeatures>& frames, const BaselineOptions& options);
+    /// compute() of frames given one at a time, for a sequence too long to hold: frame(i) for
+    /// i in [0, n) in order is a frame's features, or nullptr for a frame that has none (it is
+    /// skipped, as if not in the vector). frame() is called again for each scaled feature; the
+    /// memory is one double per frame (the values of one feature, for the median).
+    static FeatureBaseline compute(std::size_t n, const std::function<const FacialFeatures*(std::size_t)>& frame,
+                                   const BaselineOptions& options);
 
     /// `frame` with each scaled feature divided by its reference. Never throws.
     FacialFeatures apply(const FacialFeatures& frame) const;

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <map>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -128,9 +129,43 @@ struct TimeSeriesColumn {
 };
 
 /// Samples at times_ms (ascending); every column has times_ms.size() values.
+///
+/// Or, for a series too long to hold (hours of video), made on demand: `count` samples, and
+/// times_ms and every column's values empty; sample(i, time_ms, values) gives sample i's time
+/// and its value of each column, in the columns' order (`values` has columns.size() places).
+/// The writers read the samples in order, twice (checking, then writing). head_pose_time_series
+/// and track_time_series make this form from the Track, which must outlive the series; held()
+/// gives the vector form.
 struct TimeSeries {
     std::vector<double> times_ms;
     std::vector<TimeSeriesColumn> columns;
+    std::size_t count = 0;
+    std::function<void(std::size_t, double&, std::optional<double>*)> sample;
+
+    /// The number of samples, in either form.
+    std::size_t size() const { return sample ? count : times_ms.size(); }
+    /// Sample i's time and values (values: columns.size() places), in either form. In the
+    /// vector form a column without a value for i gives none.
+    void at(std::size_t i, double& time_ms, std::optional<double>* values) const {
+        if (sample) return sample(i, time_ms, values);
+        time_ms = times_ms[i];
+        for (std::size_t c = 0; c < columns.size(); ++c)
+            values[c] = i < columns[c].values.size() ? columns[c].values[i] : std::nullopt;
+    }
+    /// The vector form (a copy of a series that is already in it).
+    TimeSeries held() const {
+        if (!sample) return *this;
+        TimeSeries out;
+        out.columns = columns;
+        out.times_ms.resize(count);
+        for (auto& c : out.columns) c.values.assign(count, std::nullopt);
+        std::vector<std::optional<double>> row(columns.size());
+        for (std::size_t i = 0; i < count; ++i) {
+            sample(i, out.times_ms[i], row.data());
+            for (std::size_t c = 0; c < columns.size(); ++c) out.columns[c].values[i] = row[c];
+        }
+        return out;
+    }
 };
 
 /// yaw, pitch and roll (smoothed, degrees, range -60..60 / -60..60 / -45..45) of each frame

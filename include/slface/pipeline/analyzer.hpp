@@ -113,6 +113,12 @@ struct AnalyzerOptions {
     /// on a thread of its own besides.
     /// Negative: Error(invalid_argument).
     int threads = 0;
+    /// analyze() keeps this many frames' records in memory (TrackFrames::spill_after); a longer
+    /// video's go to a temporary file in spill_dir (empty: $TMPDIR, else /tmp), 1208 bytes a
+    /// frame, so that memory does not grow with the length of the video. 0 = all in memory.
+    /// The default, 16384, is about 11 minutes at 25 frames per second (19 MiB).
+    std::size_t spill_after_frames = 16384;
+    std::string spill_dir;
 };
 
 class FrameStream;
@@ -163,7 +169,7 @@ public:
     /// the rate is unknown), the facial states with the analyzer's state models (when it has
     /// any; estimate_states) and analyze_track with options().analysis. analyze() is run() and
     /// this, so a stream of the same frames gives the same Track.
-    Track finish_track(VideoInfo video, std::vector<TrackFrame> frames) const;
+    Track finish_track(VideoInfo video, TrackFrames frames) const;
 
     /// The state models analyze() applies; nullptr when there are none.
     const StateClassifier* state_models() const;

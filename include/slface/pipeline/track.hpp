@@ -7,6 +7,11 @@
 #pragma once
 
 #include <array>
+#include <atomic>
+#include <cstddef>
+#include <initializer_list>
+#include <iterator>
+#include <string>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -57,6 +62,136 @@ struct TrackFrame {
     std::array<StatePrediction, facial_element_count> states{};
 };
 
+/// The frames of a Track: a vector of TrackFrame (contiguous, indexable, references stable
+/// until the next push_back or reserve, as std::vector's), which can move its records into a
+/// temporary file when the video is long, so that a 10-hour video does not hold a gigabyte of
+/// frame records in memory.
+///
+/// After spill_after(n, dir), the container keeps up to n frames in memory; when it holds more
+/// (push_back, or reserve of more), it moves them into a file it makes in `dir` (empty: $TMPDIR,
+/// else /tmp), unlinks at once (nothing is left behind, even after SIGKILL) and maps shared.
+/// The records are then kept by the kernel's page cache, written back to the disk when memory
+/// is short, not by the process: every 8192 frames touched (operator[], at, front, back,
+/// iteration, push_back) the container gives back its resident pages (madvise DONTNEED), and
+/// the next touch reads them back from the page cache. References and pointers stay valid
+/// through that (the mapping does not move); only growth moves it, as a vector's reallocation.
+/// Room on the disk is allocated before use (posix_fallocate), so a full disk is an
+/// Error(io) at push_back or reserve, never a SIGBUS. 1208 bytes per frame: about 1.1 GB for
+/// 10 hours at 25 frames per second.
+///
+/// Without spill_after (the default) it is an in-memory vector. Copies are deep (a copy of a
+/// spilled container spills into a file of its own). Linux only; elsewhere spill_after has no
+/// effect. Thread safety: as std::vector (const members from several threads at once).
+class SLFACE_API TrackFrames {
+public:
+    template <class T>
+    class basic_iterator {
+    public:
+        using iterator_category = std::random_access_iterator_tag;
+        using value_type = TrackFrame;
+        using difference_type = std::ptrdiff_t;
+        using pointer = T*;
+        using reference = T&;
+        basic_iterator() = default;
+        basic_iterator(const TrackFrames* owner, T* p) : owner_(owner), p_(p) {}
+        operator basic_iterator<const TrackFrame>() const { return {owner_, p_}; }
+        T& operator*() const { owner_->touch(); return *p_; }
+        T* operator->() const { owner_->touch(); return p_; }
+        T& operator[](difference_type n) const { owner_->touch(); return p_[n]; }
+        basic_iterator& operator++() { ++p_; return *this; }
+        basic_iterator operator++(int) { auto t = *this; ++p_; return t; }
+        basic_iterator& operator--() { --p_; return *this; }
+        basic_iterator operator--(int) { auto t = *this; --p_; return t; }
+        basic_iterator& operator+=(difference_type n) { p_ += n; return *this; }
+        basic_iterator& operator-=(difference_type n) { p_ -= n; return *this; }
+        friend basic_iterator operator+(basic_iterator a, difference_type n) { return a += n; }
+        friend basic_iterator operator+(difference_type n, basic_iterator a) { return a += n; }
+        friend basic_iterator operator-(basic_iterator a, difference_type n) { return a -= n; }
+        friend difference_type operator-(const basic_iterator& a, const basic_iterator& b) { return a.p_ - b.p_; }
+        friend bool operator==(const basic_iterator& a, const basic_iterator& b) { return a.p_ == b.p_; }
+        friend bool operator!=(const basic_iterator& a, const basic_iterator& b) { return a.p_ != b.p_; }
+        friend bool operator<(const basic_iterator& a, const basic_iterator& b) { return a.p_ < b.p_; }
+        friend bool operator>(const basic_iterator& a, const basic_iterator& b) { return a.p_ > b.p_; }
+        friend bool operator<=(const basic_iterator& a, const basic_iterator& b) { return a.p_ <= b.p_; }
+        friend bool operator>=(const basic_iterator& a, const basic_iterator& b) { return a.p_ >= b.p_; }
+
+    private:
+        const TrackFrames* owner_ = nullptr;
+        T* p_ = nullptr;
+    };
+    using value_type = TrackFrame;
+    using size_type = std::size_t;
+    using reference = TrackFrame&;
+    using const_reference = const TrackFrame&;
+    using iterator = basic_iterator<TrackFrame>;
+    using const_iterator = basic_iterator<const TrackFrame>;
+
+    TrackFrames() = default;
+    TrackFrames(std::vector<TrackFrame> frames);  // NOLINT: implicit, a vector is a Track's frames
+    TrackFrames(std::initializer_list<TrackFrame> frames) : TrackFrames(std::vector<TrackFrame>(frames)) {}
+    TrackFrames(const TrackFrames& other);
+    TrackFrames(TrackFrames&& other) noexcept;
+    TrackFrames& operator=(const TrackFrames& other);
+    TrackFrames& operator=(TrackFrames&& other) noexcept;
+    ~TrackFrames();
+
+    /// Keep at most `frames` frames in memory (0: no limit, the default), the rest as
+    /// described above, in `dir`. Takes effect at the next push_back or reserve. Throws
+    /// Error(io) when the file cannot be made (naming `dir`).
+    void spill_after(std::size_t frames, std::string dir = {});
+    /// Whether the frames are in a file now.
+    bool spilled() const { return map_ != nullptr; }
+    /// The folder a spill file goes to (resolved: $TMPDIR, else /tmp when none was given).
+    std::string spill_dir() const;
+
+    std::size_t size() const { return spilled() ? size_ : vec_.size(); }
+    bool empty() const { return size() == 0; }
+    std::size_t capacity() const { return spilled() ? capacity_ : vec_.capacity(); }
+    /// Room for `n` frames; past the spill limit the frames move to their file now (and its
+    /// room on the disk is allocated), so a folder that cannot take them fails early.
+    void reserve(std::size_t n);
+    void push_back(const TrackFrame& frame);
+    void clear();
+    /// An in-memory copy of all frames (for a short track; a long one's gigabytes come back).
+    std::vector<TrackFrame> to_vector() const;
+
+    TrackFrame* data() { return spilled() ? map_ : vec_.data(); }
+    const TrackFrame* data() const { return spilled() ? map_ : vec_.data(); }
+    TrackFrame& operator[](std::size_t i) { touch(); return data()[i]; }
+    const TrackFrame& operator[](std::size_t i) const { touch(); return data()[i]; }
+    /// Error(invalid_argument) past the end.
+    TrackFrame& at(std::size_t i);
+    const TrackFrame& at(std::size_t i) const;
+    TrackFrame& front() { return (*this)[0]; }
+    const TrackFrame& front() const { return (*this)[0]; }
+    TrackFrame& back() { return (*this)[size() - 1]; }
+    const TrackFrame& back() const { return (*this)[size() - 1]; }
+    iterator begin() { return {this, data()}; }
+    iterator end() { return {this, data() + size()}; }
+    const_iterator begin() const { return {this, data()}; }
+    const_iterator end() const { return {this, data() + size()}; }
+    const_iterator cbegin() const { return begin(); }
+    const_iterator cend() const { return end(); }
+
+private:
+    void touch() const {
+        if (map_ && ((touches_.fetch_add(1, std::memory_order_relaxed) + 1) & (release_every - 1)) == 0) release();
+    }
+    void release() const;
+    void spill(std::size_t capacity);
+    void grow_file(std::size_t capacity);
+    void unmap() noexcept;
+    static constexpr std::uint32_t release_every = 8192;  // a power of 2
+
+    std::vector<TrackFrame> vec_;
+    std::size_t limit_ = 0;  // 0: never spill
+    std::string dir_;
+    int fd_ = -1;
+    TrackFrame* map_ = nullptr;
+    std::size_t size_ = 0, capacity_ = 0;  // when spilled
+    mutable std::atomic<std::uint32_t> touches_{0};
+};
+
 /// The options of the whole-video analysis (analyze_track). AnalyzerOptions::analysis holds
 /// the ones a VideoAnalyzer applies.
 struct TrackAnalysisOptions {
@@ -73,7 +208,8 @@ struct SLFACE_API Track {
     /// the container's count and video.ended_early whether decoding stopped well before it
     /// (a truncated or damaged file).
     VideoInfo video;
-    std::vector<TrackFrame> frames;
+    /// In memory, or in a temporary file past VideoAnalyzer's AnalyzerOptions::spill_after_frames.
+    TrackFrames frames;
     double duration_ms = 0.0;  ///< end of the last frame
     /// The label set of TrackFrame::states, per FacialElement; nullopt where no state was
     /// estimated (no model for that element).

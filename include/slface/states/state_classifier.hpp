@@ -6,6 +6,8 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
+#include <functional>
 #include <iosfwd>
 #include <memory>
 #include <optional>
@@ -113,6 +115,14 @@ public:
     /// median_window.
     std::vector<FrameStates> classify(const std::vector<std::optional<FacialFeatures>>& frames,
                                       std::optional<int> median_window = std::nullopt) const;
+    /// classify() of a video given frame by frame, in memory that does not grow with its
+    /// length (for hours of video): frame(i), i in [0, n), is frame i's features (nullptr:
+    /// none), read in order, once per scaled feature for the baseline and then once or twice
+    /// more (the median filter's edges of each slice of frames); out(i, states) receives the
+    /// states of every frame once, in order. The same states as classify().
+    void classify(std::size_t n, const std::function<const FacialFeatures*(std::size_t)>& frame,
+                  const std::function<void(std::size_t, const FrameStates&)>& out,
+                  std::optional<int> median_window = std::nullopt) const;
 
     /// The label set of each element's states, indexed by FacialElement; std::nullopt for an
     /// element without a model (its states are always unknown).
