@@ -619,7 +619,12 @@ int write_slurm_script(const Args& args, const BatchSettings& s, const std::vect
         }
         // Twice the measured time (other load, slower nodes) plus start-up and hashing, at least 10 min.
         if (minutes <= 0) minutes = std::max(10.0, 2.0 * double(most) * t.seconds_per_frame / std::min(cpus, 2) / 60.0 + 5.0);
-        if (mb <= 0) mb = std::max(500.0, 1.5 * (t.base_mb + double(cpus) * (64.0 + t.mb_per_frame * double(longest))));
+        // Per video: its frames' records in memory up to the spill limit (AnalyzerOptions::
+        // spill_after_frames; past it they are in a temporary file), then about 100 bytes a
+        // frame of whole-video series (docs/RESULTS.md, "Whole corpora": 87 bytes measured).
+        const auto held = std::int64_t(AnalyzerOptions().spill_after_frames);
+        const double per_video = t.mb_per_frame * double(std::min(longest, held)) + 1e-4 * double(std::max<std::int64_t>(0, longest - held));
+        if (mb <= 0) mb = std::max(500.0, 1.5 * (t.base_mb + double(cpus) * (64.0 + per_video)));
         char line[512];
         std::snprintf(line, sizeof line,
                       "%lld frames of %s in %.1f s (%.1f frames/s, one video at a time), models loaded in %.1f s, "

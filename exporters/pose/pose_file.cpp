@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <ostream>
 #include <string>
 #include <utility>
@@ -130,7 +131,8 @@ const Point2* frame_points(const TrackFrame& f, PosePoints points) {
     return f.extended ? f.extended->data() : nullptr;
 }
 
-std::string pose_bytes(const Track& track, PosePoints points) {
+// The file's bytes in pieces of about 64 KiB, to `sink`: hours of frames are never one string.
+void pose_bytes(const Track& track, PosePoints points, const std::function<void(const std::string&)>& sink) {
     const Component c = points == PosePoints::shape68 ? face68() : extended22();
     const std::size_t n = c.points.size();
     Bytes b;
@@ -138,19 +140,26 @@ std::string pose_bytes(const Track& track, PosePoints points) {
     b.f32(float(frames_per_second(track)));
     b.u32(track.frames.size());
     b.u16(1);  // one person: the signer
-    b.data.reserve(b.data.size() + track.frames.size() * n * 12);
+    auto flush = [&](bool always) {
+        if (always || b.data.size() >= (1u << 16)) {
+            sink(b.data);
+            b.data.clear();
+        }
+    };
     for (const TrackFrame& f : track.frames) {
         const Point2* p = frame_points(f, points);
         for (std::size_t i = 0; i < n; ++i) {
             b.f32(p ? p[i].x : 0.0f);
             b.f32(p ? p[i].y : 0.0f);
         }
+        flush(false);
     }
     for (const TrackFrame& f : track.frames) {
         const float confidence = frame_points(f, points) ? 1.0f : 0.0f;
         for (std::size_t i = 0; i < n; ++i) b.f32(confidence);
+        flush(false);
     }
-    return std::move(b.data);
+    flush(true);
 }
 
 }  // namespace
@@ -164,13 +173,13 @@ std::optional<PosePoints> parse_pose_points(const std::string& name) {
 }
 
 void write_pose_file(const Track& track, const std::string& path, PosePoints points, bool overwrite) {
-    const std::string bytes = pose_bytes(track, points);
-    detail::write_file_atomically(path, bytes, overwrite);
+    detail::AtomicFileWriter file(path, overwrite);
+    pose_bytes(track, points, [&](const std::string& piece) { file.write(piece); });
+    file.commit();
 }
 
 void write_pose_file(const Track& track, std::ostream& out, PosePoints points) {
-    const std::string bytes = pose_bytes(track, points);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
+    pose_bytes(track, points, [&](const std::string& piece) { out.write(piece.data(), std::streamsize(piece.size())); });
     out.flush();
     if (!out) throw Error(ErrorCode::io, "could not write the pose file to the stream");
 }

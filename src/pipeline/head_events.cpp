@@ -69,8 +69,12 @@ void require_times(const std::vector<double>& times, const char* who) {
 // One angle of every frame, its frame spans, and its islands.
 struct Series {
     std::vector<double> value;  // NaN = gap
-    std::vector<double> start, end;
+    const std::vector<double>* times = nullptr;  // the frames' times, not copied (hours of frames)
+    double last_length = 0.0;
     std::vector<std::pair<std::size_t, std::size_t>> islands;  // [first, last] frame indices
+    // Frame i's span: its time to the next frame's (the last frame: last_length).
+    double start(std::size_t i) const { return (*times)[i]; }
+    double end(std::size_t i) const { return i + 1 < times->size() ? (*times)[i + 1] : (*times)[i] + last_length; }
 };
 
 Series make_series(const std::vector<double>& times, const std::vector<std::optional<HeadPose>>& poses,
@@ -78,10 +82,9 @@ Series make_series(const std::vector<double>& times, const std::vector<std::opti
     Series s;
     const std::size_t n = times.size();
     s.value.assign(n, std::numeric_limits<double>::quiet_NaN());
-    s.start = times;
-    s.end.resize(n);
+    s.times = &times;
+    s.last_length = last_length;
     for (std::size_t i = 0; i < n; ++i) {
-        s.end[i] = i + 1 < n ? times[i + 1] : times[i] + last_length;
         if (!poses[i]) continue;
         double a = 0.0;
         switch (angle) {
@@ -167,10 +170,10 @@ void find_oscillations(const Series& s, HeadEventKind kind, double swing, const 
             // Extend a run of swings from turning point k.
             std::size_t j = k;
             while (j + 1 < tps.size()) {
-                const double swing_ms = s.start[tps[j + 1].arrive] - s.start[tps[j].leave];
+                const double swing_ms = s.start(tps[j + 1].arrive) - s.start(tps[j].leave);
                 if (!(swing_ms <= o.max_swing_ms)) break;
                 if (j > k) {
-                    const double dwell = s.start[tps[j].leave] - s.start[tps[j].arrive];
+                    const double dwell = s.start(tps[j].leave) - s.start(tps[j].arrive);
                     if (!(dwell <= o.max_dwell_ms)) break;
                 }
                 ++j;
@@ -181,8 +184,8 @@ void find_oscillations(const Series& s, HeadEventKind kind, double swing, const 
                 for (std::size_t m = k; m < j; ++m) sum += std::abs(tps[m + 1].value - tps[m].value);
                 HeadEvent e;
                 e.kind = kind;
-                e.start_ms = s.start[tps[k].leave];
-                e.end_ms = s.end[tps[j].arrive];
+                e.start_ms = s.start(tps[k].leave);
+                e.end_ms = s.end(tps[j].arrive);
                 e.direction = tps[k + 1].value > tps[k].value ? 1 : -1;
                 e.amplitude_deg = sum / swings;
                 e.swings = swings;
@@ -204,8 +207,8 @@ void find_holds(const Series& s, HeadEventKind kind, double threshold, const Hea
             if (state == 0) return;
             HeadEvent e;
             e.kind = kind;
-            e.start_ms = s.start[run_first];
-            e.end_ms = s.end[run_last];
+            e.start_ms = s.start(run_first);
+            e.end_ms = s.end(run_last);
             e.direction = state;
             for (std::size_t i = run_first; i <= run_last; ++i)
                 e.amplitude_deg = std::max(e.amplitude_deg, std::abs(s.value[i]));
@@ -294,7 +297,7 @@ std::vector<HeadEvent> resolve(std::vector<HeadEvent> candidates, const HeadEven
             e.end_ms = pe;
             e.amplitude_deg = 0.0;
             for (std::size_t i = 0; i < s.value.size(); ++i)
-                if (s.start[i] < pe && ps < s.end[i] && !std::isnan(s.value[i]) && (s.value[i] > 0) == (c.direction > 0))
+                if (s.start(i) < pe && ps < s.end(i) && !std::isnan(s.value[i]) && (s.value[i] > 0) == (c.direction > 0))
                     e.amplitude_deg = std::max(e.amplitude_deg, std::abs(s.value[i]));
             placed.push_back(e);
         }
