@@ -187,6 +187,23 @@ TEST_CASE("a long video's frames in a file (spill_after_frames) give the same tr
         }
     }
     require_same(memory, Track(spilled));  // a copy has its own file
+
+    // A folder that cannot take the file fails at once (the container's count is past the
+    // limit), in one line naming it, not after the video's frames have been analysed.
+    options.spill_dir = "/nonexistent/spill";
+    VideoAnalyzer unwritable(options);
+    std::int64_t reported = -1;
+    try {
+        unwritable.analyze(slface_test::media("cap13_edit2.mp4"), [&](const Progress& p) {
+            reported = p.frames_done;
+            return true;
+        });
+        FAIL("no error");
+    } catch (const Error& e) {
+        CHECK(e.code() == ErrorCode::io);
+        CHECK(std::string(e.what()).find("/nonexistent/spill") != std::string::npos);
+    }
+    CHECK(reported < 0);  // refused before the first progress report reached the caller
 }
 
 namespace {
