@@ -5,11 +5,12 @@
 # 2. `slface bench` three times at each size (the baseline timed on every 4th frame at 720x576,
 #    every 16th at 1920x1080: its cost per frame does not depend on the frames before),
 #    the median of the speed-up over the naive baseline and of the share of decoding speed;
-# 3. memory: franck.mp4 at 720x576 looped with ffmpeg -stream_loop to 5 and to 15 minutes,
+# 3. memory: franck.mp4 at 720x576 looped with ffmpeg -stream_loop to 5 and to 64 minutes
+#    (BENCH_MEMORY_MINUTES, e.g. "5 64 640" for 11 hours too: 25 more minutes and 2.7 GB),
 #    `slface annotate --csv` on each, peak RSS (/usr/bin/time -f %M) and its slope per frame;
 # 4. start-up: 8 clips of 100 frames annotated by 8 `slface annotate` calls, then by one
 #    `slface batch --jobs 1` and one `slface batch --jobs 2` (models loaded once).
-# Installs ffmpeg (Debian) when it is missing. Takes about 20 minutes on 2 cores; run it on a
+# Installs ffmpeg (Debian) when it is missing. Takes about 25 minutes on 2 cores; run it on a
 # quiet machine (everything is timed). Environment: BENCH_RUNS (default 3), BENCH_SIZES
 # (default "360x288 720x576 1920x1080"), BENCH_STEPS (default "speed memory startup").
 set -euo pipefail
@@ -57,19 +58,23 @@ fi
 
 if [[ " $steps " == *" memory "* ]]; then
   base=$(video_at 720x576)
-  for minutes in 5 15; do
+  lengths="${BENCH_MEMORY_MINUTES:-5 64}"
+  for minutes in $lengths; do
     long="$out/franck_720x576_${minutes}min.mp4"
     [ -f "$long" ] || ffmpeg -v error -y -stream_loop -1 -i "$base" -t $((minutes * 60)) -c copy "$long"
     /usr/bin/time -f "%M" -o "$out/rss_${minutes}min.txt" "$slface" annotate "$long" -o "$out/long_${minutes}min.eaf" \
       --csv "$out/long_${minutes}min.csv" --force --quiet >/dev/null
     frames=$(($(wc -l <"$out/long_${minutes}min.csv") - 1))
+    rm -f "$out/long_${minutes}min.csv" "$out/long_${minutes}min_timeseries.csv"  # hours of rows
     echo "memory ${minutes} min ($frames frames at 720x576): peak RSS $(cat "$out/rss_${minutes}min.txt") KB"
     echo "$frames $(cat "$out/rss_${minutes}min.txt")" >"$out/rss_${minutes}min.frames"
   done
-  read -r f1 r1 <"$out/rss_5min.frames"
-  read -r f2 r2 <"$out/rss_15min.frames"
-  awk -v f1="$f1" -v r1="$r1" -v f2="$f2" -v r2="$r2" \
-    'BEGIN {printf "memory slope: %.0f bytes per frame (%.0f MB per hour at 25 fps)\n", (r2-r1)*1024/(f2-f1), (r2-r1)*1024/(f2-f1)*90000/1e6}'
+  first=$(echo "$lengths" | awk '{print $1}')
+  last=$(echo "$lengths" | awk '{print $NF}')
+  read -r f1 r1 <"$out/rss_${first}min.frames"
+  read -r f2 r2 <"$out/rss_${last}min.frames"
+  awk -v f1="$f1" -v r1="$r1" -v f2="$f2" -v r2="$r2" -v a="$first" -v b="$last" \
+    'BEGIN {printf "memory slope %s to %s min: %.0f bytes per frame (%.1f MB per hour at 25 fps); %s min peak is %.1f%% of the %s min one\n", a, b, (r2-r1)*1024/(f2-f1), (r2-r1)*1024/(f2-f1)*90000/1e6, b, 100*r2/r1, a}'
 fi
 
 if [[ " $steps " == *" startup "* ]]; then

@@ -257,6 +257,28 @@ TEST_CASE("time slots: integer ms, ascending, shared by adjacent annotations of 
     CHECK(std::regex_search(text, std::regex(R"(TIME_SLOT_REF1="ts3" TIME_SLOT_REF2="ts5")")));
 }
 
+TEST_CASE("a long document is written as it is made: ELAN's empty tags across the pieces, readable", "[elan]") {
+    const auto dir = slface_test::scratch_dir("elan_long_document");
+    EafDocument doc;
+    doc.vocabularies = {{"V", "values", {{"x", "an x"}, {"y", "a y"}}}};
+    EafTier tier{"A", "V", {}};
+    for (int k = 0; k < 6000; ++k) tier.segments.push_back({80.0 * k, 80.0 * k + 40.0, k % 2 ? "x" : "y"});
+    doc.tiers = {tier};
+    const auto eaf = dir / "long.eaf";
+    write_eaf(doc, eaf.string());
+    const std::string text = read(eaf);
+    CHECK(text.size() > 4 * 65536);  // many pieces, so matches straddle them
+    CHECK(text.find(" />") == std::string::npos);
+    std::size_t empty_slots = 0;
+    for (std::size_t at = 0; (at = text.find("<TIME_SLOT ", at)) != std::string::npos; ++at)
+        empty_slots += text.compare(text.find('>', at) - 1, 2, "/>") == 0;
+    CHECK(empty_slots == 12000);
+    CHECK(check_eaf(eaf.string()).empty());
+    const EafContents back = read_eaf(eaf.string());
+    REQUIRE(back.tiers.size() == 1);
+    CHECK(back.tiers[0].annotations.size() == 6000);
+}
+
 TEST_CASE("write_eaf refuses documents that would not pass check_eaf", "[elan]") {
     const auto dir = slface_test::scratch_dir("elan_invalid");
     EafDocument doc;

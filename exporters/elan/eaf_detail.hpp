@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -34,6 +35,23 @@ struct DigestItem {
 std::string tier_digest(const std::vector<DigestItem>& annotations);
 std::string tier_digest_property(const std::string& tier_id);
 std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path);
+/// eaf_document_xml's text in pieces of about 64 KiB, to `sink`, as it is made.
+void write_eaf_document(const EafDocument& doc, const std::string& eaf_path, const std::function<void(const std::string&)>& sink);
+
+/// A pugixml writer that passes the text on to `sink` in pieces, with ELAN's "<X/>" for
+/// pugixml's "<X />" outside comments (elan_empty_tags, as it streams). finish() after save().
+class EmptyTagWriter : public pugi::xml_writer {
+public:
+    explicit EmptyTagWriter(std::function<void(const std::string&)> sink);
+    void write(const void* data, std::size_t size) override;
+    void finish();
+
+private:
+    void process(bool final);
+    std::function<void(const std::string&)> sink_;
+    std::string pending_, out_;
+    bool in_comment_ = false;
+};
 std::string linked_mime_for(const std::string& path);
 std::string elan_empty_tags(const std::string& xml);
 

@@ -325,22 +325,53 @@ std::string tier_digest(const std::vector<DigestItem>& annotations) {
 
 // pugixml ends an empty element with " />", ELAN (Java's serializer) with "/>". pugixml always
 // escapes ">" in text and attribute values, so outside comments "/>" only ever closes a tag.
+// ELAN writes empty elements as "<X/>"; pugixml as "<X />". The space goes, outside comments,
+// as the text streams through (a match may straddle two pieces: the last 3 bytes wait).
+EmptyTagWriter::EmptyTagWriter(std::function<void(const std::string&)> sink) : sink_(std::move(sink)) {}
+
+void EmptyTagWriter::write(const void* data, std::size_t size) {
+    pending_.append(static_cast<const char*>(data), size);
+    process(false);
+}
+
+void EmptyTagWriter::finish() { process(true); }
+
+void EmptyTagWriter::process(bool final) {
+    const std::size_t keep = final ? 0 : 3;  // "<!--" needs 4 bytes from i
+    std::size_t i = 0;
+    while (i + keep < pending_.size()) {
+        if (in_comment_) {
+            if (pending_.compare(i, 3, "-->") == 0) {
+                out_ += "-->";
+                i += 3;
+                in_comment_ = false;
+            } else {
+                out_.push_back(pending_[i++]);
+            }
+        } else if (pending_.compare(i, 4, "<!--") == 0) {
+            out_ += "<!--";
+            i += 4;
+            in_comment_ = true;
+        } else if (pending_.compare(i, 3, " />") == 0) {
+            out_ += "/>";
+            i += 3;
+        } else {
+            out_.push_back(pending_[i++]);
+        }
+    }
+    pending_.erase(0, i);
+    if (final || out_.size() >= (std::size_t(1) << 16)) {
+        if (!out_.empty()) sink_(out_);
+        out_.clear();
+    }
+}
+
 std::string elan_empty_tags(const std::string& xml) {
     std::string out;
     out.reserve(xml.size());
-    for (std::size_t i = 0; i < xml.size();) {
-        if (xml.compare(i, 4, "<!--") == 0) {
-            const std::size_t end = xml.find("-->", i + 4);
-            const std::size_t stop = end == std::string::npos ? xml.size() : end + 3;
-            out.append(xml, i, stop - i);
-            i = stop;
-        } else if (xml.compare(i, 3, " />") == 0) {
-            out += "/>";
-            i += 3;
-        } else {
-            out.push_back(xml[i++]);
-        }
-    }
+    EmptyTagWriter writer([&out](const std::string& piece) { out += piece; });
+    writer.write(xml.data(), xml.size());
+    writer.finish();
     return out;
 }
 
@@ -496,10 +527,22 @@ void write_header(pugi::xml_node root, const EafDocument& doc, const std::string
     }
 }
 
+// The big parts of a document (the time slots, each tier's annotations) are not in its DOM:
+// their parent holds this element, and write_eaf_document prints them in its place in slices,
+// each slice's nodes made and printed at their depth, so that memory does not grow with them.
+constexpr const char* splice_tag = "SLFACE_SPLICE";
+constexpr std::size_t splice_slice = 4096;
+
 void write_time_order(pugi::xml_node root, const Placement& p) {
     auto time_order = root.append_child("TIME_ORDER");
-    for (std::size_t k : p.order) {
-        auto ts = time_order.append_child("TIME_SLOT");
+    if (!p.order.empty()) time_order.append_child(splice_tag);
+}
+
+// Slots [from, to) of the document order as TIME_SLOT nodes of `parent`.
+void add_time_slots(pugi::xml_node parent, const Placement& p, std::size_t from, std::size_t to) {
+    for (std::size_t i = from; i < to; ++i) {
+        const std::size_t k = p.order[i];
+        auto ts = parent.append_child("TIME_SLOT");
         ts.append_attribute("TIME_SLOT_ID") = p.slots[k].id.c_str();
         ts.append_attribute("TIME_VALUE") = std::to_string(p.slots[k].time).c_str();
     }
@@ -507,7 +550,6 @@ void write_time_order(pugi::xml_node root, const Placement& p) {
 
 void write_tiers(pugi::xml_node root, const EafDocument& doc, Vocabularies& vocabularies, const Placement& p,
                  const std::string& free_type) {
-    std::size_t next_annotation = 1;
     for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
         const auto& tier = doc.tiers[t];
         const ControlledVocabulary* cv = tier.vocabulary_id.empty() ? nullptr : vocabularies[tier.vocabulary_id];
@@ -516,20 +558,30 @@ void write_tiers(pugi::xml_node root, const EafDocument& doc, Vocabularies& voca
             (tier.annotator.empty() ? std::string(eaf_slface_annotator) : xml_safe(tier.annotator)).c_str();
         node.append_attribute("LINGUISTIC_TYPE_REF") = (cv ? xml_safe(cv->id) : free_type).c_str();
         node.append_attribute("TIER_ID") = xml_safe(tier.id).c_str();
-        for (const auto& a : p.placed[t]) {
-            auto ann = node.append_child("ANNOTATION").append_child("ALIGNABLE_ANNOTATION");
-            ann.append_attribute("ANNOTATION_ID") = ("a" + std::to_string(next_annotation++)).c_str();
-            if (cv) {
-                // ELAN links a value to its vocabulary entry by CVE_REF (since EAF 2.8).
-                const auto it = std::find_if(cv->entries.begin(), cv->entries.end(),
-                                             [&](const VocabularyEntry& e) { return e.value == a.segment->value; });
-                ann.append_attribute("CVE_REF") =
-                    xml_safe(entry_id(*cv, static_cast<std::size_t>(it - cv->entries.begin()))).c_str();
-            }
-            ann.append_attribute("TIME_SLOT_REF1") = p.slots[a.slot1].id.c_str();
-            ann.append_attribute("TIME_SLOT_REF2") = p.slots[a.slot2].id.c_str();
-            ann.append_child("ANNOTATION_VALUE").text().set(xml_safe(a.segment->value).c_str());
+        if (!p.placed[t].empty()) node.append_child(splice_tag);
+    }
+}
+
+// Annotations [from, to) of tier t as ANNOTATION nodes of `parent`; `first_id` is the number
+// of the first one's ANNOTATION_ID (they are numbered across the tiers in document order).
+void add_annotations(pugi::xml_node parent, const EafDocument& doc, Vocabularies& vocabularies, const Placement& p,
+                     std::size_t t, std::size_t from, std::size_t to, std::size_t first_id) {
+    const auto& tier = doc.tiers[t];
+    const ControlledVocabulary* cv = tier.vocabulary_id.empty() ? nullptr : vocabularies[tier.vocabulary_id];
+    for (std::size_t i = from; i < to; ++i) {
+        const PlacedAnnotation& a = p.placed[t][i];
+        auto ann = parent.append_child("ANNOTATION").append_child("ALIGNABLE_ANNOTATION");
+        ann.append_attribute("ANNOTATION_ID") = ("a" + std::to_string(first_id + (i - from))).c_str();
+        if (cv) {
+            // ELAN links a value to its vocabulary entry by CVE_REF (since EAF 2.8).
+            const auto it = std::find_if(cv->entries.begin(), cv->entries.end(),
+                                         [&](const VocabularyEntry& e) { return e.value == a.segment->value; });
+            ann.append_attribute("CVE_REF") =
+                xml_safe(entry_id(*cv, static_cast<std::size_t>(it - cv->entries.begin()))).c_str();
         }
+        ann.append_attribute("TIME_SLOT_REF1") = p.slots[a.slot1].id.c_str();
+        ann.append_attribute("TIME_SLOT_REF2") = p.slots[a.slot2].id.c_str();
+        ann.append_child("ANNOTATION_VALUE").text().set(xml_safe(a.segment->value).c_str());
     }
 }
 
@@ -587,7 +639,7 @@ void write_vocabularies(pugi::xml_node root, const EafDocument& doc) {
 
 }  // namespace
 
-std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path) {
+void write_eaf_document(const EafDocument& doc, const std::string& eaf_path, const std::function<void(const std::string&)>& sink) {
     Vocabularies vocabularies = check_document(doc);
     const Placement placement = place_annotations(doc, vocabularies);
 
@@ -614,15 +666,67 @@ std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path
     write_types(root, doc, free_type);
     write_vocabularies(root, doc);
 
-    std::ostringstream out;
-    xml.save(out, "    ", pugi::format_indent, pugi::encoding_utf8);
-    return elan_empty_tags(out.str());
+    // The skeleton's text, then each splice's place filled slice by slice, in document order:
+    // the time slots, then the tiers with annotations.
+    struct Collect : pugi::xml_writer {
+        std::string text;
+        void write(const void* data, std::size_t size) override { text.append(static_cast<const char*>(data), size); }
+    } skeleton;
+    xml.save(skeleton, "    ", pugi::format_indent, pugi::encoding_utf8);
+    EmptyTagWriter writer(sink);
+    auto print_slices = [&](std::size_t count, const std::function<void(pugi::xml_node, std::size_t, std::size_t)>& add) {
+        for (std::size_t from = 0; from < count; from += splice_slice) {
+            pugi::xml_document slice;
+            auto parent = slice.append_child("slice");
+            add(parent, from, std::min(count, from + splice_slice));
+            for (auto child : parent.children()) child.print(writer, "    ", pugi::format_indent, pugi::encoding_utf8, 2);
+        }
+    };
+    std::vector<std::function<void()>> splices;
+    if (!placement.order.empty())
+        splices.push_back([&] {
+            print_slices(placement.order.size(),
+                         [&](pugi::xml_node parent, std::size_t from, std::size_t to) { add_time_slots(parent, placement, from, to); });
+        });
+    std::size_t next_annotation = 1;
+    for (std::size_t t = 0; t < doc.tiers.size(); ++t) {
+        const std::size_t n = placement.placed[t].size();
+        if (n == 0) continue;
+        const std::size_t first = next_annotation;
+        next_annotation += n;
+        splices.push_back([&, t, n, first] {
+            print_slices(n, [&](pugi::xml_node parent, std::size_t from, std::size_t to) {
+                add_annotations(parent, doc, vocabularies, placement, t, from, to, first + from);
+            });
+        });
+    }
+    const std::string mark = std::string("        <") + splice_tag + " />\n";
+    std::size_t at = 0;
+    for (const auto& splice : splices) {
+        const std::size_t found = skeleton.text.find(mark, at);
+        if (found == std::string::npos) throw Error(ErrorCode::internal, "write_eaf: a splice of the document is missing");
+        writer.write(skeleton.text.data() + at, found - at);
+        splice();
+        at = found + mark.size();
+    }
+    if (skeleton.text.find(mark, at) != std::string::npos) throw Error(ErrorCode::internal, "write_eaf: a splice is left over");
+    writer.write(skeleton.text.data() + at, skeleton.text.size() - at);
+    writer.finish();
+}
+
+std::string eaf_document_xml(const EafDocument& doc, const std::string& eaf_path) {
+    std::string out;
+    write_eaf_document(doc, eaf_path, [&out](const std::string& piece) { out += piece; });
+    return out;
 }
 
 }  // namespace eaf_detail
 
 void write_eaf(const EafDocument& doc, const std::string& eaf_path, bool overwrite) {
-    slface::detail::write_file_atomically(eaf_path, eaf_detail::eaf_document_xml(doc, eaf_path), overwrite);
+    // Written as pugixml saves it: an 11-hour video's 40 MB document is never one string.
+    slface::detail::AtomicFileWriter file(eaf_path, overwrite);
+    eaf_detail::write_eaf_document(doc, eaf_path, [&file](const std::string& piece) { file.write(piece); });
+    file.commit();
 }
 
 // ---- time series
