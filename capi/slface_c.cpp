@@ -61,6 +61,9 @@ struct slface_stream {
         : analyzer(a), fps(frames_per_second), partial(slface::Track{}) {
         partial.track.video.path = std::move(media);
         partial.track.video.fps = fps;
+        // A long stream's frames go to a temporary file past the limit, as analyze()'s do.
+        const slface::AnalyzerOptions& o = analyzer.analyzer.options();
+        partial.track.frames.spill_after(o.spill_after_frames, o.spill_dir);
         stream = std::make_unique<slface::FrameStream>(
             analyzer.analyzer, [this](const slface::FrameResult& f) { partial.track.frames.push_back(slface::track_frame(f)); });
     }
