@@ -80,7 +80,7 @@ struct TrackFrame {
 /// 10 hours at 25 frames per second.
 ///
 /// Without spill_after (the default) it is an in-memory vector. Copies are deep (a copy of a
-/// spilled container spills into a file of its own). Linux only; elsewhere spill_after has no
+/// spilled container spills into a file of its own, so copying one can throw Error(io)). Linux only; elsewhere spill_after has no
 /// effect. Thread safety: as std::vector (const members from several threads at once).
 class SLFACE_API TrackFrames {
 public:
