@@ -1,9 +1,14 @@
 #include <catch2/catch.hpp>
 
+#include <atomic>
+#include <exception>
+#include <thread>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../src/face/frontal_search.hpp"
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/landmarks.hpp"
 #include "slface/face/profile_detector.hpp"
@@ -82,6 +87,85 @@ TEST_CASE("the HOG detector finds the faces of real photos and none in a blank i
     CHECK(detector.detect(cv::Mat(300, 400, CV_8UC3, cv::Scalar(128, 128, 128))).empty());
     CHECK(detector.detect_in(cv::imread(slface_test::astronaut()), Box{400, 400, 100, 100}).empty());
     CHECK_THROWS_AS(detector.detect(cv::Mat()), Error);
+}
+
+namespace {
+// A SplitRunner with a real second thread, counting the shares it ran.
+struct ThreadSplit {
+    std::atomic<int> shares{0};
+    SplitRunner runner() {
+        return [this](const std::function<void()>& theirs, const std::function<void()>& mine) {
+            std::exception_ptr error;
+            std::thread other([&] {
+                try {
+                    theirs();
+                } catch (...) {
+                    error = std::current_exception();
+                }
+            });
+            mine();
+            other.join();
+            ++shares;
+            if (error) std::rethrow_exception(error);
+        };
+    }
+};
+
+void require_same(const std::vector<FaceDetection>& a, const std::vector<FaceDetection>& b) {
+    REQUIRE(a.size() == b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        CHECK(a[i].score == b[i].score);
+        CHECK(a[i].box.x == b[i].box.x);
+        CHECK(a[i].box.y == b[i].box.y);
+        CHECK(a[i].box.width == b[i].box.width);
+        CHECK(a[i].box.height == b[i].box.height);
+    }
+}
+}  // namespace
+
+TEST_CASE("the detector's search shared level by level with another thread finds exactly what dlib's detector finds") {
+    ThreadSplit split;
+    const SplitRunner runner = split.runner();
+    std::vector<cv::Mat> images;
+    for (const std::string& path : {slface_test::astronaut(), slface_test::grace_hopper()}) images.push_back(cv::imread(path, cv::IMREAD_GRAYSCALE));
+    for (const char* name : {"franck.mp4", "cap13_edit2.mp4"}) {
+        cv::VideoCapture cap(slface_test::media(name));
+        REQUIRE(cap.isOpened());
+        cv::Mat frame, gray;
+        for (int i = 0; cap.read(frame); ++i)
+            if (i % 97 == 0) {
+                cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+                images.push_back(gray.clone());
+            }
+    }
+    REQUIRE(images.size() >= 55);
+    const FaceDetector detector;
+    long found = 0, none = 0;
+    for (const cv::Mat& img : images) {
+        // The whole image, and regions around its faces scaled as detect_in scales them
+        // (faces of about 90 px in a region 1.6 times their size), and off the faces.
+        std::vector<cv::Mat> searched{img};
+        for (const auto& f : detector.detect(img))
+            for (double grow : {1.3, 1.6, 2.2}) {
+                const cv::Rect r = cv::Rect(int(f.box.centre().x - grow * f.box.width / 2), int(f.box.centre().y - grow * f.box.height / 2),
+                                            int(grow * f.box.width), int(grow * f.box.height)) &
+                                   cv::Rect(0, 0, img.cols, img.rows);
+                cv::Mat region;
+                const double scale = 1.6 * 90.0 / std::min(r.width, r.height);
+                cv::resize(img(r), region, cv::Size(), scale, scale, scale > 1.0 ? cv::INTER_LINEAR : cv::INTER_AREA);
+                searched.push_back(region);
+            }
+        searched.push_back(img(cv::Rect(0, 0, img.cols / 3, img.rows / 3)).clone());
+        for (const cv::Mat& s : searched) {
+            const auto reference = detail::dlib_frontal_detections(s);
+            (reference.empty() ? none : found) += 1;
+            require_same(detail::frontal_search(s, runner), reference);
+            require_same(detail::frontal_search(s, SplitRunner()), reference);
+        }
+    }
+    CHECK(found >= 150);  // faces in the regions and frames, none in the corners mostly
+    CHECK(none >= 40);
+    CHECK(split.shares >= long(found + none));
 }
 
 TEST_CASE("pick_signer prefers the largest, most central face") {

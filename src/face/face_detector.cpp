@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/image.hpp"
+#include "face/frontal_search.hpp"
 #include "slface/face/face_tracker.hpp"
 
 namespace slface {
@@ -21,17 +22,131 @@ const dlib::frontal_face_detector& frontal_prototype() {
 }
 }  // namespace
 
+// dlib's frontal detector, searched level by level of its image pyramid so that another
+// thread can take a share of the levels (FaceDetector::share_search). What it finds, and in
+// which order, is exactly what dlib's object_detector::operator() finds: the same HOG
+// features per level, the same filters and thresholds, the same two sorts and the same
+// non-maximum suppression (tests/tracking.test.cpp compares them on real frames).
+class PyramidSearch {
+public:
+    using Scanner = dlib::scan_fhog_pyramid<dlib::pyramid_down<6>>;
+    using Hits = std::vector<std::pair<double, dlib::rectangle>>;
+
+    explicit PyramidSearch(const dlib::frontal_face_detector& detector) : detector_(detector) {}
+
+    std::vector<dlib::rect_detection> operator()(const cv::Mat& gray, const SplitRunner& split) const {
+        const dlib::cv_image<unsigned char> base(gray);
+        const Scanner& scanner = detector_.get_scanner();
+        // The levels as dlib's create_fhog_pyramid counts them, each a pyramid_down of the last.
+        dlib::pyramid_down<6> pyr;
+        unsigned long levels = 0;
+        dlib::rectangle rect = dlib::get_rect(base);
+        do {
+            rect = pyr.rect_down(rect);
+            ++levels;
+        } while (rect.width() >= scanner.get_min_pyramid_layer_width() &&
+                 rect.height() >= scanner.get_min_pyramid_layer_height() && levels < scanner.get_max_pyramid_levels());
+        std::vector<dlib::array2d<unsigned char>> images(levels);  // [0] unused: the level is `base`
+        for (unsigned long l = 1; l < levels; ++l) {
+            if (l == 1) pyr(base, images[1]);
+            else pyr(images[l - 1], images[l]);
+        }
+        std::vector<std::vector<Hits>> hits(levels);  // per level, per filter
+        auto search = [&](unsigned long l) {
+            if (l == 0) search_level(base, 0, hits[0]);
+            else search_level(images[l], l, hits[l]);
+        };
+        // Two shares of about equal pixels (a level's cost follows its pixels), largest first.
+        std::vector<unsigned long> mine, theirs;
+        double mine_px = 0, theirs_px = 0;
+        for (unsigned long l = 0; l < levels; ++l) {
+            const double px = l == 0 ? double(gray.total()) : double(images[l].size());
+            if (mine_px <= theirs_px) {
+                mine.push_back(l);
+                mine_px += px;
+            } else {
+                theirs.push_back(l);
+                theirs_px += px;
+            }
+        }
+        if (split && !theirs.empty()) {
+            split([&] { for (unsigned long l : theirs) search(l); }, [&] { for (unsigned long l : mine) search(l); });
+        } else {
+            for (unsigned long l = 0; l < levels; ++l) search(l);
+        }
+        return suppress(hits);
+    }
+
+private:
+    // One level's hits per filter, in dlib's raster order, boxes in the base image's pixels.
+    template <typename Image>
+    void search_level(const Image& img, unsigned long level, std::vector<Hits>& out) const {
+        const Scanner& scanner = detector_.get_scanner();
+        const auto& fe = scanner.get_feature_extractor();
+        const int cell = int(scanner.get_cell_size());
+        const long fh = long(scanner.get_fhog_window_height()), fw = long(scanner.get_fhog_window_width());
+        const long pad = long(scanner.get_padding());
+        dlib::array<dlib::array2d<float>> feats;
+        fe(img, feats, cell, int(fh), int(fw));
+        dlib::array2d<float> saliency;
+        dlib::pyramid_down<6> pyr;
+        out.assign(detector_.num_detectors(), {});
+        for (unsigned long i = 0; i < detector_.num_detectors(); ++i) {
+            const auto& w = detector_.get_processed_w(i);
+            const double thresh = w.w(scanner.get_num_dimensions());
+            const dlib::rectangle area = dlib::impl::apply_filters_to_fhog(w.get_detect_argument(), feats, saliency);
+            for (long r = area.top(); r <= area.bottom(); ++r)
+                for (long c = area.left(); c <= area.right(); ++c)
+                    if (saliency[r][c] >= thresh) {
+                        const dlib::rectangle box =
+                            fe.feats_to_image(dlib::centered_rect(dlib::point(c, r), fw - 2 * pad, fh - 2 * pad), cell, int(fh), int(fw));
+                        out[i].emplace_back(saliency[r][c], pyr.rect_up(box, level));
+                    }
+        }
+    }
+
+    // dlib's object_detector from here: per filter its hits sorted, then all of them, then
+    // the non-maximum suppression.
+    std::vector<dlib::rect_detection> suppress(const std::vector<std::vector<Hits>>& hits) const {
+        const Scanner& scanner = detector_.get_scanner();
+        std::vector<dlib::rect_detection> all;
+        Hits dets;
+        for (unsigned long i = 0; i < detector_.num_detectors(); ++i) {
+            dets.clear();
+            for (const auto& level : hits) dets.insert(dets.end(), level[i].begin(), level[i].end());
+            std::sort(dets.rbegin(), dets.rend(), dlib::impl::compare_pair_rect);
+            const double thresh = detector_.get_processed_w(i).w(scanner.get_num_dimensions());
+            for (const auto& d : dets) {
+                dlib::rect_detection t;
+                t.detection_confidence = d.first - thresh;
+                t.weight_index = i;
+                t.rect = d.second;
+                all.push_back(t);
+            }
+        }
+        if (detector_.num_detectors() > 1) std::sort(all.rbegin(), all.rend());
+        const dlib::test_box_overlap overlaps = detector_.get_overlap_tester();
+        std::vector<dlib::rect_detection> kept;
+        for (const auto& d : all) {
+            if (std::any_of(kept.begin(), kept.end(), [&](const dlib::rect_detection& k) { return overlaps(k.rect, d.rect); }))
+                continue;
+            kept.push_back(d);
+        }
+        return kept;
+    }
+
+    const dlib::frontal_face_detector& detector_;
+};
+
 struct FaceDetector::Impl {
     TrackerOptions options;
-    // dlib's object_detector keeps scratch buffers, so detection mutates it: each FaceDetector
-    // has its own copy.
-    mutable dlib::frontal_face_detector detector = frontal_prototype();
+    // The decoded model is shared and read only: the search keeps its scratch per call.
+    PyramidSearch search{frontal_prototype()};
+    SplitRunner split;  // another thread's share of a search (share_search), or none
 
     // Faces in `gray` (already scaled); boxes are divided by `scale` and shifted by `offset`.
     std::vector<FaceDetection> run(const cv::Mat& gray, double scale, Point2 offset) const {
-        dlib::cv_image<unsigned char> img(gray);
-        std::vector<dlib::rect_detection> found;
-        detector(img, found, 0.0);
+        const std::vector<dlib::rect_detection> found = search(gray, split);
         std::vector<FaceDetection> faces;
         for (const auto& d : found) {
             if (d.detection_confidence < options.min_score) continue;
@@ -60,6 +175,8 @@ FaceDetector::FaceDetector(const TrackerOptions& options) : impl_(std::make_uniq
 FaceDetector::~FaceDetector() = default;
 FaceDetector::FaceDetector(FaceDetector&&) noexcept = default;
 FaceDetector& FaceDetector::operator=(FaceDetector&&) noexcept = default;
+
+void FaceDetector::share_search(SplitRunner split) { impl_->split = std::move(split); }
 
 std::vector<FaceDetection> FaceDetector::detect(const cv::Mat& image) const {
     const cv::Mat gray = detail::to_gray(image);
@@ -106,3 +223,33 @@ std::optional<FaceDetection> pick_signer(const std::vector<FaceDetection>& faces
 
 }  // namespace v1
 }  // namespace slface
+
+namespace slface::detail {
+
+namespace {
+std::vector<FaceDetection> to_faces(const std::vector<dlib::rect_detection>& found) {
+    std::vector<FaceDetection> faces;
+    for (const auto& d : found) {
+        FaceDetection f;
+        f.box = {float(d.rect.left()), float(d.rect.top()), float(d.rect.width()), float(d.rect.height())};
+        f.score = d.detection_confidence;
+        faces.push_back(f);
+    }
+    return faces;
+}
+}  // namespace
+
+std::vector<FaceDetection> dlib_frontal_detections(const cv::Mat& gray) {
+    dlib::frontal_face_detector detector = v1::frontal_prototype();
+    dlib::cv_image<unsigned char> img(gray);
+    std::vector<dlib::rect_detection> found;
+    detector(img, found, 0.0);
+    return to_faces(found);
+}
+
+std::vector<FaceDetection> frontal_search(const cv::Mat& gray, const SplitRunner& split) {
+    return to_faces(v1::PyramidSearch(v1::frontal_prototype())(gray, split));
+}
+
+}  // namespace slface::detail
+

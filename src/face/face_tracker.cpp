@@ -144,6 +144,7 @@ struct FaceTracker::Impl {
     cv::Mat frame_gray;             // the frame of the last next(), for the template
     long full_runs = 0, region_runs = 0, profile_runs = 0;
     double full_seconds = 0, region_seconds = 0, profile_seconds = 0;  // the time those runs took
+    SplitRunner split;  // kept through reset()
 
     explicit Impl(const TrackerOptions& o) : options(o), detector(o), profiles(load_profiles(o)) {}
 
@@ -385,7 +386,14 @@ bool FaceTracker::update(const FaceLandmarks& landmarks, const Visibility& visib
 }
 void FaceTracker::reset() {
     const TrackerOptions options = impl_->options;
+    SplitRunner split = std::move(impl_->split);
     impl_ = std::make_unique<Impl>(options);
+    share_search(std::move(split));
+}
+
+void FaceTracker::share_search(SplitRunner split) {
+    impl_->split = split;
+    impl_->detector.share_search(std::move(split));
 }
 long FaceTracker::full_detections() const { return impl_->full_runs; }
 long FaceTracker::region_detections() const { return impl_->region_runs; }

@@ -1,6 +1,7 @@
 // The per-video appearance model of the face regions (slface/face/visibility.hpp).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <deque>
 
 #include <opencv2/imgproc.hpp>
@@ -131,28 +132,62 @@ struct Candidate {
     Descriptor d;
 };
 
+// The last values of a series, in order and sorted: its median and its median absolute
+// deviation in O(n) steps without copies (they are taken about 20 times a frame). The same
+// values as sorting a copy (nth_element), to the bit.
+class Window {
+public:
+    std::size_t size() const { return fifo_.size(); }
+    bool empty() const { return fifo_.empty(); }
+    void push_back(float x) {
+        fifo_.push_back(x);
+        sorted_.insert(std::upper_bound(sorted_.begin(), sorted_.end(), x), x);
+    }
+    void pop_front() {
+        const float x = fifo_.front();
+        fifo_.pop_front();
+        auto at = std::lower_bound(sorted_.begin(), sorted_.end(), x);
+        if (at == sorted_.end() || !(*at == x))  // not ordered (a NaN): found by its bits
+            at = std::find_if(sorted_.begin(), sorted_.end(), [&](float v) { return std::memcmp(&v, &x, sizeof v) == 0; });
+        sorted_.erase(at);
+    }
+    // The median (the upper one of an even count); 0 when empty.
+    double median() const { return sorted_.empty() ? 0.0 : sorted_[sorted_.size() / 2]; }
+    // The median (as median()) of float(|x - m|) over the values, m being median(): walks out
+    // from the median both ways, the nearer value first.
+    double deviation(double m) const {
+        const std::size_t n = sorted_.size();
+        if (n == 0) return 0.0;
+        std::ptrdiff_t below = std::ptrdiff_t(n / 2) - 1;
+        std::size_t above = n / 2;
+        float d = 0;
+        for (std::size_t rank = 0; rank <= n / 2; ++rank) {
+            const float lo = below >= 0 ? float(std::fabs(sorted_[std::size_t(below)] - m)) : HUGE_VALF;
+            const float hi = above < n ? float(std::fabs(sorted_[above] - m)) : HUGE_VALF;
+            if (lo < hi) {
+                d = lo;
+                --below;
+            } else {
+                d = hi;
+                ++above;
+            }
+        }
+        return d;
+    }
+
+private:
+    std::deque<float> fifo_;
+    std::vector<float> sorted_;
+};
+
 struct RegionState {
     std::vector<Exemplar> bank;
-    std::deque<float> history;  // nearest-exemplar distances on frames called visible
-    std::deque<float> support;  // edge supports on frames called visible
+    Window history;  // nearest-exemplar distances on frames called visible
+    Window support;  // edge supports on frames called visible
     std::deque<float> recent;   // the last onset_frames z-scores
     bool covered = false;
     int seen = 0;               // frames the region was seen (fed the bank)
 };
-
-// The median of `v` (reordered in place; the upper one of an even count).
-double median_in_place(std::vector<float>& v) {
-    if (v.empty()) return 0.0;
-    auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
-    std::nth_element(v.begin(), mid, v.end());
-    return *mid;
-}
-
-// The median of a deque's values, through a scratch buffer reused from frame to frame.
-double median_of(const std::deque<float>& values, std::vector<float>& scratch) {
-    scratch.assign(values.begin(), values.end());
-    return median_in_place(scratch);
-}
 
 // The contour each region's points trace (dlib's 68), and whether it is closed.
 struct Contour {
@@ -225,7 +260,6 @@ struct VisibilityModel::Impl {
     long frame = 0;
     long last_doubt = -1000000;  // the last frame where any region looked doubtful
     double band_z = 0;       // this frame's band z (band_region)
-    std::vector<float> scratch;  // reused by the medians, frame to frame
     bool band_seen = false;
 
     // The face resampled so that the eye distance is work_d (cheap patches without aliasing),
@@ -392,9 +426,8 @@ struct VisibilityModel::Impl {
 
     // z-score of a distance against the region's history on visible frames.
     double score(const RegionState& st, double dmin) {
-        const double m = median_of(st.history, scratch);
-        for (float& x : scratch) x = float(std::fabs(x - m));
-        const double s = std::max({1.4826 * median_in_place(scratch), 0.25 * m, 0.03});
+        const double m = st.history.median();
+        const double s = std::max({1.4826 * st.history.deviation(m), 0.25 * m, 0.03});
         return (dmin - m) / s;
     }
 
@@ -537,7 +570,7 @@ struct VisibilityModel::Impl {
         for (int r = 0; r < face_region_count; ++r) {
             RegionState& st = regions[std::size_t(r)];
             const double support = grey.empty() ? -1.0 : edge_support(grey, lm, FaceRegion(r), w.scale, w.origin);
-            const double usual = st.support.size() < 5 ? 0.0 : median_of(st.support, scratch);
+            const double usual = st.support.size() < 5 ? 0.0 : st.support.median();
             const double ratio = support < 0 ? 0.0 : usual > 0 ? support / usual : 1.0;
             double z = 0;
             const RegionVisibility v = judge(r, describe(w, centres[r], d, angle, spec(FaceRegion(r))), ratio, z);

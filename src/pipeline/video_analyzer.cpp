@@ -432,7 +432,26 @@ struct FrameStream::Impl {
 
     Impl(VideoAnalyzer::Impl& a, FrameCallback cb, int threads)
         : analyzer(a), on_frame(std::move(cb)), tracker(a.new_tracker()), half(long(a.kernel.size() / 2)) {
-        if (const int workers = worker_count(threads); workers > 0) pool = std::make_unique<WorkerPool>(workers);
+        if (const int workers = worker_count(threads); workers > 0) {
+            pool = std::make_unique<WorkerPool>(workers);
+            // The detector's searches (every verify_interval frames around the face, and on the
+            // whole frame) give half their pyramid to the worker, idle then: no fit ahead is
+            // made for such a frame. The faces found are the same.
+            tracker.share_search([this](const std::function<void()>& theirs, const std::function<void()>& mine) {
+                auto task = std::make_shared<Task>();
+                task->work = theirs;
+                pool->submit(task, true);
+                std::exception_ptr error;
+                try {
+                    mine();
+                } catch (...) {
+                    error = std::current_exception();
+                }
+                pool->wait(*task);  // `theirs` refers to the caller's stack: never return before it ends
+                if (error) std::rethrow_exception(error);
+                if (task->error) std::rethrow_exception(task->error);
+            });
+        }
     }
 
     // A far turn only the profile detector found: present, the turn's sign, nothing fitted.

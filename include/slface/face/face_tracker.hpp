@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -55,6 +56,11 @@ struct TrackerOptions {
 /// 80 px times the scale-down (160 px in a 64-megapixel image) are then not found.
 constexpr std::int64_t max_detection_pixels = 16'000'000;
 
+/// How a search is shared with another thread: runs `theirs` on another thread while the
+/// calling thread runs `mine`, and returns once both are done, rethrowing an exception of
+/// either (after both are done). VideoAnalyzer gives its streams' trackers its worker this way.
+using SplitRunner = std::function<void(const std::function<void()>& theirs, const std::function<void()>& mine)>;
+
 /// dlib's frontal HOG face detector (five views: frontal, left, right, and rotated).
 /// Not thread-safe: use one per thread.
 class SLFACE_API FaceDetector {
@@ -71,6 +77,11 @@ public:
 
     /// Faces within `region` of `image` (clipped to the image), in full-image coordinates.
     std::vector<FaceDetection> detect_in(const cv::Mat& image, const Box& region) const;
+
+    /// From now on, each search gives about half of its image pyramid's levels to `split`'s
+    /// other thread (an empty function: none). The faces found are the same either way: those
+    /// of dlib's detector, in its order.
+    void share_search(SplitRunner split);
 
 private:
     struct Impl;
@@ -135,6 +146,10 @@ public:
 
     /// Forgets the track (e.g. after a seek).
     void reset();
+
+    /// The frontal detector's searches share their work with another thread through `split`
+    /// (FaceDetector::share_search); the track is the same either way.
+    void share_search(SplitRunner split);
 
     /// How many times the full-frame and the regional detector ran since construction, and
     /// the profile detector (regional and full-frame runs together).
