@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include <dlib/image_processing/frontal_face_detector.h>
@@ -56,24 +57,15 @@ public:
             if (l == 0) search_level(base, 0, hits[0]);
             else search_level(images[l], l, hits[l]);
         };
-        // Two shares of about equal pixels (a level's cost follows its pixels), largest first.
-        std::vector<unsigned long> mine, theirs;
-        double mine_px = 0, theirs_px = 0;
-        for (unsigned long l = 0; l < levels; ++l) {
-            const double px = l == 0 ? double(gray.total()) : double(images[l].size());
-            if (mine_px <= theirs_px) {
-                mine.push_back(l);
-                mine_px += px;
-            } else {
-                theirs.push_back(l);
-                theirs_px += px;
-            }
-        }
-        if (split && !theirs.empty()) {
-            split([&] { for (unsigned long l : theirs) search(l); }, [&] { for (unsigned long l : mine) search(l); });
-        } else {
-            for (unsigned long l = 0; l < levels; ++l) search(l);
-        }
+        // Both threads take the next level left, largest first, until none is: the shares
+        // balance themselves (a level's cost is not in proportion to its pixels, and the
+        // other thread may start late). Each level's hits keep their place.
+        std::atomic<unsigned long> next{0};
+        const std::function<void()> share = [&] {
+            for (unsigned long l = next++; l < levels; l = next++) search(l);
+        };
+        if (split && levels > 1) split(share, share);
+        else share();
         return suppress(hits);
     }
 
