@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <cmath>
 
 #include <dlib/image_processing/frontal_face_detector.h>
@@ -48,28 +50,65 @@ public:
         } while (rect.width() >= scanner.get_min_pyramid_layer_width() &&
                  rect.height() >= scanner.get_min_pyramid_layer_height() && levels < scanner.get_max_pyramid_levels());
         std::vector<dlib::array2d<unsigned char>> images(levels);  // [0] unused: the level is `base`
-        for (unsigned long l = 1; l < levels; ++l) {
-            if (l == 1) pyr(base, images[1]);
-            else pyr(images[l - 1], images[l]);
-        }
+        auto build = [&] {
+            for (unsigned long l = 1; l < levels; ++l) {
+                if (l == 1) pyr(base, images[1]);
+                else pyr(images[l - 1], images[l]);
+            }
+        };
         std::vector<std::vector<Hits>> hits(levels);  // per level, per filter
-        auto search = [&](unsigned long l) {
-            if (l == 0) search_level(base, 0, hits[0]);
-            else search_level(images[l], l, hits[l]);
-        };
-        // Both threads take the next level left, largest first, until none is: the shares
-        // balance themselves (a level's cost is not in proportion to its pixels, and the
-        // other thread may start late). Each level's hits keep their place.
+        if (!split || levels < 2) {
+            build();
+            for (unsigned long l = 0; l < levels; ++l) search(base, images, l, hits[l]);
+            return suppress(hits);
+        }
+        // The other thread starts on the whole image while this one makes the smaller levels;
+        // then both take the next level left, largest first, until none is: the shares balance
+        // themselves (a level's cost is not in proportion to its pixels, and the other thread
+        // may start late). Each level's hits keep their place.
         std::atomic<unsigned long> next{0};
-        const std::function<void()> share = [&] {
-            for (unsigned long l = next++; l < levels; l = next++) search(l);
+        std::mutex mutex;
+        std::condition_variable ready;
+        bool built = false, failed = false;
+        auto take_levels = [&] {
+            for (unsigned long l = next++; l < levels; l = next++) {
+                if (l > 0) {
+                    std::unique_lock<std::mutex> lock(mutex);
+                    ready.wait(lock, [&] { return built || failed; });
+                    if (failed) return;
+                }
+                search(base, images, l, hits[l]);
+            }
         };
-        if (split && levels > 1) split(share, share);
-        else share();
+        split(take_levels, [&] {
+            try {
+                build();
+            } catch (...) {
+                // The other thread must not wait for levels that will never be made.
+                {
+                    const std::lock_guard<std::mutex> lock(mutex);
+                    failed = true;
+                }
+                ready.notify_all();
+                throw;
+            }
+            {
+                const std::lock_guard<std::mutex> lock(mutex);
+                built = true;
+            }
+            ready.notify_all();
+            take_levels();
+        });
         return suppress(hits);
     }
 
 private:
+    void search(const dlib::cv_image<unsigned char>& base, const std::vector<dlib::array2d<unsigned char>>& images,
+                unsigned long l, std::vector<Hits>& out) const {
+        if (l == 0) search_level(base, 0, out);
+        else search_level(images[l], l, out);
+    }
+
     // One level's hits per filter, in dlib's raster order, boxes in the base image's pixels.
     template <typename Image>
     void search_level(const Image& img, unsigned long level, std::vector<Hits>& out) const {
