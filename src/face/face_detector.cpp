@@ -25,6 +25,13 @@ const dlib::frontal_face_detector& frontal_prototype() {
 }
 }  // namespace
 
+// A search of a larger image is not shared: at 1920x1080 the shared whole-frame search (about
+// 0.1 s, every redetect_interval frames) kept both cores from the decoder's threads, and the
+// analysis waited for frames longer than the search gained (slface bench, alternately against
+// the build without sharing: 6.44 and 6.51 ms a frame against 5.86 and 5.79; not shared, 5.91
+// and 5.97 against 5.84 and 6.32).
+constexpr std::int64_t max_split_pixels = 720 * 576;
+
 // dlib's frontal detector, searched level by level of its image pyramid so that another
 // thread can take a share of the levels (FaceDetector::share_search). What it finds, and in
 // which order, is exactly what dlib's object_detector::operator() finds: the same HOG
@@ -57,7 +64,7 @@ public:
             }
         };
         std::vector<std::vector<Hits>> hits(levels);  // per level, per filter
-        if (!split || levels < 2) {
+        if (!split || levels < 2 || std::int64_t(gray.total()) > max_split_pixels) {
             build();
             for (unsigned long l = 0; l < levels; ++l) search(base, images, l, hits[l]);
             return suppress(hits);

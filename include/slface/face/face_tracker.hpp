@@ -78,9 +78,9 @@ public:
     /// Faces within `region` of `image` (clipped to the image), in full-image coordinates.
     std::vector<FaceDetection> detect_in(const cv::Mat& image, const Box& region) const;
 
-    /// From now on, each search gives about half of its image pyramid's levels to `split`'s
-    /// other thread (an empty function: none). The faces found are the same either way: those
-    /// of dlib's detector, in its order.
+    /// From now on, each search of an image of at most 720x576 pixels gives about half of its
+    /// image pyramid's levels to `split`'s other thread (an empty function: none). The faces
+    /// found are the same either way: those of dlib's detector, in its order.
     void share_search(SplitRunner split);
 
 private:
