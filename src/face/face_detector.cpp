@@ -23,6 +23,21 @@ const dlib::frontal_face_detector& frontal_prototype() {
     static const dlib::frontal_face_detector prototype = dlib::get_frontal_face_detector();
     return prototype;
 }
+// dlib's detections as faces: boxes divided by `scale` and shifted by `offset`, those below
+// `min_score` left out, in dlib's order.
+std::vector<FaceDetection> faces_of(const std::vector<dlib::rect_detection>& found, double scale, Point2 offset,
+                                    double min_score) {
+    std::vector<FaceDetection> faces;
+    for (const auto& d : found) {
+        if (d.detection_confidence < min_score) continue;
+        FaceDetection f;
+        f.box = {float(d.rect.left() / scale + offset.x), float(d.rect.top() / scale + offset.y),
+                 float(d.rect.width() / scale), float(d.rect.height() / scale)};
+        f.score = d.detection_confidence;
+        faces.push_back(f);
+    }
+    return faces;
+}
 }  // namespace
 
 // A search of a larger image is not shared: at 1920x1080 the shared whole-frame search (about
@@ -184,16 +199,7 @@ struct FaceDetector::Impl {
 
     // Faces in `gray` (already scaled); boxes are divided by `scale` and shifted by `offset`.
     std::vector<FaceDetection> run(const cv::Mat& gray, double scale, Point2 offset) const {
-        const std::vector<dlib::rect_detection> found = search(gray, split);
-        std::vector<FaceDetection> faces;
-        for (const auto& d : found) {
-            if (d.detection_confidence < options.min_score) continue;
-            FaceDetection f;
-            f.box = {float(d.rect.left() / scale + offset.x), float(d.rect.top() / scale + offset.y),
-                     float(d.rect.width() / scale), float(d.rect.height() / scale)};
-            f.score = d.detection_confidence;
-            faces.push_back(f);
-        }
+        std::vector<FaceDetection> faces = faces_of(search(gray, split), scale, offset, options.min_score);
         std::sort(faces.begin(), faces.end(),
                   [](const FaceDetection& a, const FaceDetection& b) { return a.box.area() > b.box.area(); });
         return faces;
@@ -264,29 +270,16 @@ std::optional<FaceDetection> pick_signer(const std::vector<FaceDetection>& faces
 
 namespace slface::detail {
 
-namespace {
-std::vector<FaceDetection> to_faces(const std::vector<dlib::rect_detection>& found) {
-    std::vector<FaceDetection> faces;
-    for (const auto& d : found) {
-        FaceDetection f;
-        f.box = {float(d.rect.left()), float(d.rect.top()), float(d.rect.width()), float(d.rect.height())};
-        f.score = d.detection_confidence;
-        faces.push_back(f);
-    }
-    return faces;
-}
-}  // namespace
-
 std::vector<FaceDetection> dlib_frontal_detections(const cv::Mat& gray) {
     dlib::frontal_face_detector detector = v1::frontal_prototype();
     dlib::cv_image<unsigned char> img(gray);
     std::vector<dlib::rect_detection> found;
     detector(img, found, 0.0);
-    return to_faces(found);
+    return v1::faces_of(found, 1.0, {0, 0}, -HUGE_VAL);
 }
 
 std::vector<FaceDetection> frontal_search(const cv::Mat& gray, const SplitRunner& split) {
-    return to_faces(v1::PyramidSearch(v1::frontal_prototype())(gray, split));
+    return v1::faces_of(v1::PyramidSearch(v1::frontal_prototype())(gray, split), 1.0, {0, 0}, -HUGE_VAL);
 }
 
 }  // namespace slface::detail

@@ -434,9 +434,9 @@ struct FrameStream::Impl {
         : analyzer(a), on_frame(std::move(cb)), tracker(a.new_tracker()), half(long(a.kernel.size() / 2)) {
         if (const int workers = worker_count(threads); workers > 0) {
             pool = std::make_unique<WorkerPool>(workers);
-            // The detector's searches (every verify_interval frames around the face, and on the
-            // whole frame) give half their pyramid to the worker, idle then: no fit ahead is
-            // made for such a frame. The faces found are the same.
+            // The detector's searches (every verify_interval frames around the face, and on
+            // whole frames up to 720x576) give a share of their pyramid to the worker, idle then:
+            // no fit ahead is made for such a frame. The faces found are the same.
             tracker.share_search([this](const std::function<void()>& theirs, const std::function<void()>& mine) {
                 auto task = std::make_shared<Task>();
                 task->work = theirs;
