@@ -110,6 +110,7 @@ slface_layer_library(slface_core
     src/face/landmark_detector.cpp
     src/face/shape_regressor.cpp
     src/face/shape_regressor_avx2.cpp
+    src/face/hog_filter_avx2.cpp
     src/face/face_landmarks.cpp
     src/face/still_faces.cpp
     src/face/visibility.cpp
@@ -147,12 +148,14 @@ slface_layer_library(slface_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d opencv_objdetect dlib::dlib Eigen3::Eigen
                Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
 target_compile_definitions(slface_core PRIVATE SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
-# The shape predictor's kernels (src/face/shape_regressor.hpp): no FMA contraction, so that its
-# points stay dlib's to the bit; the AVX2 ones in their own TU, chosen at run time.
+# The shape predictor's kernels (src/face/shape_regressor.hpp) and the HOG detector's separable
+# filter (src/face/hog_filter.hpp): no FMA contraction, so that the points and the detections
+# stay dlib's to the bit; the AVX2 ones in their own TUs, chosen at run time.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(src/face/shape_regressor.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-    set_source_files_properties(src/face/shape_regressor_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
+    set_source_files_properties(src/face/shape_regressor_avx2.cpp src/face/hog_filter_avx2.cpp
+                                PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
   endif()
 endif()
 add_dependencies(slface_core slface_models)

@@ -123,7 +123,10 @@ void require_same(const std::vector<FaceDetection>& a, const std::vector<FaceDet
 }
 }  // namespace
 
-TEST_CASE("the detector's search shared level by level with another thread finds exactly what dlib's detector finds") {
+TEST_CASE("the detector's search shared level by level with another thread and filtered by the AVX2 kernel finds exactly what dlib's detector finds") {
+    // The AVX2 kernel runs for dlib's frontal filters (all separable) where the CPU has AVX2.
+    CHECK(detail::frontal_filters_separable());
+    const detail::Simd fast = detail::simd_supported(detail::Simd::avx2) ? detail::Simd::avx2 : detail::Simd::generic;
     ThreadSplit split;
     const SplitRunner runner = split.runner();
     std::vector<cv::Mat> images;
@@ -159,8 +162,10 @@ TEST_CASE("the detector's search shared level by level with another thread finds
         for (const cv::Mat& s : searched) {
             const auto reference = detail::dlib_frontal_detections(s);
             (reference.empty() ? none : found) += 1;
-            require_same(detail::frontal_search(s, runner), reference);
-            require_same(detail::frontal_search(s, SplitRunner()), reference);
+            // Both kernels of the separable filters: AVX2 (where the CPU has it) and dlib's.
+            require_same(detail::frontal_search(s, runner, fast), reference);
+            require_same(detail::frontal_search(s, SplitRunner(), fast), reference);
+            require_same(detail::frontal_search(s, SplitRunner(), detail::Simd::generic), reference);
         }
     }
     CHECK(found >= 150);  // faces in the regions and frames, none in the corners mostly

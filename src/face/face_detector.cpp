@@ -10,6 +10,8 @@
 
 #include "core/image.hpp"
 #include "face/frontal_search.hpp"
+#include "face/hog_filter.hpp"
+#include "face/shape_regressor.hpp"
 #include "slface/face/face_tracker.hpp"
 
 namespace slface {
@@ -47,6 +49,59 @@ std::vector<FaceDetection> faces_of(const std::vector<dlib::rect_detection>& fou
 // and 5.97 against 5.84 and 6.32).
 constexpr std::int64_t max_split_pixels = 720 * 576;
 
+// dlib's apply_filters_to_fhog (dlib/image_processing/scan_fhog_pyramid.h), with the separable
+// filters run by the AVX2 kernel (src/face/hog_filter.hpp): the same sums in the same order, so
+// the same saliency to the bit. Whatever that kernel does not cover (the full filters dlib uses
+// when a filter bank is hardly separable, planes smaller than a filter or of unequal sizes) is
+// left to dlib.
+template <typename Bank>
+bool separable_path(const Bank& w) {
+    return w.num_separable_filters() <= w.filters.size() * std::min(w.filters[0].nr(), w.filters[0].nc()) / 3.0;
+}
+
+template <typename Bank>
+dlib::rectangle apply_filters(const Bank& w, const dlib::array<dlib::array2d<float>>& feats, dlib::array2d<float>& saliency,
+                              bool avx2) {
+    bool covered = avx2 && separable_path(w) && feats.size() > 0 && feats.size() == w.row_filters.size();
+    for (unsigned long i = 0; covered && i < feats.size(); ++i) {
+        covered = feats[i].nr() == feats[0].nr() && feats[i].nc() == feats[0].nc();
+        for (unsigned long j = 0; covered && j < w.row_filters[i].size(); ++j)
+            covered = w.row_filters[i][j].size() > 0 && w.col_filters[i][j].size() > 0 &&
+                      w.row_filters[i][j].size() <= feats[i].nc() && w.col_filters[i][j].size() <= feats[i].nr();
+    }
+    if (!covered) return dlib::impl::apply_filters_to_fhog(w, feats, saliency);
+    const long nr = feats[0].nr(), nc = feats[0].nc();
+    saliency.clear();
+    std::vector<float> scratch(std::size_t(nr * nc));
+    dlib::rectangle area;
+    for (unsigned long i = 0; i < w.row_filters.size(); ++i)
+        for (unsigned long j = 0; j < w.row_filters[i].size(); ++j) {
+            const auto& rf = w.row_filters[i][j];
+            const auto& cf = w.col_filters[i][j];
+            const bool add_to = saliency.size() != 0;
+            const long first_row = cf.size() / 2, first_col = rf.size() / 2;
+            const long last_row = nr - (cf.size() - 1) / 2, last_col = nc - (rf.size() - 1) / 2;
+            if (!add_to) {
+                // dlib's zero_border_pixels: what the filter does not reach is 0.
+                saliency.set_size(nr, nc);
+                for (long r = 0; r < nr; ++r)
+                    for (long c = 0; c < nc; ++c)
+                        if (r < first_row || r >= last_row || c < first_col || c >= last_col) saliency[r][c] = 0;
+            }
+            const detail::hog_kernels::SeparableJob job{&feats[i][0][0], nr, nc, &rf(0), rf.size(), &cf(0), cf.size(),
+                                                        scratch.data(), &saliency[0][0], add_to};
+            detail::hog_kernels::separable_filter_avx2(job);
+            area = dlib::rectangle(first_col, first_row, last_col - 1, last_row - 1);
+        }
+    if (saliency.size() == 0) {
+        saliency.set_size(nr, nc);
+        dlib::assign_all_pixels(saliency, 0);
+    }
+    return area;
+}
+
+bool hog_avx2(detail::Simd simd) { return simd == detail::Simd::avx2 && detail::hog_kernels::avx2_built && detail::simd_supported(simd); }
+
 // dlib's frontal detector, searched level by level of its image pyramid so that another
 // thread can take a share of the levels (FaceDetector::share_search). What it finds, and in
 // which order, is exactly what dlib's object_detector::operator() finds: the same HOG
@@ -57,7 +112,7 @@ public:
     using Scanner = dlib::scan_fhog_pyramid<dlib::pyramid_down<6>>;
     using Hits = std::vector<std::pair<double, dlib::rectangle>>;
 
-    explicit PyramidSearch(const dlib::frontal_face_detector& detector) : detector_(detector) {}
+    PyramidSearch(const dlib::frontal_face_detector& detector, detail::Simd simd) : detector_(detector), avx2_(hog_avx2(simd)) {}
 
     std::vector<dlib::rect_detection> operator()(const cv::Mat& gray, const SplitRunner& split) const {
         const dlib::cv_image<unsigned char> base(gray);
@@ -147,7 +202,7 @@ private:
         for (unsigned long i = 0; i < detector_.num_detectors(); ++i) {
             const auto& w = detector_.get_processed_w(i);
             const double thresh = w.w(scanner.get_num_dimensions());
-            const dlib::rectangle area = dlib::impl::apply_filters_to_fhog(w.get_detect_argument(), feats, saliency);
+            const dlib::rectangle area = apply_filters(w.get_detect_argument(), feats, saliency, avx2_);
             for (long r = area.top(); r <= area.bottom(); ++r)
                 for (long c = area.left(); c <= area.right(); ++c)
                     if (saliency[r][c] >= thresh) {
@@ -189,12 +244,13 @@ private:
     }
 
     const dlib::frontal_face_detector& detector_;
+    bool avx2_;  // the separable filters by the AVX2 kernel
 };
 
 struct FaceDetector::Impl {
     TrackerOptions options;
     // The decoded model is shared and read only: the search keeps its scratch per call.
-    PyramidSearch search{frontal_prototype()};
+    PyramidSearch search{frontal_prototype(), detail::default_simd()};
     SplitRunner split;  // another thread's share of a search (share_search), or none
 
     // Faces in `gray` (already scaled); boxes are divided by `scale` and shifted by `offset`.
@@ -278,8 +334,15 @@ std::vector<FaceDetection> dlib_frontal_detections(const cv::Mat& gray) {
     return v1::faces_of(found, 1.0, {0, 0}, -HUGE_VAL);
 }
 
-std::vector<FaceDetection> frontal_search(const cv::Mat& gray, const SplitRunner& split) {
-    return v1::faces_of(v1::PyramidSearch(v1::frontal_prototype())(gray, split), 1.0, {0, 0}, -HUGE_VAL);
+bool frontal_filters_separable() {
+    const dlib::frontal_face_detector& d = v1::frontal_prototype();
+    for (unsigned long i = 0; i < d.num_detectors(); ++i)
+        if (!v1::separable_path(d.get_processed_w(i).get_detect_argument())) return false;
+    return true;
+}
+
+std::vector<FaceDetection> frontal_search(const cv::Mat& gray, const SplitRunner& split, Simd simd) {
+    return v1::faces_of(v1::PyramidSearch(v1::frontal_prototype(), simd)(gray, split), 1.0, {0, 0}, -HUGE_VAL);
 }
 
 }  // namespace slface::detail
