@@ -25,11 +25,11 @@ const char* bench_help =
     "Times, in this one process and one after the other on the same file, end to end (decoding\n"
     "included, on its own thread ahead of the work, as annotate decodes):\n"
     "  decode    decoding alone (the ceiling of any pipeline);\n"
-    "  baseline  the naive pipeline: dlib's HOG face detector on every frame, then dlib's own\n"
+    "  baseline  the naive pipeline: dlib's own HOG face detector on every frame, then dlib's own\n"
     "            68-point predictor and solvePnP (the head pose) on the face it found;\n"
-    "  slface    the annotate pipeline (tracking, landmarks by libslface's own kernels for\n"
-    "            dlib's model, visibility, head pose, the 22 points, features, smoothing) as\n"
-    "            VideoAnalyzer::run runs it.\n"
+    "  slface    the annotate pipeline (tracking with dlib's detector model and landmarks with\n"
+    "            dlib's shape model, both by libslface's own kernels; visibility, head pose, the\n"
+    "            22 points, features, smoothing) as VideoAnalyzer::run runs it.\n"
     "Prints the frames per second of each, the speed-up (baseline time / slface time), slface's\n"
     "share of the decoding speed, the share of frames with a face for each, and how far slface's\n"
     "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
@@ -133,6 +133,7 @@ FaceLandmarks dlib_landmarks(const detail::DlibShapePredictor& predictor, const 
 BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every) {
     BaselineRun run;
     FaceDetector detector(options.tracker);
+    detector.use_dlib_kernels(true);  // dlib's own HOG code, as a naive pipeline runs it
     const detail::DlibShapePredictor predictor(
         options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path() : options.shape_predictor_path);
     const auto t_all = clock_type::now();

@@ -113,6 +113,7 @@ public:
     using Hits = std::vector<std::pair<double, dlib::rectangle>>;
 
     PyramidSearch(const dlib::frontal_face_detector& detector, detail::Simd simd) : detector_(detector), avx2_(hog_avx2(simd)) {}
+    void use_simd(detail::Simd simd) { avx2_ = hog_avx2(simd); }
 
     std::vector<dlib::rect_detection> operator()(const cv::Mat& gray, const SplitRunner& split) const {
         const dlib::cv_image<unsigned char> base(gray);
@@ -277,6 +278,10 @@ FaceDetector::FaceDetector(FaceDetector&&) noexcept = default;
 FaceDetector& FaceDetector::operator=(FaceDetector&&) noexcept = default;
 
 void FaceDetector::share_search(SplitRunner split) { impl_->split = std::move(split); }
+
+void FaceDetector::use_dlib_kernels(bool dlib_only) {
+    impl_->search.use_simd(dlib_only ? detail::Simd::generic : detail::default_simd());
+}
 
 std::vector<FaceDetection> FaceDetector::detect(const cv::Mat& image) const {
     const cv::Mat gray = detail::to_gray(image);

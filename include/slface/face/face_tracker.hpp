@@ -83,6 +83,11 @@ public:
     /// found are the same either way: those of dlib's detector, in its order.
     void share_search(SplitRunner split);
 
+    /// Whether the search's separable filters run dlib's own code (true) or, by default,
+    /// libslface's AVX2 kernel where the CPU has it ($SLFACE_SIMD=generic: dlib's). The faces
+    /// found are the same either way. `slface bench` gives its naive baseline dlib's own.
+    void use_dlib_kernels(bool dlib_only);
+
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
