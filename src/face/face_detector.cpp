@@ -49,16 +49,18 @@ std::vector<FaceDetection> faces_of(const std::vector<dlib::rect_detection>& fou
 // and 5.97 against 5.84 and 6.32).
 constexpr std::int64_t max_split_pixels = 720 * 576;
 
-// dlib's apply_filters_to_fhog (dlib/image_processing/scan_fhog_pyramid.h), with the separable
-// filters run by the AVX2 kernel (src/face/hog_filter.hpp): the same sums in the same order, so
-// the same saliency to the bit. Whatever that kernel does not cover (the full filters dlib uses
-// when a filter bank is hardly separable, planes smaller than a filter or of unequal sizes) is
-// left to dlib.
+// Whether dlib's apply_filters_to_fhog takes its separable path for the filter bank `w` (its
+// own test: the separable filters would be cheaper than the full ones).
 template <typename Bank>
 bool separable_path(const Bank& w) {
     return w.num_separable_filters() <= w.filters.size() * std::min(w.filters[0].nr(), w.filters[0].nc()) / 3.0;
 }
 
+// dlib's apply_filters_to_fhog (dlib/image_processing/scan_fhog_pyramid.h), with the separable
+// filters run by the AVX2 kernel (src/face/hog_filter.hpp): the same sums in the same order, so
+// the same saliency to the bit. Whatever that kernel does not cover (the full filters dlib uses
+// when a filter bank is hardly separable, planes smaller than a filter or of unequal sizes) is
+// left to dlib.
 template <typename Bank>
 dlib::rectangle apply_filters(const Bank& w, const dlib::array<dlib::array2d<float>>& feats, dlib::array2d<float>& saliency,
                               bool avx2) {
