@@ -49,6 +49,10 @@ find_package(dlib REQUIRED)
 find_package(pugixml REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+# FFmpeg's own libraries: the video decoder (src/core/video_decoder.cpp; OpenCV's back end
+# decodes with the same ones, but gives no say over the decoder's threads).
+pkg_check_modules(SLFACE_LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 find_library(SLFACE_LIBSVM NAMES svm REQUIRED)
 find_path(SLFACE_LIBSVM_INCLUDE libsvm/svm.h REQUIRED)
 
@@ -103,6 +107,7 @@ slface_layer_library(slface_core
     src/core/svm_model.cpp
     src/core/libsvm.cpp
     src/core/folds.cpp
+    src/core/video_decoder.cpp
     src/core/video_reader.cpp
     src/core/smoothing.cpp
     src/face/face_detector.cpp
@@ -146,7 +151,7 @@ slface_layer_library(slface_core
     src/pipeline/track_frames.cpp
   PUBLIC_DEPS opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d opencv_objdetect dlib::dlib Eigen3::Eigen
-               Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS})
+               Threads::Threads ${SLFACE_LIBSVM} ${CMAKE_DL_LIBS} PkgConfig::SLFACE_LIBAV)
 target_compile_definitions(slface_core PRIVATE SLFACE_MODELS_RELATIVE_DIR="${SLFACE_MODELS_RELATIVE_DIR}")
 # The shape predictor's kernels (src/face/shape_regressor.hpp) and the HOG detector's separable
 # filter (src/face/hog_filter.hpp): no FMA contraction, so that the points and the detections

@@ -7,6 +7,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <opencv2/imgproc.hpp>
+
+#include "../src/core/video_decoder.hpp"
 #include "slface/pipeline/analyzer.hpp"
 #include "test_support.hpp"
 
@@ -126,6 +129,101 @@ TEST_CASE("the prefetching reader gives the same frames as plain decoding, and s
     // Destroyed while the decoder thread is mid-video: must not hang or crash.
     { VideoReader abandoned(video, true); }
     SUCCEED("abandoned reader joined its thread");
+}
+
+namespace {
+// Every frame of `video` through VideoReader (with `threads` decoder threads) against OpenCV's
+// own cv::VideoCapture (CAP_FFMPEG, one decoder thread per core): the same properties, the
+// same BGR pixels frame by frame, the same count, and OpenCV's time stamps where it gives one
+// (it gives 0 for the frames the decoder still holds at the end, VideoReader their own: the
+// step of the frame rate after the last, in these constant-rate files). Returns the frames.
+int same_frames_as_opencv(const std::string& video, int threads) {
+    cv::VideoCapture cap(video, cv::CAP_FFMPEG);
+    REQUIRE(cap.isOpened());
+    VideoReader reader(video, true, 0, threads);
+    CHECK(reader.decoder_threads() == threads);
+    const VideoInfo& info = reader.info();
+    CHECK(info.width == int(cap.get(cv::CAP_PROP_FRAME_WIDTH)));
+    CHECK(info.height == int(cap.get(cv::CAP_PROP_FRAME_HEIGHT)));
+    CHECK(info.fps == cap.get(cv::CAP_PROP_FPS));
+    CHECK(info.container_frames == std::int64_t(cap.get(cv::CAP_PROP_FRAME_COUNT)));
+    DecodedFrame ours;
+    cv::Mat theirs;
+    int n = 0, stamped = 0, differing = 0;
+    double last = -1;
+    while (cap.read(theirs)) {
+        REQUIRE(reader.read(ours));
+        CHECK(ours.index == n);
+        REQUIRE(ours.bgr.size() == theirs.size());
+        REQUIRE(ours.bgr.type() == theirs.type());
+        REQUIRE(ours.bgr.isContinuous());
+        if (cv::norm(ours.bgr, theirs, cv::NORM_INF) != 0) ++differing;
+        const double pos = cap.get(cv::CAP_PROP_POS_MSEC);
+        if (pos > last) {
+            CHECK(ours.time_ms == pos);
+            ++stamped;
+        } else {
+            CHECK(std::abs(ours.time_ms - last - 1000.0 / info.fps) < 1e-6);
+        }
+        last = ours.time_ms;
+        ++n;
+    }
+    CHECK(differing == 0);
+    CHECK_FALSE(reader.read(ours));
+    CHECK_FALSE(reader.info().ended_early);
+    CHECK(stamped >= n - 8);
+    return n;
+}
+}  // namespace
+
+TEST_CASE("VideoReader decodes every frame as OpenCV's FFmpeg back end does, on one decoder thread or two") {
+    for (const char* name : {"franck.mp4", "cap13_edit2.mp4", "cap13_edit2.webm", "franck.webm"}) {
+        const std::string video = slface_test::media(name);
+        for (int threads : {1, 2}) {
+            INFO(name << ", " << threads << " decoder threads");
+            const int n = same_frames_as_opencv(video, threads);
+            CHECK(n >= 752);
+        }
+    }
+    // Frame sizes that are not multiples of the codec's blocks, and a grey stream: MJPEG
+    // (4:2:2 and 4:2:0 JPEG from OpenCV's writer) and FFV1 (OpenCV writes grey as GRAY8).
+    const auto dir = slface_test::scratch_dir("reader_vs_opencv");
+    struct Clip {
+        const char* file;
+        int fourcc;
+        cv::Size size;
+        bool colour;
+    };
+    for (const Clip& c : {Clip{"odd.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {321, 241}, true},
+                          Clip{"grey.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {200, 150}, false},
+                          Clip{"odd_ffv1.mkv", cv::VideoWriter::fourcc('F', 'F', 'V', '1'), {99, 77}, true},
+                          Clip{"grey_ffv1.mkv", cv::VideoWriter::fourcc('F', 'F', 'V', '1'), {64, 48}, false}}) {
+        const std::string path = (dir / c.file).string();
+        {
+            cv::VideoWriter writer(path, c.fourcc, 25.0, c.size, c.colour);
+            REQUIRE(writer.isOpened());
+            cv::RNG rng(7);
+            for (int i = 0; i < 20; ++i) {
+                cv::Mat frame(c.size, c.colour ? CV_8UC3 : CV_8UC1);
+                rng.fill(frame, cv::RNG::UNIFORM, 0, 256);
+                cv::GaussianBlur(frame, frame, cv::Size(5, 5), 1.5);
+                writer.write(frame);
+            }
+        }
+        for (int threads : {1, 2}) {
+            INFO(c.file << ", " << threads << " decoder threads");
+            CHECK(same_frames_as_opencv(path, threads) == 20);
+        }
+    }
+}
+
+TEST_CASE("the decoder's threads are chosen by the frame size, and a negative count is refused") {
+    const std::string small = slface_test::media("cap13_edit2.mp4");
+    CHECK(VideoReader(small, false).decoder_threads() == 1);
+    CHECK(VideoReader(small, true, 0, 3).decoder_threads() == 3);
+    CHECK_THROWS_AS(VideoReader(small, true, 0, -1), Error);
+    CHECK(detail::automatic_decoder_threads(720, 576) == 1);
+    CHECK(detail::automatic_decoder_threads(1280, 720) == detail::online_processors());
 }
 
 TEST_CASE("a FrameStream fed frame by frame gives what run() gives") {

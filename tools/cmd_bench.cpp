@@ -10,6 +10,7 @@
 
 
 #include "args.hpp"
+#include "../src/core/video_decoder.hpp"
 #include "../src/face/shape_regressor.hpp"
 #include "slface/pipeline/analyzer.hpp"
 #include "slface/core/video_reader.hpp"
@@ -20,16 +21,19 @@ namespace {
 const char* bench_help =
     "usage: slface bench VIDEO [--max-frames N] [--baseline-every N] [--verify-interval N]\n"
     "                          [--redetect-interval N] [--threads N] [--models DIR]\n"
-    "                          [--shape-predictor FILE]\n"
+    "                          [--shape-predictor FILE] [--decoder-threads N]\n"
     "\n"
     "Times, in this one process and one after the other on the same file, end to end (decoding\n"
     "included, on its own thread ahead of the work, as annotate decodes):\n"
-    "  decode    decoding alone (the ceiling of any pipeline);\n"
+    "  decode    decoding alone, FFmpeg's decoder on one thread per core (the ceiling of any\n"
+    "            pipeline);\n"
     "  baseline  the naive pipeline: dlib's own HOG face detector on every frame, then dlib's own\n"
-    "            68-point predictor and solvePnP (the head pose) on the face it found;\n"
+    "            68-point predictor and solvePnP (the head pose) on the face it found; decoding\n"
+    "            as OpenCV's VideoCapture decodes, one decoder thread per core;\n"
     "  slface    the annotate pipeline (tracking with dlib's detector model and landmarks with\n"
     "            dlib's shape model, both by libslface's own kernels; visibility, head pose, the\n"
-    "            22 points, features, smoothing) as VideoAnalyzer::run runs it.\n"
+    "            22 points, features, smoothing) as VideoAnalyzer::run runs it, with its\n"
+    "            decoder threads (VideoReader: 1 up to 720x576, else one per core).\n"
     "Prints the frames per second of each, the speed-up (baseline time / slface time), slface's\n"
     "share of the decoding speed, the share of frames with a face for each, and how far slface's\n"
     "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
@@ -53,6 +57,7 @@ const char* bench_help =
     "  --verify-interval N      slface's tracker: check the face with the detector every N frames\n"
     "  --redetect-interval N    slface's tracker: the full-frame detector every N frames\n"
     "  --threads N              slface's threads per video (default 0: automatic)\n"
+    "  --decoder-threads N      slface's decoder threads (default 0: automatic)\n"
     "  --models DIR             folder of the shipped models\n"
     "  --shape-predictor FILE   dlib's 68-point model (both pipelines)\n";
 
@@ -100,9 +105,9 @@ AnalyzerOptions bench_options(const Args& args) {
 }
 
 // Decoding alone: frames and seconds.
-std::pair<std::size_t, double> decode_pass(const std::string& video, std::int64_t max_frames) {
+std::pair<std::size_t, double> decode_pass(const std::string& video, std::int64_t max_frames, int decoder_threads) {
     const auto t0 = clock_type::now();
-    VideoReader reader(video, true, max_frames);
+    VideoReader reader(video, true, max_frames, decoder_threads);
     DecodedFrame frame;
     std::size_t frames = 0;
     while (reader.read(frame)) ++frames;
@@ -130,14 +135,15 @@ FaceLandmarks dlib_landmarks(const detail::DlibShapePredictor& predictor, const 
     return lm;
 }
 
-BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every) {
+BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& options, const VideoAnalyzer& analyzer, long every,
+                          int decoder_threads) {
     BaselineRun run;
     FaceDetector detector(options.tracker);
     detector.use_dlib_kernels(true);  // dlib's own HOG code, as a naive pipeline runs it
     const detail::DlibShapePredictor predictor(
         options.shape_predictor_path.empty() ? LandmarkDetector::default_model_path() : options.shape_predictor_path);
     const auto t_all = clock_type::now();
-    VideoReader reader(video, true, options.max_frames);
+    VideoReader reader(video, true, options.max_frames, decoder_threads);
     DecodedFrame frame;
     double decode_wait = 0;
     for (auto t = clock_type::now(); reader.read(frame); t = clock_type::now()) {
@@ -168,7 +174,7 @@ BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& optio
 
 int cmd_bench(const std::vector<std::string>& argv) {
     const Args args(argv, {"--max-frames", "--verify-interval", "--redetect-interval", "--shape-predictor", "--models",
-                           "--baseline-every", "--threads"},
+                           "--baseline-every", "--threads", "--decoder-threads"},
                     {"--help"}, {{"-h", "--help"}});
     if (args.flag("--help")) {
         std::cout << bench_help;
@@ -177,12 +183,14 @@ int cmd_bench(const std::vector<std::string>& argv) {
     if (args.positionals().size() != 1) throw UsageError("expected exactly one VIDEO (see --help)");
     const std::string video = args.positionals().front();
     const long every = args.integer("--baseline-every", 1, 1, 100000);
+    const int decoder_threads = int(args.integer("--decoder-threads", 0, 0, 64));
+    const int per_core = detail::online_processors();  // OpenCV's choice
     AnalyzerOptions options = bench_options(args);
     const VideoInfo info = probe_video(video);
     VideoAnalyzer analyzer(options);
 
-    const auto [decoded, decode_seconds] = decode_pass(video, options.max_frames);
-    const BaselineRun base = baseline_pass(video, options, analyzer, every);
+    const auto [decoded, decode_seconds] = decode_pass(video, options.max_frames, per_core);
+    const BaselineRun base = baseline_pass(video, options, analyzer, every, per_core);
 
     std::size_t slface_found = 0, compared = 0;
     double error_sum = 0.0;
@@ -200,7 +208,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
         ++compared;
     }, options.threads);
     const auto t0 = clock_type::now();
-    VideoReader reader(video, true, options.max_frames);
+    VideoReader reader(video, true, options.max_frames, decoder_threads);
     DecodedFrame frame;
     std::size_t frames = 0;
     while (reader.read(frame)) {
@@ -217,7 +225,9 @@ int cmd_bench(const std::vector<std::string>& argv) {
     const auto pct = [&](std::size_t n, std::size_t of) { return 100.0 * double(n) / double(std::max<std::size_t>(1, of)); };
     const double n = double(frames);
     std::printf("video:    %s, %dx%d, %.2f fps, %zu frames\n", video.c_str(), info.width, info.height, info.fps, frames);
-    std::printf("decode:   %.2f ms/frame (%.1f fps)\n", 1000 * decode_seconds / double(decoded), double(decoded) / decode_seconds);
+    std::printf("decode:   %.2f ms/frame (%.1f fps), %d decoder threads (slface: %d, baseline: %d)\n",
+                1000 * decode_seconds / double(decoded), double(decoded) / decode_seconds, per_core, reader.decoder_threads(),
+                per_core);
     std::printf("baseline: %.2f ms/frame (%.1f fps), face in %zu of %zu timed frames (%.1f%%)%s\n", 1000 * base.seconds / n,
                 n / base.seconds, base.found, base.timed, pct(base.found, base.timed),
                 every > 1 ? (", every " + std::to_string(every) + "th frame timed").c_str() : "");

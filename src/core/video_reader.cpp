@@ -1,5 +1,7 @@
 #include "slface/core/video_reader.hpp"
 
+#include "video_decoder.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
@@ -11,7 +13,6 @@
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 namespace slface {
 inline namespace v1 {
@@ -26,27 +27,29 @@ void require_readable_file(const std::string& path) {
     if (std::filesystem::file_size(path, ec) == 0) throw Error(ErrorCode::decode, path + ": empty file");
 }
 
-cv::VideoCapture open_video(const std::string& path, VideoInfo& info) {
+// Opens `path` into `decoder` (with `threads` decoder threads, 0: automatic for its frame
+// size) and fills `info`.
+void open_video(const std::string& path, VideoInfo& info, detail::VideoDecoder& decoder, int threads) {
     require_readable_file(path);
-    cv::VideoCapture cap;
-    double count = 0;
-    try {  // OpenCV's FFmpeg back end throws cv::Exception for some damaged files
-        cap.open(path, cv::CAP_FFMPEG);
-        if (!cap.isOpened()) throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
-        info.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
-        info.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
-        info.fps = cap.get(cv::CAP_PROP_FPS);
-        count = cap.get(cv::CAP_PROP_FRAME_COUNT);
-    } catch (const cv::Exception& e) {
-        throw Error(ErrorCode::decode, path + ": not a video that can be decoded (" + e.err + ")");
-    }
+    if (!decoder.open(path, threads > 0 ? threads : 1))
+        throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
+    const auto& p = decoder.properties();
+    info.width = p.width;
+    info.height = p.height;
+    info.fps = p.fps;
     info.path = path;
-    info.frame_count = std::isfinite(count) && count > 0 && count < 1e15 ? std::int64_t(count) : 0;
+    info.frame_count = p.frame_count;
     info.container_frames = info.frame_count;
     if (info.width <= 0 || info.height <= 0) throw Error(ErrorCode::decode, path + ": no video stream");
     // By the container's frame size, before a single frame is decoded.
     check_pixel_limit(path, info.width, info.height);
-    return cap;
+    // The automatic thread count depends on the frame size: open again with it where it is
+    // not the one thread opened with (a second open costs a few ms, as probing does).
+    if (threads <= 0) {
+        const int automatic = detail::automatic_decoder_threads(info.width, info.height);
+        if (automatic != 1 && !decoder.open(path, automatic))
+            throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
+    }
 }
 
 constexpr std::size_t queue_capacity = 6;
@@ -59,7 +62,7 @@ std::int64_t ended_early_tolerance(std::int64_t container_frames) {
 
 struct VideoReader::Impl {
     VideoInfo info;
-    cv::VideoCapture cap;
+    detail::VideoDecoder decoder;
     std::int64_t max_frames = 0;
     std::int64_t decoded = 0;
     double last_time = -1.0;
@@ -90,30 +93,27 @@ struct VideoReader::Impl {
             return false;
         }
         cv::Mat frame;
+        double pos = -1.0;
         try {
-            if (!cap.read(frame) || frame.empty()) return false;
+            if (!decoder.read(frame, pos) || frame.empty()) {
+                damaged = decoder.damaged();
+                return false;
+            }
         } catch (const cv::Exception&) {
-            // A frame OpenCV's FFmpeg back end cannot hand over (found by fuzz_video_read): the
-            // decodable part of a damaged file ends here.
+            // A frame OpenCV cannot turn or copy (its memory): the decodable part ends here.
             damaged = true;
             return false;
         }
         // A stream may change its frame size on the way; each frame is checked as decoded.
         check_pixel_limit(info.path, frame.cols, frame.rows);
         out.index = decoded++;
-        const double pos = cap.get(cv::CAP_PROP_POS_MSEC);
         const double step = info.fps > 0 ? 1000.0 / info.fps : 40.0;
         // Trust the container's time stamps while they ascend; invent them from the frame rate
         // where the container has none.
         out.time_ms = (pos >= 0 && pos > last_time) ? pos : (last_time < 0 ? 0.0 : last_time + step);
         last_time = out.time_ms;
-        if (frame.channels() == 1) {
-            out.gray = frame;
-            cv::cvtColor(frame, out.bgr, cv::COLOR_GRAY2BGR);
-        } else {
-            out.bgr = frame;
-            cv::cvtColor(frame, out.gray, cv::COLOR_BGR2GRAY);
-        }
+        out.bgr = frame;
+        cv::cvtColor(frame, out.gray, cv::COLOR_BGR2GRAY);
         return true;
     }
 
@@ -140,8 +140,12 @@ struct VideoReader::Impl {
 };
 
 VideoReader::VideoReader(const std::string& path, bool prefetch, std::int64_t max_frames)
+    : VideoReader(path, prefetch, max_frames, 0) {}
+
+VideoReader::VideoReader(const std::string& path, bool prefetch, std::int64_t max_frames, int decoder_threads)
     : impl_(std::make_unique<Impl>()) {
-    impl_->cap = open_video(path, impl_->info);
+    if (decoder_threads < 0) throw Error(ErrorCode::invalid_argument, "decoder threads must be 0 (automatic) or more");
+    open_video(path, impl_->info, impl_->decoder, decoder_threads);
     impl_->max_frames = max_frames;
     if (max_frames > 0 && (impl_->info.frame_count == 0 || impl_->info.frame_count > max_frames))
         impl_->info.frame_count = max_frames;
@@ -187,9 +191,12 @@ bool VideoReader::read(DecodedFrame& out) {
 
 std::int64_t VideoReader::frames_read() const { return impl_->handed_out; }
 
+int VideoReader::decoder_threads() const { return impl_->decoder.threads(); }
+
 VideoInfo probe_video(const std::string& path) {
     VideoInfo info;
-    open_video(path, info);
+    detail::VideoDecoder decoder;
+    open_video(path, info, decoder, 1);
     return info;
 }
 

@@ -73,7 +73,10 @@ struct DecodedFrame {
     cv::Mat gray;            ///< 8-bit grey
 };
 
-/// Reads a video with OpenCV's FFmpeg back end. With `prefetch`, a background thread decodes
+/// Reads a video with FFmpeg's libraries, frame for frame as OpenCV 4.6's FFmpeg back end
+/// (cv::VideoCapture, CAP_FFMPEG) reads it: the same BGR pixels, the container's time stamps
+/// (each frame's own, where OpenCV gives 0 for the frames the decoder still holds at the end),
+/// the stream's rotation applied. With `prefetch`, a background thread decodes
 /// (and converts to grey) up to a few frames ahead while the caller works on the current one:
 /// on a machine with two cores decoding then costs the analysis almost nothing.
 /// Not thread-safe: one reader per consumer thread.
@@ -83,6 +86,11 @@ public:
     /// is not a video that can be decoded or its frames (the container's frame size) are larger
     /// than max_image_pixels. `max_frames` > 0 stops after that many frames.
     explicit VideoReader(const std::string& path, bool prefetch = true, std::int64_t max_frames = 0);
+    /// The same with FFmpeg's decoder on `decoder_threads` threads; 0 (the other constructor)
+    /// chooses by the frame size: 1 up to 720x576 pixels, where a second decoding thread costs
+    /// the analysis more CPU than it saves, else one per online processor as OpenCV does.
+    /// Throws Error(invalid_argument) for a negative count.
+    VideoReader(const std::string& path, bool prefetch, std::int64_t max_frames, int decoder_threads);
     ~VideoReader();
     VideoReader(const VideoReader&) = delete;
     VideoReader& operator=(const VideoReader&) = delete;
@@ -97,6 +105,9 @@ public:
 
     /// Frames read so far.
     std::int64_t frames_read() const;
+
+    /// The threads FFmpeg's decoder runs.
+    int decoder_threads() const;
 
 private:
     struct Impl;
