@@ -13,7 +13,7 @@ cd "$here"
 packages=(
   build-essential cmake pkg-config
   libopencv-dev           # video decoding, image processing, solvePnP
-  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev  # the C ABI test that decodes video itself (capi_stream_franck)
+  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev  # video decoding (VideoReader), and the C ABI test that decodes video itself
   libdlib-dev libdlib-data  # HOG face detector, 68-point shape predictor
   opencv-data             # the profile-face cascade (far head turns)
   libsvm-dev libeigen3-dev  # regression and classification (head pose SVR, states)

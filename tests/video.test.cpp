@@ -185,8 +185,9 @@ TEST_CASE("VideoReader decodes every frame as OpenCV's FFmpeg back end does, on 
             CHECK(n >= 752);
         }
     }
-    // Frame sizes that are not multiples of the codec's blocks, and a grey stream: MJPEG
-    // (4:2:2 and 4:2:0 JPEG from OpenCV's writer) and FFV1 (OpenCV writes grey as GRAY8).
+    // Frame sizes that are not multiples of the codec's blocks (converted at the coded size and
+    // cropped, as OpenCV does), sizes that are (converted in place), and grey streams: H.264
+    // (4:2:0; 1920x1080 is coded as 1920x1088), MJPEG and FFV1 from OpenCV's writer.
     const auto dir = slface_test::scratch_dir("reader_vs_opencv");
     struct Clip {
         const char* file;
@@ -194,7 +195,11 @@ TEST_CASE("VideoReader decodes every frame as OpenCV's FFmpeg back end does, on 
         cv::Size size;
         bool colour;
     };
-    for (const Clip& c : {Clip{"odd.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {321, 241}, true},
+    const int h264 = cv::VideoWriter::fourcc('a', 'v', 'c', '1');
+    for (const Clip& c : {Clip{"h264_1080.mp4", h264, {1920, 1080}, true}, Clip{"h264_720.mp4", h264, {720, 576}, true},
+                          Clip{"h264_odd.mp4", h264, {322, 242}, true}, Clip{"h264_odd_rows.mp4", h264, {400, 302}, true},
+                          Clip{"mjpg.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {320, 240}, true},
+                          Clip{"odd.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {321, 241}, true},
                           Clip{"grey.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), {200, 150}, false},
                           Clip{"odd_ffv1.mkv", cv::VideoWriter::fourcc('F', 'F', 'V', '1'), {99, 77}, true},
                           Clip{"grey_ffv1.mkv", cv::VideoWriter::fourcc('F', 'F', 'V', '1'), {64, 48}, false}}) {

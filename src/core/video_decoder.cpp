@@ -187,14 +187,18 @@ struct VideoDecoder::Impl {
     bool retrieve(cv::Mat& out) {
         if (!picture->data[0]) return false;
         const int cw = codec->coded_width, ch = codec->coded_height;
+        // A frame larger than its coded size, or planes smaller than the coded size (OpenCV
+        // would read past them): the file ends here.
+        if (cw < frame_width || ch < frame_height || frame_width <= 0 || frame_height <= 0 || !planes_hold(*picture, ch)) {
+            damaged = true;
+            return false;
+        }
+        if (converts_in_place()) return convert_in_place(out);
         // OpenCV keeps the context of the first frame; a stream that changes its format or
         // coded size on the way gets a new one here (OpenCV would convert with the old one).
         scaler = sws_getCachedContext(scaler, cw, ch, AVPixelFormat(picture->format), cw, ch, AV_PIX_FMT_BGR24,
                                       SWS_BICUBIC, nullptr, nullptr, nullptr);
-        // A frame larger than its coded size, or planes smaller than the coded size (OpenCV
-        // would read past them): the file ends here.
-        if (!scaler || cw < frame_width || ch < frame_height || frame_width <= 0 || frame_height <= 0 ||
-            !planes_hold(*picture, ch)) {
+        if (!scaler) {
             damaged = true;
             return false;
         }
@@ -213,6 +217,37 @@ struct VideoDecoder::Impl {
         case 180: cv::rotate(frame, out, cv::ROTATE_180); break;
         default: out = frame.clone();
         }
+        return true;
+    }
+
+    // 4:2:0 frames (nearly all H.264, VP8, VP9 and MPEG-4 video) whose width is a multiple of
+    // 8 and height even, not turned: libswscale converts them pixel by pixel, in blocks of 8
+    // pixels and pairs of rows, so converting only the frame's own width x height gives the
+    // pixels that the coded size's conversion then cropped gives (tests/video.test.cpp), and
+    // it can write straight into the frame: no buffer of the coded size, no copy out of it.
+    bool converts_in_place() const {
+        const auto format = AVPixelFormat(picture->format);
+        return props.rotation == 0 && (format == AV_PIX_FMT_YUV420P || format == AV_PIX_FMT_YUVJ420P) &&
+               frame_width % 8 == 0 && frame_height % 2 == 0;
+    }
+
+    bool convert_in_place(cv::Mat& out) {
+        scaler = sws_getCachedContext(scaler, frame_width, frame_height, AVPixelFormat(picture->format), frame_width,
+                                      frame_height, AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr, nullptr);
+        if (!scaler) {
+            damaged = true;
+            return false;
+        }
+        // A new Mat with rows to spare below the frame: the SIMD conversion works in blocks of
+        // 16 pixels and writes 24 bytes past a row's end where the width is not a multiple of
+        // 16 (FFmpeg 5.1's SSSE3 code, measured). A row's spill is overwritten by the next row;
+        // the last row's falls in the spare ones (at least 256 bytes, for wider registers).
+        const int spare = 1 + 256 / (3 * frame_width);
+        const cv::Mat padded(frame_height + spare, frame_width, CV_8UC3);
+        out = padded.rowRange(0, frame_height);  // continuous: whole rows of a continuous Mat
+        std::uint8_t* dst[4] = {out.data, nullptr, nullptr, nullptr};
+        int dst_step[4] = {int(out.step), 0, 0, 0};
+        sws_scale(scaler, picture->data, picture->linesize, 0, frame_height, dst, dst_step);
         return true;
     }
 
