@@ -92,11 +92,14 @@ struct VideoDecoder::Impl {
         return f;
     }
 
+    // get_total_frames, kept to (0, 1e15): 0 for a count that is missing, negative or absurd.
     std::int64_t total_frames() const {
-        if (stream->nb_frames != 0) return stream->nb_frames;
-        double sec = double(format->duration) / double(AV_TIME_BASE);
-        if (sec < eps_zero) sec = double(stream->duration) * r2d(stream->time_base);
-        const double n = std::floor(sec * fps() + 0.5);
+        double n = double(stream->nb_frames);
+        if (stream->nb_frames == 0) {
+            double sec = double(format->duration) / double(AV_TIME_BASE);
+            if (sec < eps_zero) sec = double(stream->duration) * r2d(stream->time_base);
+            n = std::floor(sec * fps() + 0.5);
+        }
         return std::isfinite(n) && n > 0 && n < 1e15 ? std::int64_t(n) : 0;
     }
 
@@ -120,8 +123,8 @@ struct VideoDecoder::Impl {
             // OpenCV takes the first video stream and fails when it cannot be opened.
             const AVCodec* decoder = avcodec_find_decoder(par->codec_id);
             if (!decoder || !(codec = avcodec_alloc_context3(decoder))) return false;
-            codec->thread_count = threads;
-            this->threads = threads;
+            this->threads = threads > 0 ? threads : automatic_decoder_threads(par->width, par->height);
+            codec->thread_count = this->threads;
             if (avcodec_parameters_to_context(codec, par) < 0 || avcodec_open2(codec, decoder, nullptr) < 0) return false;
             // The container's size wins over the decoder's (OpenCV: "decoder can sometimes alter it").
             if (par->width && codec->width != par->width) codec->width = par->width;
@@ -267,7 +270,7 @@ VideoDecoder::~VideoDecoder() = default;
 
 bool VideoDecoder::open(const std::string& path, int threads) {
     impl_ = std::make_unique<Impl>();
-    if (impl_->open(path.c_str(), threads < 1 ? 1 : threads)) return true;
+    if (impl_->open(path.c_str(), threads < 0 ? 0 : threads)) return true;
     impl_.reset();
     return false;
 }

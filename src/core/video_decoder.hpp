@@ -30,7 +30,8 @@ public:
         int rotation = 0;              ///< the stream's display matrix, degrees in [0, 360)
     };
 
-    /// Opens the first video stream of `path` with a decoder of `threads` threads (>= 1).
+    /// Opens the first video stream of `path` with a decoder of `threads` threads; 0 chooses
+    /// by the stream's frame size (automatic_decoder_threads).
     /// Returns false (and leaves the decoder closed) where FFmpeg cannot open the file, finds
     /// no video stream in it, or has no decoder for it.
     bool open(const std::string& path, int threads);

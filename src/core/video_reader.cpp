@@ -27,12 +27,11 @@ void require_readable_file(const std::string& path) {
     if (std::filesystem::file_size(path, ec) == 0) throw Error(ErrorCode::decode, path + ": empty file");
 }
 
-// Opens `path` into `decoder` (with `threads` decoder threads, 0: automatic for its frame
+// Opens `path` into `decoder` (with `threads` decoder threads, 0: automatic for the frame
 // size) and fills `info`.
 void open_video(const std::string& path, VideoInfo& info, detail::VideoDecoder& decoder, int threads) {
     require_readable_file(path);
-    if (!decoder.open(path, threads > 0 ? threads : 1))
-        throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
+    if (!decoder.open(path, threads)) throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
     const auto& p = decoder.properties();
     info.width = p.width;
     info.height = p.height;
@@ -43,13 +42,6 @@ void open_video(const std::string& path, VideoInfo& info, detail::VideoDecoder& 
     if (info.width <= 0 || info.height <= 0) throw Error(ErrorCode::decode, path + ": no video stream");
     // By the container's frame size, before a single frame is decoded.
     check_pixel_limit(path, info.width, info.height);
-    // The automatic thread count depends on the frame size: open again with it where it is
-    // not the one thread opened with (a second open costs a few ms, as probing does).
-    if (threads <= 0) {
-        const int automatic = detail::automatic_decoder_threads(info.width, info.height);
-        if (automatic != 1 && !decoder.open(path, automatic))
-            throw Error(ErrorCode::decode, path + ": not a video that can be decoded");
-    }
 }
 
 constexpr std::size_t queue_capacity = 6;
