@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../src/core/image.hpp"
 #include "../src/face/frontal_search.hpp"
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/landmarks.hpp"
@@ -171,6 +172,72 @@ TEST_CASE("the detector's search shared level by level with another thread and f
     CHECK(found >= 150);  // faces in the regions and frames, none in the corners mostly
     CHECK(none >= 40);
     CHECK(split.shares >= long(found + none));
+}
+
+TEST_CASE("shrink_area is INTER_AREA below a 16-fold shrink, and close to it beyond") {
+    // A real face, as large as in a 1920x1080 frame and as small as in a 360x288 one.
+    const cv::Mat photo = detail::to_gray(cv::imread(slface_test::grace_hopper()));
+    REQUIRE(!photo.empty());
+    const cv::Size patch(24, 24);
+    // Normalised cross-correlation of two images, as the tracker compares its face patches.
+    const auto correlation = [](const cv::Mat& a, const cv::Mat& b) {
+        cv::Mat fa, fb;
+        a.convertTo(fa, CV_64F);
+        b.convertTo(fb, CV_64F);
+        cv::Scalar ma, sa, mb, sb;
+        cv::meanStdDev(fa, ma, sa);
+        cv::meanStdDev(fb, mb, sb);
+        return (fa - ma[0]).dot(fb - mb[0]) / (double(fa.total()) * sa[0] * sb[0]);
+    };
+    int halved = 0;
+    for (const cv::Size face : {cv::Size(150, 110), cv::Size(383, 500), cv::Size(384, 384), cv::Size(800, 590),
+                                cv::Size(1900, 1070), cv::Size(397, 1201)}) {
+        INFO(face.width << "x" << face.height);
+        cv::Mat image, area;
+        cv::resize(photo, image, face, 0, 0, cv::INTER_LINEAR);
+        cv::resize(image, area, patch, 0, 0, cv::INTER_AREA);
+        const cv::Mat shrunk = detail::shrink_area(image, patch);
+        REQUIRE(shrunk.size() == patch);
+        REQUIRE(shrunk.type() == CV_8U);
+        // The halvings shrink_area takes, and the pixels they keep.
+        cv::Size kept = face;
+        int halvings = 0;
+        const auto factor = [&] { return std::min(kept.width / patch.width, kept.height / patch.height); };
+        if (factor() >= 16)
+            for (; factor() >= 8; ++halvings) kept = {kept.width / 2, kept.height / 2};
+        if (halvings == 0) {
+            CHECK(cv::norm(shrunk, area, cv::NORM_INF) == 0);  // the very same call
+            continue;
+        }
+        // Against INTER_AREA of the same pixels: rounding, and the edge pixels of each halving
+        // weighted as a whole.
+        cv::Mat same;
+        cv::resize(image(cv::Rect(0, 0, kept.width << halvings, kept.height << halvings)), same, patch, 0, 0, cv::INTER_AREA);
+        CHECK(cv::norm(shrunk, same, cv::NORM_INF) <= 8);
+        CHECK(cv::norm(shrunk, same, cv::NORM_L1) / double(patch.area()) < 0.75);
+        // Against INTER_AREA of the whole image the halvings leave a few columns and rows out,
+        // as a box placed a pixel or two smaller would: to the tracker's comparison of patches
+        // (a change is a correlation under 0.6) the same patch.
+        CHECK(correlation(shrunk, area) > 0.995);
+        ++halved;
+    }
+    CHECK(halved == 4);
+    // halve: 2x2 averages, the odd last column and row left out; colour as grey.
+    cv::Mat colour;
+    cv::resize(cv::imread(slface_test::grace_hopper()), colour, cv::Size(301, 201));
+    const cv::Mat half = detail::halve(colour);
+    REQUIRE(half.size() == cv::Size(150, 100));
+    REQUIRE(half.type() == CV_8UC3);
+    for (const cv::Point p : {cv::Point(0, 0), cv::Point(149, 99), cv::Point(77, 31)})
+        for (int c = 0; c < 3; ++c) {
+            int sum = 0;
+            for (int dy = 0; dy < 2; ++dy)
+                for (int dx = 0; dx < 2; ++dx) sum += colour.at<cv::Vec3b>(2 * p.y + dy, 2 * p.x + dx)[c];
+            CHECK(std::abs(4 * int(half.at<cv::Vec3b>(p)[c]) - sum) <= 2);
+        }
+    CHECK_THROWS_AS(detail::halve(cv::Mat(1, 5, CV_8U)), Error);
+    CHECK_THROWS_AS(detail::shrink_area(cv::Mat(), patch), Error);
+    CHECK_THROWS_AS(detail::shrink_area(photo, cv::Size(0, 5)), Error);
 }
 
 TEST_CASE("pick_signer prefers the largest, most central face") {

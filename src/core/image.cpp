@@ -40,6 +40,26 @@ cv::Mat to_bgr(const cv::Mat& image) {
     return bgr;
 }
 
+cv::Mat halve(const cv::Mat& image) {
+    if (image.cols < 2 || image.rows < 2) throw Error(ErrorCode::invalid_argument, "halve: an image under 2x2 pixels");
+    cv::Mat half;
+    cv::resize(image(cv::Rect(0, 0, image.cols & ~1, image.rows & ~1)), half, cv::Size(image.cols / 2, image.rows / 2), 0, 0,
+               cv::INTER_AREA);
+    return half;
+}
+
+cv::Mat shrink_area(const cv::Mat& image, cv::Size size) {
+    if (image.empty() || size.width <= 0 || size.height <= 0)
+        throw Error(ErrorCode::invalid_argument, "shrink_area: an empty image or size");
+    const auto factor = [&size](const cv::Mat& m) { return std::min(m.cols / size.width, m.rows / size.height); };
+    cv::Mat src = image;
+    if (factor(src) >= 16)
+        while (factor(src) >= 8) src = halve(src);
+    cv::Mat shrunk;
+    cv::resize(src, shrunk, size, 0, 0, cv::INTER_AREA);
+    return shrunk;
+}
+
 std::string megapixels_text(std::int64_t pixels) {
     if (pixels % 1000000 == 0) return std::to_string(pixels / 1000000);
     std::int64_t tenths = (pixels + 50000) / 100000;  // to the nearest tenth...

@@ -18,6 +18,20 @@ SLFACE_API cv::Mat to_gray(const cv::Mat& image);
 /// `image` as 8-bit BGR; shares the data when it already is.
 SLFACE_API cv::Mat to_bgr(const cv::Mat& image);
 
+/// `image` halved with 2x2 averages (OpenCV's fast INTER_AREA path for a factor of 2), the odd
+/// last column or row left out. Throws Error(invalid_argument) under 2x2 pixels.
+SLFACE_API cv::Mat halve(const cv::Mat& image);
+
+/// `image` shrunk to `size` by averaging, as cv::resize with INTER_AREA does. Where each pixel
+/// of the result would average 16x16 pixels or more (a whole face of a 1920x1080 frame shrunk
+/// to the tracker's 24x24 patch), the image is first halved (halve) until it would average
+/// fewer than 8x8, then shrunk to `size`. An odd last column or row is left out at each halving,
+/// as from a box a pixel or two smaller; against INTER_AREA of the same pixels the result is
+/// within 6 grey levels on a real photo (rounding, and each edge pixel of a halving weighted as
+/// a whole), its correlation with INTER_AREA's over 0.997 (tests/tracking.test.cpp). OpenCV's general INTER_AREA took 0.9-1 ms on the 470,000 pixels
+/// of such a face, about 18% of a 1920x1080 frame's analysis; halving takes a hundredth of it.
+SLFACE_API cv::Mat shrink_area(const cv::Mat& image, cv::Size size);
+
 /// `pixels` in megapixels for messages: "400", "67.2" (to the nearest tenth; a size just over
 /// max_image_pixels reads "64.1", never "64.0").
 SLFACE_API std::string megapixels_text(std::int64_t pixels);

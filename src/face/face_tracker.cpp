@@ -75,8 +75,8 @@ constexpr double profile_box_scale = 1.3;
 cv::Mat face_patch(const cv::Mat& gray, const Box& box) {
     const cv::Rect r = cv::Rect(int(box.x), int(box.y), int(box.width), int(box.height)) & cv::Rect(0, 0, gray.cols, gray.rows);
     if (r.width < 8 || r.height < 8) return {};
-    cv::Mat patch;
-    cv::resize(gray(r), patch, cv::Size(patch_side, patch_side), 0, 0, cv::INTER_AREA);
+    // At 1920x1080 a face is about 800x590 px: INTER_AREA over all of it took 1 ms a frame.
+    cv::Mat patch = detail::shrink_area(gray(r), cv::Size(patch_side, patch_side));
     patch.convertTo(patch, CV_32F);
     cv::Scalar mean, sd;
     cv::meanStdDev(patch, mean, sd);

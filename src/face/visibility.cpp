@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/image.hpp"
 #include "slface/face/visibility.hpp"
 
 namespace slface {
@@ -297,10 +298,7 @@ struct VisibilityModel::Impl {
             cv::Mat src = roi;
             double rest = w.scale;
             while (rest < 0.5 && src.cols >= 8 && src.rows >= 8) {
-                cv::Mat half;
-                cv::resize(src(cv::Rect(0, 0, src.cols & ~1, src.rows & ~1)), half, cv::Size(src.cols / 2, src.rows / 2), 0, 0,
-                           cv::INTER_AREA);
-                src = half;
+                src = detail::halve(src);
                 rest *= 2.0;
             }
             if (rest < 1.0) cv::resize(src, w.bgr, cv::Size(), rest, rest, rest >= 0.5 ? cv::INTER_LINEAR : cv::INTER_AREA);
