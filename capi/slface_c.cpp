@@ -945,9 +945,12 @@ int slface_stream_finish(slface_stream* stream, slface_track** out) {
         video.frame_count = std::int64_t(stream->partial.track.frames.size());
         const std::int64_t container = video.container_frames;  // as VideoReader flags a short file
         video.ended_early = container > 0 && container - video.frame_count > slface::ended_early_tolerance(container);
-        slface::Track track = stream->analyzer.analyzer.finish_track(video, stream->partial.track.frames);
-        auto result = std::make_unique<slface_track>(std::move(track));
+        // The frames go to the whole-video steps, not a copy of them (a long stream's are in a
+        // spill file: a copy would be a second file as large). From here the stream is
+        // finished, whether those steps succeed or not.
         stream->finished = true;
+        slface::Track track = stream->analyzer.analyzer.finish_track(video, std::move(stream->partial.track.frames));
+        auto result = std::make_unique<slface_track>(std::move(track));
         *out = result.release();
         return SLFACE_OK;
     });

@@ -246,6 +246,13 @@ int main(int argc, char **argv) {
                differing, largest);
     if ((status = slface_stream_finish(stream, &track)) != SLFACE_OK) return fail_with("stream_finish", status);
     printf("%ld frames pushed, a face in %lu\n", frames, (unsigned long)slface_track_faces_found(track));
+    /* The frames went to the track, not a copy of them: the stream's own track is empty now. */
+    if (slface_track_frame_count(track) != (size_t)frames || slface_track_frame_count(slface_stream_track(stream)) != 0) {
+        fprintf(stderr, "test_capi_stream: after finish the track has %lu frames and the stream %lu (expected %ld and 0)\n",
+                (unsigned long)slface_track_frame_count(track),
+                (unsigned long)slface_track_frame_count(slface_stream_track(stream)), frames);
+        return 1;
+    }
     eaf.overwrite = 1;
     if ((status = slface_track_write_eaf2(track, argv[2], &eaf)) != SLFACE_OK) return fail_with("write_eaf2", status);
     printf("wrote %s\n", argv[2]);

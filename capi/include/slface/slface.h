@@ -749,7 +749,9 @@ SLFACE_C_API const slface_track *slface_stream_track(const slface_stream *stream
  *   stream  [in]  must not be NULL, not finished, with at least one frame pushed.
  *   out     [out] receives the track, owned by the caller (free with slface_track_destroy);
  *                 must not be NULL. Untouched on failure.
- * After success the stream is finished: it takes no more frames. Returns SLFACE_OK;
+ * After success the stream is finished: it takes no more frames. It is finished too after a
+ * failure in the whole-video steps (NOMEM, INTERNAL), which take its frames without a copy;
+ * slface_stream_track then gives an empty track. Returns SLFACE_OK;
  * SLFACE_E_INVALID_ARGUMENT (NULL, no frame, finished), SLFACE_E_NOMEM, SLFACE_E_INTERNAL. */
 SLFACE_C_API int slface_stream_finish(slface_stream *stream, slface_track **out);
 
