@@ -3,10 +3,16 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cerrno>
+#include <filesystem>
 #include <cstring>
 #include <map>
 #include <sstream>
 #include <thread>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -111,6 +117,45 @@ std::size_t fitted_frames(const Track& t) {
 }
 
 }  // namespace
+
+// The first test case of this file: nothing else has started a thread in the process yet.
+TEST_CASE("an analyzer leaves no thread running once made, so a process may fork right after", "[pipeline]") {
+    const auto threads = [] {
+        std::size_t n = 0;
+        for (const auto& e : std::filesystem::directory_iterator("/proc/self/task")) n += e.is_directory() ? 1 : 0;
+        return n;
+    };
+    const std::size_t before = threads();
+    AnalyzerOptions o;
+    o.threads = 2;  // the first stream's tracker is built on a second thread meanwhile
+    VideoAnalyzer analyzer(o);
+    CHECK(threads() == before);
+    // A child forked at once analyses a photo (it would hang on a lock a thread it lacks held).
+    const cv::Mat photo = cv::imread(slface_test::grace_hopper());
+    REQUIRE(!photo.empty());
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+        alarm(60);
+        int code = 2;
+        try {
+            code = analyzer.analyze_image(photo).size() == 1 ? 0 : 1;
+        } catch (...) {
+        }
+        _exit(code);
+    }
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
+    // The tracker built ahead still serves the first stream.
+    FrameStream stream(analyzer, [](const FrameResult&) {}, 2);
+    stream.push(photo, 0.0);
+    stream.finish();
+    CHECK(stream.frames() == 1);
+}
 
 TEST_CASE("threads: negative is refused (AnalyzerOptions before any model loads, FrameStream)", "[pipeline]") {
     CHECK_THROWS_AS(VideoAnalyzer(with_threads(-1)), Error);

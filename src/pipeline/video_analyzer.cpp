@@ -77,9 +77,14 @@ double pose_confidence(const Visibility& v) {
 struct VideoAnalyzer::Impl {
     AnalyzerOptions options;
     // With workers, the first stream's FaceTracker is built on another thread while the shape
-    // predictor loads (its detectors take about as long): start-up on two cores.
+    // predictor loads (its detectors take about as long): start-up on two cores. The thread
+    // is joined before the constructor returns: no thread of the analyzer's outlives its
+    // construction. A process may fork right after it (Python's multiprocessing does), and a
+    // child would wait forever for a lock held by a thread it does not have (the fuzz
+    // regression test's child did once in CI, in dlib's detector's one-time set-up).
+    std::future<FaceTracker> spare_build;
     std::mutex spare_mutex;
-    std::future<FaceTracker> spare_tracker;
+    std::optional<FaceTracker> spare_tracker;
     LandmarkDetector landmarks;
     std::unique_ptr<HeadPoseEstimator> pose;
     LandmarkEnsemble ensemble;
@@ -92,12 +97,19 @@ struct VideoAnalyzer::Impl {
 
     explicit Impl(const AnalyzerOptions& o)
         : options(o),
-          spare_tracker(build_tracker_ahead(o)),
+          spare_build(build_tracker_ahead(o)),
           landmarks(o.shape_predictor_path),
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
           ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
           states(load_states(o)),
-          kernel(zero_phase_kernel(o.smoothing)) {}
+          kernel(zero_phase_kernel(o.smoothing)) {
+        if (!spare_build.valid()) return;
+        try {
+            spare_tracker.emplace(spare_build.get());  // get() joins std::async's thread
+        } catch (...) {  // the first stream builds its own, and reports what went wrong
+        }
+        spare_build = {};
+    }
 
     static std::future<FaceTracker> build_tracker_ahead(const AnalyzerOptions& o) {
         if (worker_count(o.threads) == 0) return {};
@@ -110,12 +122,12 @@ struct VideoAnalyzer::Impl {
 
     // A FaceTracker for a new stream: the one built ahead (once), else a new one.
     FaceTracker new_tracker() {
-        std::future<FaceTracker> ahead;
+        std::optional<FaceTracker> ahead;
         {
             const std::lock_guard<std::mutex> lock(spare_mutex);
-            ahead = std::move(spare_tracker);
+            ahead.swap(spare_tracker);
         }
-        return ahead.valid() ? ahead.get() : FaceTracker(options.tracker);
+        return ahead ? std::move(*ahead) : FaceTracker(options.tracker);
     }
 
     // A face detector for one analyze_image call, back to `idle_detectors` afterwards.
