@@ -4,7 +4,8 @@
 # 1. franck.mp4 (360x288, 4800 frames) scaled with ffmpeg to 720x576 and 1920x1080 (H.264);
 # 2. `slface bench` three times at each size (the baseline timed on every 4th frame at 720x576,
 #    every 16th at 1920x1080: its cost per frame does not depend on the frames before),
-#    the median of the speed-up over the naive baseline and of the share of decoding speed;
+#    the median of the speed-up over the naive baseline, of the share of decoding speed and of
+#    the occlusion model's share of slface's time (slface with it against without it);
 # 3. memory: franck.mp4 at 720x576 looped with ffmpeg -stream_loop to 5 and to 64 minutes
 #    (BENCH_MEMORY_MINUTES, e.g. "5 64 640" for 11 hours too: 25 more minutes and 2.7 GB),
 #    `slface annotate --csv` on each, peak RSS (/usr/bin/time -f %M) and its slope per frame;
@@ -52,7 +53,9 @@ if [[ " $steps " == *" speed "* ]]; then
     done
     speedup=$(grep -h '^speed-up:' "$out"/bench_"${size}"_*.txt | awk '{print $2}' | tr -d x | median)
     decode=$(grep -h '^of decoding:' "$out"/bench_"${size}"_*.txt | awk '{print $3}' | tr -d % | median)
-    echo "bench $size: speed-up ${speedup}x the naive baseline, ${decode}% of decoding speed (median of $runs; $out/bench_${size}_*.txt)"
+    occlusion=$(grep -h '^occlusion model:' "$out"/bench_"${size}"_*.txt | awk '{print $3}' | tr -d % | median)
+    echo "bench $size: speed-up ${speedup}x the naive baseline, ${decode}% of decoding speed, the occlusion model" \
+      "${occlusion}% of slface's time (median of $runs; $out/bench_${size}_*.txt)"
   done
 fi
 

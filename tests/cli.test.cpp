@@ -71,6 +71,12 @@ TEST_CASE("slface bench times both pipelines and says where each one's time goes
     REQUIRE(baseline_ms > 0);
     CHECK(value_after(r.out, "decode:") > 0);
     CHECK(value_after(r.out, "of decoding:") > 0);
+    // The pipeline with and without the occlusion model, each twice, and what it costs.
+    std::smatch occlusion;
+    REQUIRE(std::regex_search(r.out, occlusion, std::regex("occlusion model: (-?[0-9.]+)% of slface's time \\(slface ([0-9.]+) and "
+                                                           "([0-9.]+) ms/frame with it, ([0-9.]+) and ([0-9.]+) without")));
+    for (int k = 2; k <= 5; ++k) CHECK(std::stod(occlusion[k]) > 0);
+    CHECK(std::stod(occlusion[1]) < 100);
     // Each pipeline's stages and its rest are its whole time.
     const double detector = value_after(r.out, "baseline  HOG detector"), predictor = value_after(r.out, "68-point predictor");
     const double pnp = value_after(r.out, "solvePnP"), base_rest = value_after(r.out, "the rest");

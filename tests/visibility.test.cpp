@@ -6,12 +6,14 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <set>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../src/core/image.hpp"
 #include "slface/face/face_tracker.hpp"
 #include "slface/face/visibility.hpp"
 #include "slface/pipeline/analyzer.hpp"
@@ -240,4 +242,118 @@ TEST_CASE("the VisibilityModel through a whole clean video with a long laugh sta
                    << covered[5]);
     REQUIRE(frames > 4500);
     CHECK(any_covered <= frames / 20);
+}
+
+TEST_CASE("the model's patch sampling gives OpenCV's warpAffine values without its per-call cost", "[visibility]") {
+    // detail::warp_linear and detail::nearest_mean stand in for cv::warpAffine (and cv::mean of
+    // its result) in the VisibilityModel, which makes 14 such small patches a frame: on a real
+    // photo, with the patch sizes, scales and rotations of the model, inside the image, across
+    // its borders and outside it, they must give the very same values.
+    const cv::Mat bgr = cv::imread(slface_test::grace_hopper());
+    REQUIRE(!bgr.empty());
+    cv::Mat grey;
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(grey, CV_32F);
+    cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0.8);
+    const cv::Mat white(bgr.size(), CV_8U, cv::Scalar(255));
+    int cases = 0, partly_outside = 0;
+    for (const cv::Size size : {cv::Size(24, 16), cv::Size(26, 12), cv::Size(32, 36), cv::Size(34, 38)}) {
+        cv::Mat ellipse(size, CV_8U, cv::Scalar(255));
+        cv::ellipse(ellipse, cv::Point(size.width / 2, size.height / 2), cv::Size(size.width / 3, size.height / 3), 0, 0, 360,
+                    cv::Scalar(0), -1);
+        const cv::Rect inner(size.width / 4, size.height / 4, size.width / 2, size.height / 2);
+        for (const double angle : {-0.61, -0.07, 0.0, 0.13, 0.9})
+            for (const double step : {0.37, 0.713, 1.0, 2.91})
+                for (const cv::Point2d centre : {cv::Point2d(bgr.cols / 2.0 + 0.3, bgr.rows / 2.0 - 0.2), cv::Point2d(3.6, 7.1),
+                                                 cv::Point2d(bgr.cols - 2.2, bgr.rows / 3.0), cv::Point2d(-30.0, 40.5)}) {
+                    INFO(size.width << "x" << size.height << " angle " << angle << " step " << step << " centre " << centre);
+                    const double c = std::cos(angle) * step, s = std::sin(angle) * step;
+                    const double u0 = -size.width / 2.0 + 0.5, v0 = -size.height / 2.0 + 0.5;
+                    const cv::Matx23d m(c, -s, centre.x + c * u0 - s * v0, s, c, centre.y + s * u0 + c * v0);
+                    for (const int border : {cv::BORDER_REPLICATE, cv::BORDER_CONSTANT}) {
+                        cv::Mat theirs, mine;
+                        cv::warpAffine(grey, theirs, cv::Mat(m), size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, border);
+                        detail::warp_linear(grey, m, size, border, mine);
+                        REQUIRE(mine.size() == size);
+                        REQUIRE(mine.type() == CV_32F);
+                        CHECK(cv::norm(mine, theirs, cv::NORM_INF) == 0.0);
+                        cv::Mat patch;
+                        cv::warpAffine(bgr, patch, cv::Mat(m), size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, border);
+                        int n = 0;
+                        const cv::Scalar centre_mean = detail::nearest_mean(bgr, m, size, inner, border, cv::Mat(), nullptr, n);
+                        CHECK(centre_mean == cv::mean(patch(inner)));
+                        CHECK(n == inner.area());
+                        const cv::Scalar masked = detail::nearest_mean(bgr, m, size, {{0, 0}, size}, border, ellipse, nullptr, n);
+                        CHECK(masked == cv::mean(patch, ellipse));
+                        CHECK(n == cv::countNonZero(ellipse));
+                        ++cases;
+                    }
+                    // Pixels from outside the image left out, and where they are.
+                    cv::Mat patch, inside_theirs, inside_mine, valid;
+                    cv::warpAffine(bgr, patch, cv::Mat(m), size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+                    cv::warpAffine(white, inside_theirs, cv::Mat(m), size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                                   cv::BORDER_CONSTANT);
+                    cv::bitwise_and(inside_theirs, ellipse, valid);
+                    int n = 0;
+                    const cv::Scalar in = detail::nearest_mean(bgr, m, size, {{0, 0}, size}, cv::BORDER_CONSTANT, ellipse, &inside_mine, n);
+                    CHECK(cv::norm(inside_mine, inside_theirs, cv::NORM_INF) == 0.0);
+                    CHECK(n == cv::countNonZero(valid));
+                    if (n > 0) CHECK(in == cv::mean(patch, valid));
+                    if (cv::countNonZero(inside_theirs) < size.area()) ++partly_outside;
+                }
+    }
+    CHECK(cases == 4 * 5 * 4 * 4 * 2);
+    CHECK(partly_outside >= 100);  // the borders were exercised
+}
+
+TEST_CASE("without the occlusion model every region counts as seen, with it the occluder is found", "[visibility][video]") {
+    // AnalyzerOptions::detect_occlusion: the same frames (cap13_edit2.mp4's first 260, a piece of
+    // a real photo over the mouth and chin from frame 200 to 239) through two analyzers.
+    cv::VideoCapture video(slface_test::media("cap13_edit2.mp4"));
+    REQUIRE(video.isOpened());
+    const cv::Mat photo = cv::imread(slface_test::astronaut());
+    REQUIRE_FALSE(photo.empty());
+    std::vector<cv::Mat> frames;
+    cv::Mat frame;
+    while (int(frames.size()) < 260 && video.read(frame)) {
+        const int i = int(frames.size());
+        if (i >= 200 && i < 240) {
+            // Over the lower face of cap13_edit2 (its signer sits still): 90x80 px from the mouth down.
+            const cv::Rect r = cv::Rect(frame.cols / 2 - 50, frame.rows / 2 + 5, 100, frame.rows / 2 - 5) & cv::Rect({}, frame.size());
+            cv::Mat piece;
+            cv::resize(photo(cv::Rect(180, 300, 140, 200)), piece, r.size());
+            piece.copyTo(frame(r));
+        }
+        frames.push_back(frame.clone());
+    }
+    REQUIRE(frames.size() == 260);
+    const auto run = [&](bool detect) {
+        AnalyzerOptions options;
+        options.detect_occlusion = detect;
+        options.state_models = "none";
+        VideoAnalyzer analyzer(options);
+        std::vector<FrameResult> out;
+        FrameStream stream(analyzer, [&](const FrameResult& f) { out.push_back(f); });
+        for (std::size_t i = 0; i < frames.size(); ++i) stream.push(frames[i], 40.0 * double(i));
+        stream.finish();
+        return out;
+    };
+    const std::vector<FrameResult> with = run(true), without = run(false);
+    REQUIRE(with.size() == 260);
+    REQUIRE(without.size() == 260);
+    int covered_with = 0, covered_without = 0, mouth_measured_without = 0, faces_without = 0;
+    for (std::size_t i = 0; i < 260; ++i) {
+        if (with[i].face && with[i].face->visibility) covered_with += occlusion_label(*with[i].face->visibility).empty() ? 0 : 1;
+        if (!without[i].face) continue;
+        ++faces_without;
+        REQUIRE(without[i].face->visibility);
+        for (const RegionVisibility& r : *without[i].face->visibility) covered_without += r.visible == 1.0f ? 0 : 1;
+        if (i >= 205 && i < 240 && measured_parts(*without[i].face->visibility).mouth) ++mouth_measured_without;
+        CHECK(without[i].face->pose_confidence == 1.0);
+    }
+    INFO("frames with something covered: " << covered_with << " with the model; " << faces_without << " faces without it");
+    CHECK(covered_with >= 25);  // the occluder, found
+    CHECK(faces_without == 260);
+    CHECK(covered_without == 0);
+    CHECK(mouth_measured_without == 35);  // a mouth state is classified under the occluder
 }

@@ -2,6 +2,7 @@
 // the 68-point predictor on every frame, on the same video, in the same process.
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -33,11 +34,15 @@ const char* bench_help =
     "  slface    the annotate pipeline (tracking with dlib's detector model and landmarks with\n"
     "            dlib's shape model, both by libslface's own kernels; visibility, head pose, the\n"
     "            22 points, features, smoothing) as VideoAnalyzer::run runs it, with its\n"
-    "            decoder threads (VideoReader: 1 up to 720x576, else one per core).\n"
+    "            decoder threads (VideoReader: 1 up to 720x576, else one per core);\n"
+    "  plain     the same pipeline without the occlusion model (every region counted visible:\n"
+    "            AnalyzerOptions::detect_occlusion = false), to tell what it costs: twice, then\n"
+    "            slface once more (with, without, without, with; the sums are compared).\n"
     "Prints the frames per second of each, the speed-up (baseline time / slface time), slface's\n"
-    "share of the decoding speed, the share of frames with a face for each, and how far slface's\n"
-    "landmarks lie from the baseline's (mean distance over the 68 points / the outer eye-corner\n"
-    "distance). --baseline-every N times the baseline on every N-th frame only (its cost per\n"
+    "share of the decoding speed, the occlusion model's share of slface's time (slface against\n"
+    "plain), the share of frames with a face for each, and how far slface's landmarks lie from\n"
+    "the baseline's (mean distance over the 68 points / the outer eye-corner distance).\n"
+    "--baseline-every N times the baseline on every N-th frame only (its cost per\n"
     "frame does not depend on the frames before: the time is scaled to all frames; for large\n"
     "videos, where it takes long). --threads N: slface's threads per video, as annotate takes\n"
     "them (default 0: automatic).\n"
@@ -170,6 +175,35 @@ BaselineRun baseline_pass(const std::string& video, const AnalyzerOptions& optio
     run.seconds = every == 1 ? seconds_since(t_all) : work * scale + std::min(decode_wait, seconds_since(t_all) - work);
     return run;
 }
+// The annotate pipeline, end to end, as VideoAnalyzer::run runs it (decoding included).
+struct SlfaceRun {
+    double seconds = 0;
+    std::size_t frames = 0;
+    StreamTimings timings;
+    bool ended_early = false;
+    long long container_frames = 0;
+    int decoder_threads = 0;
+};
+
+SlfaceRun slface_pass(const std::string& video, VideoAnalyzer& analyzer, const AnalyzerOptions& options,
+                      int decoder_threads, const FrameCallback& on_frame) {
+    SlfaceRun run;
+    FrameStream stream(analyzer, on_frame, options.threads);
+    const auto t0 = clock_type::now();
+    VideoReader reader(video, true, options.max_frames, decoder_threads);
+    DecodedFrame frame;
+    while (reader.read(frame)) {
+        ++run.frames;
+        stream.push(frame.bgr, frame.time_ms, frame.gray);
+    }
+    stream.finish();
+    run.seconds = seconds_since(t0);
+    run.timings = stream.timings();
+    run.ended_early = reader.info().ended_early;
+    run.container_frames = (long long)reader.info().container_frames;
+    run.decoder_threads = reader.decoder_threads();
+    return run;
+}
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& argv) {
@@ -194,7 +228,7 @@ int cmd_bench(const std::vector<std::string>& argv) {
 
     std::size_t slface_found = 0, compared = 0;
     double error_sum = 0.0;
-    FrameStream stream(analyzer, [&](const FrameResult& f) {
+    const SlfaceRun run = slface_pass(video, analyzer, options, decoder_threads, [&](const FrameResult& f) {
         if (!f.face) return;
         ++slface_found;
         const auto it = base.landmarks.find(f.index);
@@ -206,27 +240,29 @@ int cmd_bench(const std::vector<std::string>& argv) {
             sum += std::hypot(f.face->landmarks.shape[k].x - ref[k].x, f.face->landmarks.shape[k].y - ref[k].y);
         error_sum += sum / shape_point_count / std::max(1.0, iod);
         ++compared;
-    }, options.threads);
-    const auto t0 = clock_type::now();
-    VideoReader reader(video, true, options.max_frames, decoder_threads);
-    DecodedFrame frame;
-    std::size_t frames = 0;
-    while (reader.read(frame)) {
-        ++frames;
-        stream.push(frame.bgr, frame.time_ms, frame.gray);
-    }
-    stream.finish();
-    const double slface_seconds = seconds_since(t0);
+    });
+    const double slface_seconds = run.seconds;
+    const std::size_t frames = run.frames;
     if (frames == 0) throw Error(ErrorCode::decode, video + ": no frame could be decoded");
-    if (reader.info().ended_early)
+    if (run.ended_early)
         std::fprintf(stderr, "warning: %s: the video ended after %zu of %lld frames (damaged or truncated file)\n",
-                     video.c_str(), frames, (long long)reader.info().container_frames);
+                     video.c_str(), frames, run.container_frames);
+    // The same pipeline without the occlusion model (AnalyzerOptions::detect_occlusion), twice,
+    // and the whole pipeline once more after them (with, without, without, with: a machine
+    // that slows down or speeds up steadily meanwhile weighs on both alike).
+    AnalyzerOptions plain_options = options;
+    plain_options.detect_occlusion = false;
+    VideoAnalyzer plain_analyzer(plain_options);
+    const SlfaceRun plain1 = slface_pass(video, plain_analyzer, plain_options, decoder_threads, {});
+    const SlfaceRun plain2 = slface_pass(video, plain_analyzer, plain_options, decoder_threads, {});
+    const SlfaceRun again = slface_pass(video, analyzer, options, decoder_threads, {});
+    const double with_seconds = slface_seconds + again.seconds, without_seconds = plain1.seconds + plain2.seconds;
 
     const auto pct = [&](std::size_t n, std::size_t of) { return 100.0 * double(n) / double(std::max<std::size_t>(1, of)); };
     const double n = double(frames);
     std::printf("video:    %s, %dx%d, %.2f fps, %zu frames\n", video.c_str(), info.width, info.height, info.fps, frames);
     std::printf("decode:   %.2f ms/frame (%.1f fps), %d decoder threads (slface: %d, baseline: %d)\n",
-                1000 * decode_seconds / double(decoded), double(decoded) / decode_seconds, per_core, reader.decoder_threads(),
+                1000 * decode_seconds / double(decoded), double(decoded) / decode_seconds, per_core, run.decoder_threads,
                 per_core);
     std::printf("baseline: %.2f ms/frame (%.1f fps), face in %zu of %zu timed frames (%.1f%%)%s\n", 1000 * base.seconds / n,
                 n / base.seconds, base.found, base.timed, pct(base.found, base.timed),
@@ -235,9 +271,13 @@ int cmd_bench(const std::vector<std::string>& argv) {
                 slface_found, pct(slface_found, frames));
     std::printf("speed-up: %.2fx (baseline time / slface time)\n", base.seconds / slface_seconds);
     std::printf("of decoding: %.1f%% (slface fps / decode fps)\n", 100.0 * (n / slface_seconds) / (double(decoded) / decode_seconds));
+    std::printf("occlusion model: %.1f%% of slface's time (slface %.2f and %.2f ms/frame with it, %.2f and %.2f "
+                "without; fps without / with: %.3f)\n",
+                100.0 * (with_seconds - without_seconds) / with_seconds, 1000 * slface_seconds / n, 1000 * again.seconds / n,
+                1000 * plain1.seconds / n, 1000 * plain2.seconds / n, with_seconds / without_seconds);
     std::printf("landmarks vs baseline: mean %.4f of the outer eye-corner distance over %zu frames\n",
                 compared ? error_sum / double(compared) : 0.0, compared);
-    print_stages(base.times, base.seconds, stream.timings(), slface_seconds, frames);
+    print_stages(base.times, base.seconds, run.timings, slface_seconds, frames);
     return 0;
 }
 

@@ -1,5 +1,6 @@
 #include "core/image.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -7,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -206,6 +208,128 @@ std::optional<ImageSize> pam_size(const unsigned char* h, std::size_t n) {
 }
 
 }  // namespace
+
+void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int border, cv::Mat& dst) {
+    CV_Assert(src.type() == CV_32F && !src.empty() && (border == cv::BORDER_REPLICATE || border == cv::BORDER_CONSTANT));
+    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024);
+    // OpenCV 4.6, imgwarp.cpp: the map in fixed point with AB_BITS = 10 fractional bits, rounded
+    // to INTER_BITS = 5 (INTER_TAB_SIZE = 32 steps a pixel), and initInterTab2D's float weights.
+    constexpr int ab_bits = 10, ab_scale = 1 << ab_bits, inter_bits = 5, tab_size = 1 << inter_bits;
+    constexpr int round_delta = ab_scale / tab_size / 2;
+    static const std::array<float, tab_size * tab_size * 4> weights = [] {
+        std::array<float, tab_size * 2> one{};
+        const float step = 1.f / tab_size;
+        for (int i = 0; i < tab_size; ++i) {
+            one[std::size_t(2 * i)] = 1.f - float(i) * step;
+            one[std::size_t(2 * i + 1)] = float(i) * step;
+        }
+        std::array<float, tab_size * tab_size * 4> tab{};
+        for (int i = 0; i < tab_size; ++i)
+            for (int j = 0; j < tab_size; ++j)
+                for (int k1 = 0; k1 < 2; ++k1)
+                    for (int k2 = 0; k2 < 2; ++k2)
+                        tab[std::size_t((i * tab_size + j) * 4 + k1 * 2 + k2)] =
+                            one[std::size_t(i * 2 + k1)] * one[std::size_t(j * 2 + k2)];
+        return tab;
+    }();
+    const auto to_short = [](int v) { return std::clamp(v, -32768, 32767); };
+    int adelta[1024], bdelta[1024];
+    for (int x = 0; x < size.width; ++x) {
+        adelta[x] = cvRound(m(0, 0) * x * ab_scale);
+        bdelta[x] = cvRound(m(1, 0) * x * ab_scale);
+    }
+    dst.create(size, CV_32F);
+    const int w = src.cols, h = src.rows;
+    const std::size_t step = src.step1();
+    const float* s0 = src.ptr<float>();
+    const auto clip = [](int v, int n) { return v < 0 ? 0 : v >= n ? n - 1 : v; };
+    for (int y = 0; y < size.height; ++y) {
+        const int x0 = cvRound((m(0, 1) * y + m(0, 2)) * ab_scale) + round_delta;
+        const int y0 = cvRound((m(1, 1) * y + m(1, 2)) * ab_scale) + round_delta;
+        float* d = dst.ptr<float>(y);
+        for (int x = 0; x < size.width; ++x) {
+            const int fx = (x0 + adelta[x]) >> (ab_bits - inter_bits), fy = (y0 + bdelta[x]) >> (ab_bits - inter_bits);
+            const int sx = to_short(fx >> inter_bits), sy = to_short(fy >> inter_bits);
+            const float* wt = &weights[std::size_t(((fy & (tab_size - 1)) * tab_size + (fx & (tab_size - 1))) * 4)];
+            if (unsigned(sx) < unsigned(std::max(w - 1, 0)) && unsigned(sy) < unsigned(std::max(h - 1, 0))) {
+                const float* p = s0 + std::size_t(sy) * step + std::size_t(sx);
+                d[x] = p[0] * wt[0] + p[1] * wt[1] + p[step] * wt[2] + p[step + 1] * wt[3];
+                continue;
+            }
+            float v0, v1, v2, v3;
+            if (border == cv::BORDER_REPLICATE) {
+                const int xa = clip(sx, w), xb = clip(sx + 1, w), ya = clip(sy, h), yb = clip(sy + 1, h);
+                v0 = s0[std::size_t(ya) * step + std::size_t(xa)];
+                v1 = s0[std::size_t(ya) * step + std::size_t(xb)];
+                v2 = s0[std::size_t(yb) * step + std::size_t(xa)];
+                v3 = s0[std::size_t(yb) * step + std::size_t(xb)];
+            } else {
+                if (sx >= w || sx + 1 < 0 || sy >= h || sy + 1 < 0) {
+                    d[x] = 0.f;
+                    continue;
+                }
+                const auto at = [&](int xx, int yy) {
+                    return xx >= 0 && xx < w && yy >= 0 && yy < h ? s0[std::size_t(yy) * step + std::size_t(xx)] : 0.f;
+                };
+                v0 = at(sx, sy);
+                v1 = at(sx + 1, sy);
+                v2 = at(sx, sy + 1);
+                v3 = at(sx + 1, sy + 1);
+            }
+            d[x] = v0 * wt[0] + v1 * wt[1] + v2 * wt[2] + v3 * wt[3];
+        }
+    }
+}
+
+cv::Scalar nearest_mean(const cv::Mat& bgr, const cv::Matx23d& m, cv::Size size, cv::Rect rect, int border,
+                        const cv::Mat& mask, cv::Mat* inside, int& count) {
+    CV_Assert(bgr.type() == CV_8UC3 && (border == cv::BORDER_REPLICATE || border == cv::BORDER_CONSTANT));
+    constexpr int bits = 10, scale = 1 << bits, round_delta = scale / 2;
+    const auto to_int = [](double v) { return cvRound(v); };
+    const auto to_short = [](int v) { return std::clamp(v, -32768, 32767); };
+    std::int64_t sum[3] = {0, 0, 0};
+    count = 0;
+    if (inside) inside->create(size, CV_8U);
+    const int w = bgr.cols, h = bgr.rows;
+    const int x_from = inside ? 0 : rect.x, x_to = inside ? size.width : rect.x + rect.width;
+    const int y_from = inside ? 0 : rect.y, y_to = inside ? size.height : rect.y + rect.height;
+    int adelta[1024], bdelta[1024];  // per column, as hal::warpAffine makes them
+    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024);
+    for (int x = x_from; x < x_to; ++x) {
+        adelta[x] = to_int(m(0, 0) * x * scale);
+        bdelta[x] = to_int(m(1, 0) * x * scale);
+    }
+    for (int y = y_from; y < y_to; ++y) {
+        const int x0 = to_int((m(0, 1) * y + m(0, 2)) * scale) + round_delta;
+        const int y0 = to_int((m(1, 1) * y + m(1, 2)) * scale) + round_delta;
+        const bool row_in = y >= rect.y && y < rect.y + rect.height;
+        const std::uint8_t* mrow = mask.empty() ? nullptr : mask.ptr<std::uint8_t>(y);
+        std::uint8_t* irow = inside ? inside->ptr<std::uint8_t>(y) : nullptr;
+        for (int x = x_from; x < x_to; ++x) {
+            int sx = to_short((x0 + adelta[x]) >> bits);
+            int sy = to_short((y0 + bdelta[x]) >> bits);
+            const bool in = unsigned(sx) < unsigned(w) && unsigned(sy) < unsigned(h);
+            if (irow) irow[x] = in ? 255 : 0;
+            if (!row_in || x < rect.x || x >= rect.x + rect.width || (mrow && !mrow[x])) continue;
+            if (!in) {
+                if (border == cv::BORDER_CONSTANT) {
+                    // A zero in the patch: counted, unless the pixels outside are left out (`inside`)
+                    if (!inside) ++count;
+                    continue;
+                }
+                sx = std::clamp(sx, 0, w - 1);
+                sy = std::clamp(sy, 0, h - 1);
+            }
+            const std::uint8_t* px = bgr.ptr<std::uint8_t>(sy) + 3 * sx;
+            sum[0] += px[0];
+            sum[1] += px[1];
+            sum[2] += px[2];
+            ++count;
+        }
+    }
+    const double k = count ? 1.0 / count : 0.0;
+    return {double(sum[0]) * k, double(sum[1]) * k, double(sum[2]) * k, 0.0};
+}
 
 }  // namespace slface::detail
 

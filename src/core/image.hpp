@@ -6,6 +6,7 @@
 #include <string>
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/matx.hpp>
 
 #include "slface/core/export.hpp"
 
@@ -31,6 +32,28 @@ SLFACE_API cv::Mat halve(const cv::Mat& image);
 /// a whole), its correlation with INTER_AREA's over 0.997 (tests/tracking.test.cpp). OpenCV's general INTER_AREA took 0.9-1 ms on the 470,000 pixels
 /// of such a face, about 18% of a 1920x1080 frame's analysis; halving takes a hundredth of it.
 SLFACE_API cv::Mat shrink_area(const cv::Mat& image, cv::Size size);
+
+/// cv::warpAffine(src, dst, m, size, INTER_LINEAR | WARP_INVERSE_MAP, border) of a CV_32F
+/// single-channel `src` (`m` maps the result's pixels to `src`'s), border BORDER_REPLICATE or
+/// BORDER_CONSTANT (0), with the same values: each pixel's source position in OpenCV 4.6's
+/// fixed point (1/32 pixel), its weights from the same table, summed in the same order. Made for
+/// small patches, where OpenCV's call costs far more than its pixels (about 3.6 us for a 24x16
+/// patch, a tenth of that here); tests/visibility.test.cpp checks it against cv::warpAffine.
+/// `dst` is made CV_32F of `size`.
+SLFACE_API void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int border, cv::Mat& dst);
+
+/// The mean colour over `rect` of the patch of `size` that
+///   cv::warpAffine(bgr, patch, m, size, INTER_NEAREST | WARP_INVERSE_MAP, border)
+/// would make of an 8-bit BGR `bgr` (border BORDER_REPLICATE or BORDER_CONSTANT, 0), over the
+/// pixels where `mask` (CV_8U of `size`, or empty: all) is set, as cv::mean(patch(rect), mask)
+/// gives it, without making the patch. With `inside` (BORDER_CONSTANT only) the pixels whose
+/// source lies outside `bgr` are left out too, and `inside` receives, over the whole patch, where
+/// the sources lie inside (255) and outside (0). Each source pixel is found as OpenCV 4.6 finds it
+/// (imgwarp.cpp: the map in fixed point with 10 fractional bits, rounded to nearest;
+/// remapNearest's borders) and the mean is the integer sums times 1 / count, as cv::mean makes
+/// it: the same values (tests/visibility.test.cpp). `count` receives the pixels counted.
+SLFACE_API cv::Scalar nearest_mean(const cv::Mat& bgr, const cv::Matx23d& m, cv::Size size, cv::Rect rect, int border,
+                                   const cv::Mat& mask, cv::Mat* inside, int& count);
 
 /// `pixels` in megapixels for messages: "400", "67.2" (to the nearest tenth; a size just over
 /// max_image_pixels reads "64.1", never "64.0").

@@ -113,13 +113,67 @@ struct Descriptor {
     double n = 1;       // pixels the patch's statistics are over (the mask's)
 };
 
+// The dot product of two patches of the same size (CV_32F, continuous), as cv::Mat::dot gives it
+// to within float rounding (8 partial sums in float, added in double), without its per-call cost.
+double patch_dot(const cv::Mat& a, const cv::Mat& b) {
+    CV_DbgAssert(a.type() == CV_32F && b.type() == CV_32F && a.total() == b.total() && a.isContinuous() && b.isContinuous());
+    const float* x = a.ptr<float>();
+    const float* y = b.ptr<float>();
+    const std::size_t n = a.total();
+    float part[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8)
+        for (int k = 0; k < 8; ++k) part[k] += x[i + std::size_t(k)] * y[i + std::size_t(k)];
+    double sum = 0;
+    for (int k = 0; k < 8; ++k) sum += part[k];
+    for (; i < n; ++i) sum += double(x[i]) * double(y[i]);
+    return sum;
+}
+
+// Standardises `grey` (CV_32F) in place over the pixels where `valid` (CV_8U, or empty: all) is
+// set: (value - mean) / max(2, standard deviation), 0 elsewhere, as
+// cv::meanStdDev(grey, mean, sd, valid), (grey - mean) / max(2, sd) and setTo(0, valid == 0)
+// make it (to within float rounding: the sums in double, one pixel after the other, then
+// value * (1 / s) - mean / s in float), in two passes. Returns the standard deviation; `count`
+// receives the pixels.
+double standardise(cv::Mat& grey, const cv::Mat& valid, int& count) {
+    CV_DbgAssert(grey.type() == CV_32F && grey.isContinuous() && (valid.empty() || valid.isContinuous()));
+    float* v = grey.ptr<float>();
+    const std::uint8_t* m = valid.empty() ? nullptr : valid.ptr<std::uint8_t>();
+    const std::size_t n = grey.total();
+    double sum = 0, squares = 0;
+    count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (m && !m[i]) continue;
+        const double x = v[i];
+        sum += x;
+        squares += x * x;
+        ++count;
+    }
+    const double scale = count ? 1.0 / count : 0.0;
+    const double mean = sum * scale, sd = std::sqrt(std::max(squares * scale - mean * mean, 0.0));
+    const double alpha = 1.0 / std::max(2.0, sd);
+    const float a = float(alpha), b = float(-mean * alpha);
+    for (std::size_t i = 0; i < n; ++i) v[i] = (m && !m[i]) ? 0.f : v[i] * a + b;
+    return sd;
+}
+
 double distance(const Descriptor& a, const Descriptor& b) {
     // Each patch is standardised over its own pixels (zero elsewhere: the band's patches reach
     // outside the image where the face is near its border), so pixels only one has count as no
     // likeness; for two whole patches this is their normalised cross-correlation.
-    const double ncc = a.z.dot(b.z) / std::sqrt(a.n * b.n);
+    const double ncc = patch_dot(a.z, b.z) / std::sqrt(a.n * b.n);
     return (1.0 - ncc) + 0.5 * std::fabs(std::log(std::max(a.sd, 1.0f) / std::max(b.sd, 1.0f))) +
            8.0 * (std::fabs(a.r - b.r) + std::fabs(a.g - b.g));
+}
+
+// distance() without its cross-correlation term, less a margin (far more than the float dot
+// product's rounding can make ncc exceed 1): no distance is smaller (the term is 1 - ncc >= 0),
+// so an exemplar whose bound is not below the best distance so far cannot be the nearest, and
+// its correlation need not be computed.
+double distance_bound(const Descriptor& a, const Descriptor& b) {
+    return 0.5 * std::fabs(std::log(std::max(a.sd, 1.0f) / std::max(b.sd, 1.0f))) +
+           8.0 * (std::fabs(a.r - b.r) + std::fabs(a.g - b.g)) - 1e-3;
 }
 
 struct Exemplar {
@@ -337,27 +391,27 @@ struct VisibilityModel::Impl {
 
     static Descriptor describe_band(const Work& w, const cv::Matx23d& m, const RegionSpec& s, const cv::Mat& mask) {
         Descriptor out;
-        cv::Mat patch, grey;
-        cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
-        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT);
+        cv::Mat grey;
+        detail::warp_linear(w.grey, m, s.size, cv::BORDER_CONSTANT, grey);
+        // The mean colour of the colour patch (nearest pixels) over `valid`, without the patch.
+        const cv::Rect all(0, 0, s.size.width, s.size.height);
         cv::Mat valid;  // inside the image and the mask (read only: it may be the mask itself)
+        cv::Scalar m3;
+        int colour_n = 0;
         if (inside_work(w, m, s.size)) {
             valid = mask;
+            m3 = detail::nearest_mean(w.bgr, m, s.size, all, cv::BORDER_CONSTANT, mask, nullptr, colour_n);
         } else {
             cv::Mat inside;
-            cv::warpAffine(cv::Mat(w.bgr.size(), CV_8U, cv::Scalar(255)), inside, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
-                           cv::BORDER_CONSTANT);
+            m3 = detail::nearest_mean(w.bgr, m, s.size, all, cv::BORDER_CONSTANT, mask, &inside, colour_n);
             cv::bitwise_and(inside, mask, valid);
         }
         const int valid_n = cv::countNonZero(valid);
         if (valid_n < 0.25 * double(mask.total())) return out;
-        cv::Scalar mean, sd;
-        cv::meanStdDev(grey, mean, sd, valid);
-        out.sd = float(sd[0]);
-        out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
-        out.z.setTo(0, valid == 0);
+        int standardised_n = 0;
+        out.sd = float(standardise(grey, valid, standardised_n));
+        out.z = grey;
         out.n = std::max(1, valid_n);
-        const cv::Scalar m3 = cv::mean(patch, valid);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
@@ -380,16 +434,15 @@ struct VisibilityModel::Impl {
         if (!mask.empty()) return describe_band(w, m, s, mask);
         // Seen only when the patch lies in the resampled face (within a pixel).
         if (!inside_work(w, m, s.size, 1.0)) return out;
-        cv::Mat patch, grey;
-        cv::warpAffine(w.grey, grey, m, s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-        cv::warpAffine(w.bgr, patch, m, s.size, cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-        cv::Scalar mean, sd;
-        cv::meanStdDev(grey, mean, sd);
-        out.sd = float(sd[0]);
-        out.z = (grey - mean[0]) / std::max(2.0, sd[0]);
+        cv::Mat grey;
+        detail::warp_linear(w.grey, m, s.size, cv::BORDER_REPLICATE, grey);
+        int standardised_n = 0;
+        out.sd = float(standardise(grey, cv::Mat(), standardised_n));
+        out.z = grey;
         out.n = double(out.z.total());
         const cv::Rect inner(s.size.width / 4, s.size.height / 4, s.size.width / 2, s.size.height / 2);
-        const cv::Scalar m3 = cv::mean(patch(inner));
+        int colour_n = 0;  // the mean colour of the colour patch's (nearest pixels) central half
+        const cv::Scalar m3 = detail::nearest_mean(w.bgr, m, s.size, inner, cv::BORDER_REPLICATE, cv::Mat(), nullptr, colour_n);
         const double sum = std::max(1.0, m3[0] + m3[1] + m3[2]);
         out.r = float(m3[2] / sum);
         out.g = float(m3[1] / sum);
@@ -402,6 +455,7 @@ struct VisibilityModel::Impl {
         double best = 1e9;
         Exemplar* used = nullptr;
         for (auto& e : st.bank) {
+            if (distance_bound(d, e.d) >= best) continue;  // cannot be nearer: the same choice, sooner
             const double x = distance(d, e.d);
             if (x < best) {
                 best = x;

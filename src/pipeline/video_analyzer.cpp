@@ -544,7 +544,10 @@ struct FrameStream::Impl {
     // What is seen of the points, and the tracker told both (a covered region keeps the box
     // from following the points; a held box keeps its points, marked covered).
     bool conclude(const cv::Mat& bgr, const TrackedFace& face, const FaceLandmarks& lm, std::optional<Visibility>& seen) {
-        seen = timed(times.visibility, [&] { return visibility.observe(bgr, lm); });
+        if (analyzer.options.detect_occlusion)
+            seen = timed(times.visibility, [&] { return visibility.observe(bgr, lm); });
+        else
+            seen = Visibility{};  // every region visible
         if (face.source == TrackSource::detected && !any_covered(*seen)) guess.learn(face.box, lm.shape_bounds());
         return timed(times.tracker, [&] { return tracker.update(lm, *seen); });
     }

@@ -119,6 +119,12 @@ struct AnalyzerOptions {
     /// The default, 16384, is about 11 minutes at 25 frames per second (19 MiB).
     std::size_t spill_after_frames = 16384;
     std::string spill_dir;
+    /// Whether the VisibilityModel looks for what covers the face (a hand over the mouth, an
+    /// eye, a brow). false: every region counts as visible in every frame (TrackFrame::visibility
+    /// all 1, no Occlusion tier entries, the tracker never holds a covered face), so a state is
+    /// classified from the 68 points wherever the face is found, covered or not. For video where
+    /// nothing passes in front of the face, and for `slface bench` to time what the model costs.
+    bool detect_occlusion = true;
 };
 
 class FrameStream;
