@@ -202,3 +202,38 @@ TEST_CASE("slface annotate writes a valid .eaf and CSV, refuses to overwrite, an
                name == "stderr.txt" || name == "franck_timeseries.csv" || name == "franck_tsconf.xml"));
     }
 }
+
+TEST_CASE("slface annotate --assume-visible leaves the occlusion model out") {
+    const auto dir = slface_test::scratch_dir("cli_assume_visible");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    const fs::path csv = dir / "cap13.csv";
+    const Run r = run_slface("annotate " + q(video) + " -o " + q(dir / "cap13.eaf") + " --csv " + q(csv) +
+                                 " --max-frames 80 --assume-visible --no-timeseries",
+                             dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const std::vector<std::string> lines = slface_test::lines_of(slurp(csv));
+    REQUIRE(lines.size() == 81);
+    const auto split = [](const std::string& line) {  // the slface CSV: plain commas, no quoting
+        std::vector<std::string> out;
+        std::istringstream in(line);
+        for (std::string cell; std::getline(in, cell, ',');) out.push_back(cell);
+        if (!line.empty() && line.back() == ',') out.emplace_back();
+        return out;
+    };
+    const std::vector<std::string> head = split(lines[0]);
+    const auto column = [&](const std::string& name) {
+        return std::size_t(std::find(head.begin(), head.end(), name) - head.begin());
+    };
+    REQUIRE(column("occlusion") < head.size());
+    REQUIRE(column("vis_mouth") < head.size());
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        const std::vector<std::string> row = split(lines[i]);
+        INFO(lines[i]);
+        REQUIRE(row.size() == head.size());
+        for (const char* name : {"vis_mouth", "vis_left_eye", "vis_right_eye", "vis_left_brow", "vis_right_brow", "vis_face"})
+            CHECK(row[column(name)] == "1.000");
+        CHECK(row[column("occlusion")].empty());
+        CHECK(row[column("pose_confidence")] == "1.000");
+    }
+}

@@ -24,7 +24,7 @@ const std::set<std::string>& analysis_valued_options() {
 }
 
 const std::set<std::string>& analysis_flag_options() {
-    static const std::set<std::string> names = {"--no-smoothing"};
+    static const std::set<std::string> names = {"--no-smoothing", "--assume-visible"};
     return names;
 }
 
@@ -83,6 +83,7 @@ AnalyzerOptions analyzer_options(const Args& args) {
     parse_landmark_method(options.landmark_method);
     options.state_models = args.value_or("--states", "");
     options.smoothing.enabled = !args.flag("--no-smoothing");
+    options.detect_occlusion = !args.flag("--assume-visible");
     options.smoothing.cutoff = args.number("--cutoff", options.smoothing.cutoff, 1e-3, 0.499);
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     options.threads = int(args.integer("--threads", 0, 0, 64));

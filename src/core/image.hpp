@@ -29,8 +29,9 @@ SLFACE_API cv::Mat halve(const cv::Mat& image);
 /// fewer than 8x8, then shrunk to `size`. An odd last column or row is left out at each halving,
 /// as from a box a pixel or two smaller; against INTER_AREA of the same pixels the result is
 /// within 6 grey levels on a real photo (rounding, and each edge pixel of a halving weighted as
-/// a whole), its correlation with INTER_AREA's over 0.997 (tests/tracking.test.cpp). OpenCV's general INTER_AREA took 0.9-1 ms on the 470,000 pixels
-/// of such a face, about 18% of a 1920x1080 frame's analysis; halving takes a hundredth of it.
+/// a whole), its correlation with INTER_AREA's over 0.997 (tests/tracking.test.cpp). OpenCV's
+/// general INTER_AREA took 0.9-1 ms on the 470,000 pixels of such a face, about 18% of a
+/// 1920x1080 frame's analysis; halving takes a hundredth of it.
 SLFACE_API cv::Mat shrink_area(const cv::Mat& image, cv::Size size);
 
 /// cv::warpAffine(src, dst, m, size, INTER_LINEAR | WARP_INVERSE_MAP, border) of a CV_32F

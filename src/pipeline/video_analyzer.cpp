@@ -81,7 +81,8 @@ struct VideoAnalyzer::Impl {
     // is joined before the constructor returns: no thread of the analyzer's outlives its
     // construction. A process may fork right after it (Python's multiprocessing does), and a
     // child would wait forever for a lock held by a thread it does not have (the fuzz
-    // regression test's child did once in CI, in dlib's detector's one-time set-up).
+    // regression test's child hung once in CI; which lock it waited for was not caught, most
+    // likely one of the detector's set-up, which that thread runs).
     std::future<FaceTracker> spare_build;
     std::mutex spare_mutex;
     std::optional<FaceTracker> spare_tracker;
