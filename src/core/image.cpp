@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -284,6 +283,9 @@ void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int bo
 cv::Scalar nearest_mean(const cv::Mat& bgr, const cv::Matx23d& m, cv::Size size, cv::Rect rect, int border,
                         const cv::Mat& mask, cv::Mat* inside, int& count) {
     CV_Assert(bgr.type() == CV_8UC3 && (border == cv::BORDER_REPLICATE || border == cv::BORDER_CONSTANT));
+    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024 && (cv::Rect({}, size) & rect) == rect);
+    CV_Assert(mask.empty() || (mask.type() == CV_8U && mask.size() == size));
+    CV_Assert(!inside || border == cv::BORDER_CONSTANT);
     constexpr int bits = 10, scale = 1 << bits, round_delta = scale / 2;
     const auto to_int = [](double v) { return cvRound(v); };
     const auto to_short = [](int v) { return std::clamp(v, -32768, 32767); };
@@ -294,7 +296,6 @@ cv::Scalar nearest_mean(const cv::Mat& bgr, const cv::Matx23d& m, cv::Size size,
     const int x_from = inside ? 0 : rect.x, x_to = inside ? size.width : rect.x + rect.width;
     const int y_from = inside ? 0 : rect.y, y_to = inside ? size.height : rect.y + rect.height;
     int adelta[1024], bdelta[1024];  // per column, as hal::warpAffine makes them
-    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024);
     for (int x = x_from; x < x_to; ++x) {
         adelta[x] = to_int(m(0, 0) * x * scale);
         bdelta[x] = to_int(m(1, 0) * x * scale);

@@ -40,10 +40,10 @@ SLFACE_API cv::Mat shrink_area(const cv::Mat& image, cv::Size size);
 /// fixed point (1/32 pixel), its weights from the same table, summed in the same order. Made for
 /// small patches, where OpenCV's call costs far more than its pixels (about 3.6 us for a 24x16
 /// patch, a tenth of that here); tests/visibility.test.cpp checks it against cv::warpAffine.
-/// `dst` is made CV_32F of `size`.
+/// `dst` is made CV_32F of `size` (at most 1024 wide).
 SLFACE_API void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int border, cv::Mat& dst);
 
-/// The mean colour over `rect` of the patch of `size` that
+/// The mean colour over `rect` (within the patch) of the patch of `size` (at most 1024 wide) that
 ///   cv::warpAffine(bgr, patch, m, size, INTER_NEAREST | WARP_INVERSE_MAP, border)
 /// would make of an 8-bit BGR `bgr` (border BORDER_REPLICATE or BORDER_CONSTANT, 0), over the
 /// pixels where `mask` (CV_8U of `size`, or empty: all) is set, as cv::mean(patch(rect), mask)
