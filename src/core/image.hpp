@@ -38,8 +38,8 @@ SLFACE_API cv::Mat shrink_area(const cv::Mat& image, cv::Size size);
 /// single-channel `src` (`m` maps the result's pixels to `src`'s), border BORDER_REPLICATE or
 /// BORDER_CONSTANT (0), with the same values: each pixel's source position in OpenCV 4.6's
 /// fixed point (1/32 pixel), its weights from the same table, summed in the same order. Made for
-/// small patches, where OpenCV's call costs far more than its pixels (about 3.6 us for a 24x16
-/// patch, a tenth of that here); tests/visibility.test.cpp checks it against cv::warpAffine.
+/// patches of a few hundred pixels, where OpenCV's per-call cost outweighs the pixels' (the
+/// VisibilityModel's); tests/visibility.test.cpp checks it against cv::warpAffine.
 /// `dst` is made CV_32F of `size` (at most 1024 wide).
 SLFACE_API void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int border, cv::Mat& dst);
 
