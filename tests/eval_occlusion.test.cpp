@@ -188,6 +188,25 @@ TEST_CASE("eval-occlusion reports far turns by yaw bin", "[occlusion]") {
     CHECK(std::stod(f.at("turn,0-30,present")) > 0.5);
 }
 
+TEST_CASE("a rendered turn to +-75 degrees: past 60 the yaw is the profile's, not a failed fit held as covered", "[occlusion]") {
+    // scripts/occlusion.sh's +-75 turn. Coming back from the left profile the frontal detector
+    // fires on the face still turned about 57 degrees; the 68 points placed on it fall back to a
+    // frontal shape, the visibility model calls the face covered, and the tracker used to hold
+    // that box for 50 frames with a yaw of -18 to -35 (60-75: MAE 21.8 degrees).
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_turn75");
+    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn --max-yaw 75 --frames 250", dir);
+    REQUIRE(r.status == 0);
+    r = slface_test::run_program("slface", "eval-occlusion --turn-video " + q(dir / "makehuman_farturn.mp4") + " --turn-truth " +
+                                               q(dir / "truth.csv") + " --csv " + q(dir / "turn.csv"),
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto f = figures(dir / "turn.csv");
+    CHECK(std::stod(f.at("turn,all,present")) >= 0.95);
+    CHECK(std::stod(f.at("turn,all,sign_right")) >= 0.95);
+    CHECK(std::stod(f.at("turn,60-75,yaw_mae")) <= 8.0);  // measured 3.96 (21.8 before)
+}
+
 TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion]") {
     const fs::path dir = slface_test::scratch_dir("eval_occlusion_bad");
     const std::string video = slface_test::media("cap13_edit2.mp4");

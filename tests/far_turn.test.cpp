@@ -120,11 +120,21 @@ TEST_CASE("far-turn figures for every rendered head", "[.figures]") {
 
 TEST_CASE("the pipeline reports a far turn's profile frames as present, with the turn's sign and nothing fitted", "[synth]") {
     slface::VideoAnalyzer analyzer;
-    int present = 0, profile = 0, profile_sign_right = 0, frames = 0;
+    int present = 0, profile = 0, profile_sign_right = 0, frames = 0, held = 0, far = 0, far_off = 0;
+    const int count = 250;
+    const auto true_yaw = [&](long i) { return 75 * std::sin(2 * M_PI * double(i) / count); };
     slface::FrameStream stream(analyzer, [&](const slface::FrameResult& f) {
         ++frames;
         if (!f.face) return;
         ++present;
+        // Nothing covers this face: never held as if a hand did. Past 60 degrees the pose is the
+        // profile's (or the points'), never a failed fit's (coming back from a profile the
+        // frontal detector can fire on a face still turned 55 degrees or more).
+        held += f.face->source == slface::TrackSource::held;
+        if (std::fabs(true_yaw(f.index)) >= 60) {
+            ++far;
+            far_off += std::fabs(f.face->pose.yaw - true_yaw(f.index)) > 15;
+        }
         const slface::TrackFrame t = slface::track_frame(f);
         if (f.face->source != slface::TrackSource::profile) {
             CHECK(f.face->fitted);
@@ -140,21 +150,24 @@ TEST_CASE("the pipeline reports a far turn's profile frames as present, with the
         REQUIRE(t.pose);
         CHECK(std::fabs(t.pose->yaw) == Approx(slface::profile_yaw));
         // The render turns right in the first half, left in the second.
-        profile_sign_right += (t.pose->yaw > 0) == (f.index < 60);
+        profile_sign_right += (t.pose->yaw > 0) == (f.index < count / 2);
     });
     const slface_synth::Head head = slface_synth::load_head("makehuman");
     const slface_synth::Camera cam = slface_synth::make_camera(640, 480);
     slface_synth::Shot shot;
     shot.head_frac = 0.38;
-    for (int i = 0; i < 120; ++i) {
-        shot.pose = {75 * std::sin(2 * M_PI * i / 120), 0, 0};
+    for (int i = 0; i < count; ++i) {
+        shot.pose = {true_yaw(i), 0, 0};
         stream.push(slface_synth::render_shot(head, cam, shot), i * 40.0);
     }
     stream.finish();
-    CHECK(frames == 120);
+    INFO("held " << held << "; of " << far << " frames past 60 degrees, " << far_off << " more than 15 off");
+    CHECK(frames == count);
     CHECK(present >= 0.95 * frames);
     CHECK(profile > 0);
     CHECK(profile_sign_right == profile);
+    CHECK(held == 0);
+    CHECK(far_off <= far / 10);
 }
 
 // The same figures through the whole pipeline (VideoAnalyzer::run: tracker, points, visibility,

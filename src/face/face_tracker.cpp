@@ -71,6 +71,13 @@ constexpr double min_fitted_turn = 0.35;
 // The profile cascade's box is about this much larger than the frontal detector's box of the
 // same face (measured on rendered turns: 150-160 px against 120 px).
 constexpr double profile_box_scale = 1.3;
+// Frames after a profile during which a face "covered" is taken for the far turn's own failed
+// fit, not a hand: coming back from a profile, the frontal detector can fire on a face still
+// turned 55 degrees or more, the 68 points placed on it fall back to a frontal shape (so they
+// show no turn) and look like nothing the signer's face did, and a hold would then report
+// that fit's yaw for up to max_hold frames (a rendered turn to -75: -18 to -35 degrees for 50
+// frames). The profile cascade decides instead, as it does without a cover.
+constexpr long after_profile_frames = 25;
 
 cv::Mat face_patch(const cv::Mat& gray, const Box& box) {
     const cv::Rect r = cv::Rect(int(box.x), int(box.y), int(box.width), int(box.height)) & cv::Rect(0, 0, gray.cols, gray.rows);
@@ -139,6 +146,7 @@ struct FaceTracker::Impl {
     bool changed = false;          // this frame's patch is unlike the template
     bool flat = false;             // this frame's box holds no texture: no face there
     double fitted_turn = 0;        // the shape_turn of the last points accepted
+    long since_profile = 1L << 30; // next() calls since the last profile frame
     cv::Mat template_patch;         // the face as the detector last confirmed it
     bool refresh_template = false;  // take a new template from the next confirmed frame
     cv::Mat frame_gray;             // the frame of the last next(), for the template
@@ -212,6 +220,7 @@ struct FaceTracker::Impl {
         mode = Mode::profile;
         failed_verifications = unconfirmed = 0;
         since_seen = 0;
+        since_profile = 0;
         predicted = p.box;
         last_seen = p.box;
         return issue(p.box, TrackSource::profile);
@@ -225,8 +234,11 @@ struct FaceTracker::Impl {
     }
 
     // Something covers the face, and the last points did not show a turn: a profile the cascade
-    // finds now is the hand's outline, not a far turn (a real one shows in the points first).
-    bool cover_not_turn() const { return covered && std::fabs(fitted_turn) < 0.3; }
+    // finds now is the hand's outline, not a far turn (a real one shows in the points first),
+    // unless the face was in profile a moment ago (after_profile_frames).
+    bool cover_not_turn() const {
+        return covered && std::fabs(fitted_turn) < 0.3 && since_profile > after_profile_frames;
+    }
 
     bool may_hold() const { return options.max_hold > 0 && !flat && unconfirmed <= options.max_hold; }
 
@@ -328,6 +340,7 @@ struct FaceTracker::Impl {
 
     std::optional<TrackedFace> next(const cv::Mat& image) {
         awaiting_update = false;
+        if (since_profile < (1L << 30)) ++since_profile;
         frame_gray = detail::to_gray(image);
         const cv::Mat& frame = frame_gray;
         if (refit) return refit_track(frame);
