@@ -209,8 +209,11 @@ std::optional<ImageSize> pam_size(const unsigned char* h, std::size_t n) {
 }  // namespace
 
 void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int border, cv::Mat& dst) {
-    CV_Assert(src.type() == CV_32F && !src.empty() && (border == cv::BORDER_REPLICATE || border == cv::BORDER_CONSTANT));
-    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024);
+    // (Errors by our own Error: CV_Assert would write this file's path into the library.)
+    if (src.type() != CV_32F || src.empty() || (border != cv::BORDER_REPLICATE && border != cv::BORDER_CONSTANT))
+        throw Error(ErrorCode::invalid_argument, "warp_linear: a non-empty CV_32F image, BORDER_REPLICATE or BORDER_CONSTANT");
+    if (size.width <= 0 || size.height <= 0 || size.width > 1024)
+        throw Error(ErrorCode::invalid_argument, "warp_linear: a patch of 1 to 1024 columns and at least 1 row");
     // OpenCV 4.6, imgwarp.cpp: the map in fixed point with AB_BITS = 10 fractional bits, rounded
     // to INTER_BITS = 5 (INTER_TAB_SIZE = 32 steps a pixel), and initInterTab2D's float weights.
     constexpr int ab_bits = 10, ab_scale = 1 << ab_bits, inter_bits = 5, tab_size = 1 << inter_bits;
@@ -282,10 +285,13 @@ void warp_linear(const cv::Mat& src, const cv::Matx23d& m, cv::Size size, int bo
 
 cv::Scalar nearest_mean(const cv::Mat& bgr, const cv::Matx23d& m, cv::Size size, cv::Rect rect, int border,
                         const cv::Mat& mask, cv::Mat* inside, int& count) {
-    CV_Assert(bgr.type() == CV_8UC3 && (border == cv::BORDER_REPLICATE || border == cv::BORDER_CONSTANT));
-    CV_Assert(size.width > 0 && size.height > 0 && size.width <= 1024 && (cv::Rect({}, size) & rect) == rect);
-    CV_Assert(mask.empty() || (mask.type() == CV_8U && mask.size() == size));
-    CV_Assert(!inside || border == cv::BORDER_CONSTANT);
+    if (bgr.type() != CV_8UC3 || bgr.empty() || (border != cv::BORDER_REPLICATE && border != cv::BORDER_CONSTANT))
+        throw Error(ErrorCode::invalid_argument, "nearest_mean: a non-empty 8-bit BGR image, BORDER_REPLICATE or BORDER_CONSTANT");
+    if (size.width <= 0 || size.height <= 0 || size.width > 1024 || (cv::Rect({}, size) & rect) != rect)
+        throw Error(ErrorCode::invalid_argument, "nearest_mean: a patch of 1 to 1024 columns and a rectangle within it");
+    if (!mask.empty() && (mask.type() != CV_8U || mask.size() != size))
+        throw Error(ErrorCode::invalid_argument, "nearest_mean: the mask must be 8-bit and of the patch's size");
+    if (inside && border != cv::BORDER_CONSTANT) throw Error(ErrorCode::invalid_argument, "nearest_mean: `inside` goes with BORDER_CONSTANT");
     constexpr int bits = 10, scale = 1 << bits, round_delta = scale / 2;
     const auto to_int = [](double v) { return cvRound(v); };
     const auto to_short = [](int v) { return std::clamp(v, -32768, 32767); };

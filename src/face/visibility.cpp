@@ -116,7 +116,6 @@ struct Descriptor {
 // The dot product of two patches of the same size (CV_32F, continuous), as cv::Mat::dot gives it
 // to within float rounding (8 partial sums in float, added in double), without its per-call cost.
 double patch_dot(const cv::Mat& a, const cv::Mat& b) {
-    CV_DbgAssert(a.type() == CV_32F && b.type() == CV_32F && a.total() == b.total() && a.isContinuous() && b.isContinuous());
     const float* x = a.ptr<float>();
     const float* y = b.ptr<float>();
     const std::size_t n = a.total();
@@ -137,7 +136,6 @@ double patch_dot(const cv::Mat& a, const cv::Mat& b) {
 // value * (1 / s) - mean / s in float), in two passes. Returns the standard deviation; `count`
 // receives the pixels.
 double standardise(cv::Mat& grey, const cv::Mat& valid, int& count) {
-    CV_DbgAssert(grey.type() == CV_32F && grey.isContinuous() && (valid.empty() || valid.isContinuous()));
     float* v = grey.ptr<float>();
     const std::uint8_t* m = valid.empty() ? nullptr : valid.ptr<std::uint8_t>();
     const std::size_t n = grey.total();
