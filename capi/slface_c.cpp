@@ -186,7 +186,8 @@ void apply_common_options(const char* fn, const Options& opts, slface::AnalyzerO
 
 // The whole-video analysis of slface_analyzer_options2 (as `slface annotate` maps its options:
 // the hysteresis is that of the direction tiers). Throws Error(invalid_argument) naming a bad value.
-slface::TrackAnalysisOptions analysis_options(const char* fn, const slface_analyzer_options2& o) {
+template <class Options>
+slface::TrackAnalysisOptions analysis_options(const char* fn, const Options& o) {
     const struct {
         const char* name;
         double value;
@@ -285,6 +286,32 @@ cv::Mat image_of(const char* fn, const uint8_t* data, int width, int height, siz
     default: image = wrapped; break;  // GRAY8, BGR24 (checked above)
     }
     return image;
+}
+
+// The fields slface_analyzer_options2 and slface_analyzer_options3 share (the same names);
+// throws Error(invalid_argument) naming a bad value.
+template <class Options>
+void apply_options2(const char* fn, const Options& opts, slface::AnalyzerOptions& options) {
+    const auto refuse = [fn](const std::string& what) {
+        throw slface::Error(slface::ErrorCode::invalid_argument, std::string(fn) + ": " + what);
+    };
+    apply_common_options(fn, opts, options);
+    if (opts.landmark_method && *opts.landmark_method) {
+        options.landmark_method = opts.landmark_method;
+        slface::parse_landmark_method(options.landmark_method);  // names the three choices
+    }
+    if (opts.state_models && *opts.state_models) options.state_models = opts.state_models;
+    if (opts.median_window != -1) {
+        if (opts.median_window < 0 || (opts.median_window > 1 && opts.median_window % 2 == 0))
+            refuse("opts->median_window must be odd, 0 (none) or -1 (default), not " + std::to_string(opts.median_window));
+        options.median_window = opts.median_window;
+    }
+    if (opts.smoothing_cutoff != 0.0) {
+        if (!(opts.smoothing_cutoff > 0.0 && opts.smoothing_cutoff < 0.5))
+            refuse("opts->smoothing_cutoff must be in (0, 0.5) or 0 (default), not " + std::to_string(opts.smoothing_cutoff));
+        options.smoothing.cutoff = opts.smoothing_cutoff;
+    }
+    options.analysis = analysis_options(fn, opts);
 }
 
 }  // namespace
@@ -395,29 +422,85 @@ int slface_analyzer_create2(slface_analyzer** out, const slface_analyzer_options
         if (opts) {
             if (opts->version != SLFACE_ANALYZER_OPTIONS2_VERSION)
                 return unknown_version(fn, "opts->version", opts->version, SLFACE_ANALYZER_OPTIONS2_VERSION);
-            apply_common_options(fn, *opts, options);
-            if (opts->landmark_method && *opts->landmark_method) {
-                options.landmark_method = opts->landmark_method;
-                slface::parse_landmark_method(options.landmark_method);  // names the three choices
-            }
-            if (opts->state_models && *opts->state_models) options.state_models = opts->state_models;
-            if (opts->median_window != -1) {
-                if (opts->median_window < 0 || (opts->median_window > 1 && opts->median_window % 2 == 0))
-                    return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) +
-                                                               ": opts->median_window must be odd, 0 (none) or -1 "
-                                                               "(default), not " +
-                                                               std::to_string(opts->median_window));
-                options.median_window = opts->median_window;
-            }
-            if (opts->smoothing_cutoff != 0.0) {
-                if (!(opts->smoothing_cutoff > 0.0 && opts->smoothing_cutoff < 0.5))
-                    return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) +
-                                                               ": opts->smoothing_cutoff must be in (0, 0.5) or 0 "
-                                                               "(default), not " +
-                                                               std::to_string(opts->smoothing_cutoff));
-                options.smoothing.cutoff = opts->smoothing_cutoff;
-            }
-            options.analysis = analysis_options(fn, *opts);
+            apply_options2(fn, *opts, options);
+        }
+        auto analyzer = std::make_unique<slface_analyzer>(options);
+        *out = analyzer.release();
+        return SLFACE_OK;
+    });
+}
+
+int slface_analyzer_options3_init(slface_analyzer_options3* opts, unsigned int version) {
+    static const char* const fn = "slface_analyzer_options3_init";
+    return guarded(fn, [&]() -> int {
+        if (!opts) return null_argument(fn, "opts");
+        if (version != SLFACE_ANALYZER_OPTIONS3_VERSION)
+            return unknown_version(fn, "options version", version, SLFACE_ANALYZER_OPTIONS3_VERSION);
+        // The fields of version 2 as slface_analyzer_options2_init gives them, then the C++
+        // defaults of the new ones (SLFACE_ANALYZER_OPTIONS3_INIT repeats them; tests compare).
+        slface_analyzer_options2 two;
+        const int status = slface_analyzer_options2_init(&two, SLFACE_ANALYZER_OPTIONS2_VERSION);
+        if (status != SLFACE_OK) return status;
+        slface_analyzer_options3 r = SLFACE_ANALYZER_OPTIONS3_INIT;
+        r.shape_predictor_path = two.shape_predictor_path;
+        r.models_dir = two.models_dir;
+        r.pose_method = two.pose_method;
+        r.smoothing = two.smoothing;
+        r.verify_interval = two.verify_interval;
+        r.redetect_interval = two.redetect_interval;
+        r.landmark_method = two.landmark_method;
+        r.state_models = two.state_models;
+        r.median_window = two.median_window;
+        r.smoothing_cutoff = two.smoothing_cutoff;
+        r.yaw_threshold_deg = two.yaw_threshold_deg;
+        r.pitch_threshold_deg = two.pitch_threshold_deg;
+        r.roll_threshold_deg = two.roll_threshold_deg;
+        r.hysteresis_deg = two.hysteresis_deg;
+        r.min_duration_ms = two.min_duration_ms;
+        r.nod_swing_deg = two.nod_swing_deg;
+        r.shake_swing_deg = two.shake_swing_deg;
+        r.min_swings = two.min_swings;
+        r.tilt_threshold_deg = two.tilt_threshold_deg;
+        r.turn_threshold_deg = two.turn_threshold_deg;
+        r.min_hold_ms = two.min_hold_ms;
+        r.min_blink_ms = two.min_blink_ms;
+        r.max_blink_ms = two.max_blink_ms;
+        const slface::AnalyzerOptions a;
+        r.detect_occlusion = a.detect_occlusion ? 1 : 0;
+        r.threads = a.threads;
+        r.max_frames = a.max_frames;
+        r.spill_after_frames = -1;
+        r.spill_dir = nullptr;
+        *opts = r;
+        return SLFACE_OK;
+    });
+}
+
+int slface_analyzer_create3(slface_analyzer** out, const slface_analyzer_options3* opts) {
+    static const char* const fn = "slface_analyzer_create3";
+    return guarded(fn, [&]() -> int {
+        if (!out) return null_argument(fn, "out");
+        slface::AnalyzerOptions options;
+        if (opts) {
+            if (opts->version != SLFACE_ANALYZER_OPTIONS3_VERSION)
+                return unknown_version(fn, "opts->version", opts->version, SLFACE_ANALYZER_OPTIONS3_VERSION);
+            apply_options2(fn, *opts, options);
+            const auto refuse = [](const std::string& what) {
+                return fail(SLFACE_E_INVALID_ARGUMENT, std::string(fn) + ": " + what);
+            };
+            if (opts->detect_occlusion != 0 && opts->detect_occlusion != 1)
+                return refuse("opts->detect_occlusion must be 0 or 1, not " + std::to_string(opts->detect_occlusion));
+            if (opts->threads < 0) return refuse("opts->threads must be >= 0 (0 = automatic), not " + std::to_string(opts->threads));
+            if (opts->max_frames < 0)
+                return refuse("opts->max_frames must be >= 0 (0 = all), not " + std::to_string(opts->max_frames));
+            if (opts->spill_after_frames < -1)
+                return refuse("opts->spill_after_frames must be >= 0 or -1 (default), not " +
+                              std::to_string(opts->spill_after_frames));
+            options.detect_occlusion = opts->detect_occlusion == 1;
+            options.threads = opts->threads;
+            options.max_frames = opts->max_frames;
+            if (opts->spill_after_frames >= 0) options.spill_after_frames = std::size_t(opts->spill_after_frames);
+            if (opts->spill_dir && *opts->spill_dir) options.spill_dir = opts->spill_dir;
         }
         auto analyzer = std::make_unique<slface_analyzer>(options);
         *out = analyzer.release();

@@ -169,7 +169,8 @@ set_tests_properties(capi_fixture_cap13_frames PROPERTIES FIXTURES_SETUP capi_co
 add_executable(test_capi_components capi_components.test.c)
 slface_strict_c(test_capi_components)
 target_link_libraries(test_capi_components PRIVATE m)
-target_compile_definitions(test_capi_components PRIVATE SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+target_compile_definitions(test_capi_components PRIVATE SLFACE_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  SLFACE_TEST_MEDIA_DIR="${SLFACE_MEDIA_DIR}")
 add_test(NAME capi_components COMMAND test_capi_components)
 set_tests_properties(capi_components PROPERTIES FIXTURES_REQUIRED capi_components_media)
 

@@ -3,7 +3,7 @@
  * -pedantic -Werror): slface_head_pose, slface_landmark_ensemble, slface_facial_features,
  * slface_state_classifier, slface_stream, the track's points and features, the analyzer's
  * options 2 and slface_track_write_eaf2; (0.3) the face source, pose confidence, visibility and
- * Occlusion tier of a track. Each component, given what the full pipeline gave it, must give
+ * Occlusion tier of a track, and the analyzer's options 3. Each component, given what the full pipeline gave it, must give
  * the pipeline's numbers: exactly, since it is the same code on the same input.
  *
  * Prints one line per check and a closing "N passed, M failed"; exits nonzero on any failure.
@@ -28,6 +28,9 @@
 
 #ifndef SLFACE_TEST_BINARY_DIR
 #define SLFACE_TEST_BINARY_DIR "."
+#endif
+#ifndef SLFACE_TEST_MEDIA_DIR
+#define SLFACE_TEST_MEDIA_DIR "."
 #endif
 
 #define VIDEO_FRAMES 60
@@ -772,6 +775,144 @@ static void test_occlusion_export(const slface_track *track, const char *scratch
     remove(path);
 }
 
+/* ------------------------------------------------------------------ 0.3: the options, version 3 */
+
+/* Options 3: the defaults (those of options 2, then the C++ ones), the refusals, and an analyzer
+ * without occlusion detection, on one thread, spilling its frames past 16: every region seen in
+ * every frame with a visibility, no Occlusion segment, and the same points as `reference` (the
+ * default analyzer's track) wherever that saw nothing covered up to then; max_frames stops
+ * slface_analyze_video. */
+static void test_options3(const struct image *frames, const double *times, const slface_track *reference,
+                          const char *scratch) {
+    slface_analyzer_options3 opts = SLFACE_ANALYZER_OPTIONS3_INIT, from_init;
+    slface_analyzer_options2 two;
+    slface_analyzer *analyzer = (slface_analyzer *)&passed;
+    slface_stream *stream = NULL;
+    slface_track *track = NULL;
+    char video[1024];
+    int i, r, ok = 1, all_seen = 1, with_visibility = 0, same_points = 1, compared = 0, reference_clean = 1;
+
+    memset(&from_init, 0x5A, sizeof from_init);
+    CHECK_STATUS(slface_analyzer_options3_init(&from_init, SLFACE_ANALYZER_OPTIONS3_VERSION), SLFACE_OK,
+                 "analyzer_options3_init");
+    CHECK_STATUS(slface_analyzer_options2_init(&two, SLFACE_ANALYZER_OPTIONS2_VERSION), SLFACE_OK, "analyzer_options2_init");
+    CHECK(from_init.version == SLFACE_ANALYZER_OPTIONS3_VERSION && from_init.shape_predictor_path == NULL &&
+              from_init.models_dir == NULL && from_init.pose_method == NULL && from_init.landmark_method == NULL &&
+              from_init.state_models == NULL && from_init.smoothing == two.smoothing &&
+              from_init.verify_interval == two.verify_interval && from_init.redetect_interval == two.redetect_interval &&
+              from_init.median_window == two.median_window && from_init.smoothing_cutoff == two.smoothing_cutoff &&
+              from_init.yaw_threshold_deg == two.yaw_threshold_deg &&
+              from_init.pitch_threshold_deg == two.pitch_threshold_deg &&
+              from_init.roll_threshold_deg == two.roll_threshold_deg && from_init.hysteresis_deg == two.hysteresis_deg &&
+              from_init.min_duration_ms == two.min_duration_ms && from_init.nod_swing_deg == two.nod_swing_deg &&
+              from_init.shake_swing_deg == two.shake_swing_deg && from_init.min_swings == two.min_swings &&
+              from_init.tilt_threshold_deg == two.tilt_threshold_deg &&
+              from_init.turn_threshold_deg == two.turn_threshold_deg && from_init.min_hold_ms == two.min_hold_ms &&
+              from_init.min_blink_ms == two.min_blink_ms && from_init.max_blink_ms == two.max_blink_ms,
+          "analyzer_options3_init: the fields of version 2 as analyzer_options2_init gives them");
+    CHECK(from_init.detect_occlusion == 1 && from_init.threads == 0 && from_init.max_frames == 0 &&
+              from_init.spill_after_frames == -1 && from_init.spill_dir == NULL,
+          "analyzer_options3_init: detect_occlusion 1, threads 0, max_frames 0, spill_after_frames -1, spill_dir NULL");
+    CHECK(opts.detect_occlusion == from_init.detect_occlusion &&
+              opts.threads == from_init.threads && opts.max_frames == from_init.max_frames &&
+              opts.spill_after_frames == from_init.spill_after_frames && opts.median_window == from_init.median_window &&
+              opts.max_blink_ms == from_init.max_blink_ms && opts.min_swings == from_init.min_swings,
+          "analyzer_options3_init gives what SLFACE_ANALYZER_OPTIONS3_INIT gives");
+    CHECK_STATUS(slface_analyzer_options3_init(&from_init, 2), SLFACE_E_VERSION, "analyzer_options3_init(version 2)");
+    CHECK_STATUS(slface_analyzer_options3_init(NULL, 1), SLFACE_E_INVALID_ARGUMENT, "analyzer_options3_init(NULL)");
+
+    opts.detect_occlusion = 2;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create3(detect_occlusion 2)");
+    CHECK_NAMES("detect_occlusion", "analyzer_create3(detect_occlusion 2)");
+    opts.detect_occlusion = 1;
+    opts.threads = -1;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create3(threads -1)");
+    CHECK_NAMES("threads", "analyzer_create3(threads -1)");
+    opts.threads = 0;
+    opts.max_frames = -5;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create3(max_frames -5)");
+    CHECK_NAMES("max_frames", "analyzer_create3(max_frames -5)");
+    opts.max_frames = 0;
+    opts.spill_after_frames = -2;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT,
+                 "analyzer_create3(spill_after_frames -2)");
+    CHECK_NAMES("spill_after_frames", "analyzer_create3(spill_after_frames -2)");
+    opts.spill_after_frames = -1;
+    opts.median_window = 4;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_INVALID_ARGUMENT,
+                 "analyzer_create3(median_window 4): the fields of version 2 are checked as create2 checks them");
+    CHECK_NAMES("median_window", "analyzer_create3(median_window 4)");
+    opts.median_window = -1;
+    opts.version = 2;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_E_VERSION, "analyzer_create3(version 2)");
+    opts.version = SLFACE_ANALYZER_OPTIONS3_VERSION;
+    CHECK_STATUS(slface_analyzer_create3(NULL, &opts), SLFACE_E_INVALID_ARGUMENT, "analyzer_create3(out NULL)");
+    CHECK(analyzer == (slface_analyzer *)&passed, "failed analyzer_create3 calls leave *out untouched");
+
+    opts.detect_occlusion = 0;
+    opts.threads = 1;
+    opts.spill_after_frames = 16;
+    opts.spill_dir = scratch;
+    analyzer = NULL;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_OK,
+                 "analyzer_create3(detect_occlusion 0, threads 1, spill past 16 frames into the scratch folder)");
+    if (!analyzer || slface_stream_create(analyzer, NULL, 25.0, 0, &stream) != SLFACE_OK) ok = 0;
+    for (i = 0; ok && i < VIDEO_FRAMES; ++i)
+        ok = slface_stream_push(stream, frames[i].rgb, frames[i].width, frames[i].height, (size_t)frames[i].width * 3,
+                                SLFACE_PIXEL_RGB24, times[i]) == SLFACE_OK;
+    ok = ok && slface_stream_finish(stream, &track) == SLFACE_OK && slface_track_frame_count(track) == VIDEO_FRAMES;
+    CHECK(ok, "the 60 frames streamed through that analyzer");
+    for (i = 0; ok && i < VIDEO_FRAMES; ++i) {
+        float visible[SLFACE_REGION_COUNT], seen_before[SLFACE_REGION_COUNT];
+        int has = 0, had = 0;
+        slface_point a[SLFACE_SHAPE_POINT_COUNT], b[SLFACE_SHAPE_POINT_COUNT];
+        int fa = 0, fb = 0;
+        if (slface_track_visibility(track, (size_t)i, visible, &has) != SLFACE_OK ||
+            slface_track_visibility(reference, (size_t)i, seen_before, &had) != SLFACE_OK) {
+            ok = 0;
+            break;
+        }
+        with_visibility += has;
+        for (r = 0; r < SLFACE_REGION_COUNT; ++r) {
+            all_seen = all_seen && (!has || visible[r] == 1.0f);
+            reference_clean = reference_clean && (!had || seen_before[r] >= SLFACE_COVERED_BELOW);
+        }
+        if (!reference_clean) continue;  /* from here the tracker of the reference may have held */
+        if (slface_track_points(track, (size_t)i, a, NULL, NULL, &fa) != SLFACE_OK ||
+            slface_track_points(reference, (size_t)i, b, NULL, NULL, &fb) != SLFACE_OK) {
+            ok = 0;
+            break;
+        }
+        ++compared;
+        same_points = same_points && fa == fb && (!fa || memcmp(a, b, sizeof a) == 0);
+    }
+    CHECK(ok && with_visibility > VIDEO_FRAMES / 2 && all_seen,
+          "detect_occlusion 0: every region of every frame with a visibility is seen (1)");
+    CHECK(ok && slface_track_occlusion_count(track) == 0, "detect_occlusion 0: no Occlusion segment");
+    CHECK(ok && compared > 0 && same_points,
+          "detect_occlusion 0, one thread, spilled: the points of the default analyzer wherever it saw nothing covered");
+    printf("       (%d frames with a visibility; points compared in %d frames)\n", with_visibility, compared);
+    slface_track_destroy(track);
+    track = NULL;
+    slface_stream_destroy(stream);
+    slface_analyzer_destroy(analyzer);
+
+    /* max_frames stops slface_analyze_video. */
+    snprintf(video, sizeof video, "%s/cap13_edit2.mp4", SLFACE_TEST_MEDIA_DIR);
+    opts = from_init;
+    opts.version = SLFACE_ANALYZER_OPTIONS3_VERSION;
+    opts.max_frames = 12;
+    analyzer = NULL;
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, &opts), SLFACE_OK, "analyzer_create3(max_frames 12)");
+    CHECK_STATUS(analyzer ? slface_analyze_video(analyzer, video, NULL, NULL, &track) : SLFACE_E_INTERNAL, SLFACE_OK,
+                 "analyze_video(cap13_edit2.mp4) with max_frames 12");
+    CHECK(track && slface_track_frame_count(track) == 12, "max_frames 12: a track of 12 frames");
+    slface_track_destroy(track);
+    slface_analyzer_destroy(analyzer);
+    CHECK_STATUS(slface_analyzer_create3(&analyzer, NULL), SLFACE_OK, "analyzer_create3(NULL options)");
+    slface_analyzer_destroy(analyzer);
+}
+
 int main(void) {
     const char *scratch = SLFACE_TEST_BINARY_DIR "/scratch/capi_components";
     static struct image frames[VIDEO_FRAMES];
@@ -796,6 +937,7 @@ int main(void) {
         test_occlusion_export(track, scratch);
         test_eaf2(track, scratch);
         test_analysis_options(frames, times, scratch);
+        test_options3(frames, times, track, scratch);
         {
             size_t count = 777;
             double values[2];

@@ -431,6 +431,21 @@ class AnalyzerOptionsTest(Base):
         with self.assertRaises(TypeError):
             slface.Analyzer(version=3)
 
+    def test_options_of_0_3(self):
+        """detect_occlusion=False: every region of every frame with a visibility seen, no
+        occlusion; max_frames stops the video; threads and the spill settings are taken."""
+        with slface.Analyzer(detect_occlusion=False, threads=1, max_frames=30, spill_after_frames=8,
+                             spill_dir=SCRATCH) as analyzer, analyzer.analyze_video(clip()) as t:
+            self.assertEqual(len(t.has_face), 30)
+            seen = ~np.isnan(t.visibility[:, 0])
+            self.assertGreater(int(seen.sum()), 15)
+            np.testing.assert_array_equal(t.visibility[seen], np.ones((int(seen.sum()), 6), np.float32))
+            self.assertEqual(t.occlusions, [])
+        for option in (dict(detect_occlusion=2), dict(threads=-1), dict(max_frames=-1), dict(spill_after_frames=-2)):
+            with self.subTest(option=option), self.assertRaises(slface.InvalidArgumentError) as caught:
+                slface.Analyzer(**option)
+            self.assertIn(next(iter(option)), str(caught.exception))
+
     def test_analysis_options_reach_the_eaf(self):
         """Non-default direction and head-movement options of the Analyzer change the tiers the
         EAF maps from the track; the states do not depend on them."""

@@ -201,3 +201,20 @@ SIGNATURES.update({
     "slface_track_occlusion": (c.c_int, [_vp, c.c_size_t, _p(Segment)]),
     "slface_occlusion_vocabulary": (c.c_char_p, [c.c_size_t]),
 })
+
+ANALYZER_OPTIONS3_VERSION = 1
+
+
+class AnalyzerOptions3(c.Structure):
+    _fields_ = AnalyzerOptions2._fields_ + [
+        ("detect_occlusion", c.c_int),
+        ("threads", c.c_int),
+        ("max_frames", c.c_int64),
+        ("spill_after_frames", c.c_int64),
+        ("spill_dir", c.c_char_p)]
+
+
+SIGNATURES.update({
+    "slface_analyzer_options3_init": (c.c_int, [_p(AnalyzerOptions3), c.c_uint]),
+    "slface_analyzer_create3": (c.c_int, [_p(_vp), _p(AnalyzerOptions3)]),
+})

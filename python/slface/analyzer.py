@@ -64,30 +64,35 @@ def _progress_callback(progress, raised):
     return d.PROGRESS_FN(trampoline)
 
 
-_PATH_OPTIONS = ("shape_predictor_path", "models_dir", "state_models")
+_PATH_OPTIONS = ("shape_predictor_path", "models_dir", "state_models", "spill_dir")
 
 
 def _options(values):
-    """The slface_analyzer_options2 (or, with a library older than 0.2, v1) struct of keyword
-    options named as its fields, and the create function taking it."""
-    if lib.has("slface_analyzer_create2"):
+    """The newest analyzer options struct the loaded library has (slface_analyzer_options3 since
+    0.3, options2 since 0.2, else v1), filled from keyword options named as its fields, and the
+    create function taking it."""
+    if lib.has("slface_analyzer_create3"):
+        opts, create = d.AnalyzerOptions3(), lib.slface_analyzer_create3
+        check(lib.slface_analyzer_options3_init(ctypes.byref(opts), d.ANALYZER_OPTIONS3_VERSION))
+    elif lib.has("slface_analyzer_create2"):
         opts, create = d.AnalyzerOptions2(), lib.slface_analyzer_create2
         check(lib.slface_analyzer_options2_init(ctypes.byref(opts), d.ANALYZER_OPTIONS2_VERSION))
     else:
         opts, create = d.AnalyzerOptions(), lib.slface_analyzer_create
         check(lib.slface_analyzer_options_init(ctypes.byref(opts), d.ANALYZER_OPTIONS_VERSION))
-    types = dict(d.AnalyzerOptions2._fields_)
+    types = dict(d.AnalyzerOptions3._fields_)
     known = dict(opts._fields_)
     for name, value in values.items():
         if name == "version" or name not in types:
             raise TypeError("Analyzer() got an unknown option %r" % name)
         if name not in known:
-            raise NotImplementedError("%s is older than 0.2: no analyzer option %s" % (lib.path, name))
+            since = "0.2" if name in dict(d.AnalyzerOptions2._fields_) else "0.3"
+            raise NotImplementedError("%s is older than %s: no analyzer option %s" % (lib.path, since, name))
         if value is None:
             continue  # the library's default
         if types[name] is ctypes.c_char_p:
             value = path_arg(value, name) if name in _PATH_OPTIONS else text_arg(value, name)
-        elif types[name] is ctypes.c_int:
+        elif types[name] in (ctypes.c_int, ctypes.c_int64):
             value = int(value)
         else:
             value = float(value)
@@ -101,7 +106,7 @@ class Analyzer(Handle):
     100 MB, so make one and reuse it. Not thread-safe: one per thread. Use as a context manager
     or call close() (which also closes its streams).
 
-    Options, keyword only, named as the fields of slface_analyzer_options2 in <slface/slface.h>
+    Options, keyword only, named as the fields of slface_analyzer_options3 in <slface/slface.h>
     (None or left out = the library's default, that of `slface annotate`):
       shape_predictor_path, models_dir; pose_method ("pnp", "svr"); smoothing (bool),
       smoothing_cutoff (cycles per frame, 0 < c < 0.5); verify_interval, redetect_interval
@@ -110,9 +115,13 @@ class Analyzer(Handle):
       the HeadYaw/HeadPitch/HeadRoll runs: yaw_threshold_deg, pitch_threshold_deg,
       roll_threshold_deg, hysteresis_deg, min_duration_ms;
       HeadMovement: nod_swing_deg, shake_swing_deg, min_swings, tilt_threshold_deg,
-      turn_threshold_deg, min_hold_ms; Blink: min_blink_ms, max_blink_ms.
-    With a libslface_c older than 0.2 only the first seven exist (NotImplementedError for
-    the others). A bad value is the library's InvalidArgumentError; an unknown name TypeError."""
+      turn_threshold_deg, min_hold_ms; Blink: min_blink_ms, max_blink_ms;
+      (0.3, slface_analyzer_options3) detect_occlusion (bool; False: every part of the face
+      counts as seen, as `slface annotate --assume-visible`), threads (0 = automatic, 1 =
+      serial), max_frames (0 = all), spill_after_frames (-1 = default, 0 = all in memory),
+      spill_dir.
+    With a libslface_c older than 0.2 only the first seven exist, older than 0.3 not the last
+    five (NotImplementedError for the others). A bad value is the library's InvalidArgumentError; an unknown name TypeError."""
 
     _destroy_name = "slface_analyzer_destroy"
     _what = "analyzer"

@@ -922,6 +922,82 @@ SLFACE_C_API int slface_track_occlusion(const slface_track *track, size_t k, slf
  * storage: never free it. */
 SLFACE_C_API const char *slface_occlusion_vocabulary(size_t k);
 
+/* ------------------------------------------------------------------------------------------ */
+/* The analyzer's options, version 3                                                          */
+
+#define SLFACE_ANALYZER_OPTIONS3_VERSION 1
+
+/* Options of slface_analyzer_create3(): the fields of slface_analyzer_options2, with the same
+ * names, meanings and defaults, then how a video is run (`slface annotate`'s --assume-visible,
+ * --threads, --max-frames and --spill-dir). Initialise with SLFACE_ANALYZER_OPTIONS3_INIT or
+ * slface_analyzer_options3_init. */
+typedef struct slface_analyzer_options3 {
+    unsigned int version;             /* SLFACE_ANALYZER_OPTIONS3_VERSION */
+    const char *shape_predictor_path; /* the fields of slface_analyzer_options2, in its order */
+    const char *models_dir;
+    const char *pose_method;
+    int smoothing;
+    int verify_interval;
+    int redetect_interval;
+    const char *landmark_method;
+    const char *state_models;
+    int median_window;
+    double smoothing_cutoff;
+    double yaw_threshold_deg;
+    double pitch_threshold_deg;
+    double roll_threshold_deg;
+    double hysteresis_deg;
+    double min_duration_ms;
+    double nod_swing_deg;
+    double shake_swing_deg;
+    int min_swings;
+    double tilt_threshold_deg;
+    double turn_threshold_deg;
+    double min_hold_ms;
+    double min_blink_ms;
+    double max_blink_ms;
+    /* 1 = look for what covers the face (a hand over the mouth, an eye, a brow; default): a
+     * covered element's state is unknown and the Occlusion tier says what is covered. 0 = every
+     * region counts as visible in every frame (slface_track_visibility all 1, no Occlusion
+     * segments, a pose confidence of 1 wherever 68 points were fitted), so states are
+     * classified also under a hand: for video where nothing passes in front of the face. */
+    int detect_occlusion;
+    /* Threads per video (slface_analyze_video and streams): 0 = automatic (default: 2 on a
+     * machine with 2 cores or more), 1 = all on the caller's thread. The results are the same
+     * whatever the value. Must be >= 0. */
+    int threads;
+    /* slface_analyze_video analyses at most this many frames of the video; 0 = all (default).
+     * Must be >= 0. (A stream takes the frames it is given.) */
+    int64_t max_frames;
+    /* A track keeps this many frames' records in memory; a longer video's go to a temporary
+     * file in spill_dir (about 1.2 KB a frame, unlinked at once). 0 = all in memory, -1 =
+     * default (16384 frames, about 11 minutes at 25 frames per second). */
+    int64_t spill_after_frames;
+    /* The folder of that temporary file; NULL or "" = $TMPDIR, else /tmp. */
+    const char *spill_dir;
+} slface_analyzer_options3;
+
+#define SLFACE_ANALYZER_OPTIONS3_INIT                                                                 \
+    {                                                                                                 \
+        SLFACE_ANALYZER_OPTIONS3_VERSION, NULL, NULL, NULL, 1, -1, -1, NULL, NULL, -1, 0.0, 10.0, 10.0, \
+            8.0, 2.0, 200.0, 5.0, 5.0, 2, 8.0, 10.0, 400.0, 50.0, 500.0, 1, 0, 0, -1, NULL             \
+    }
+
+/* Fills *opts with the defaults, as SLFACE_ANALYZER_OPTIONS3_INIT does.
+ *   opts     [out] must not be NULL. Untouched on failure.
+ *   version  [in]  SLFACE_ANALYZER_OPTIONS3_VERSION (1).
+ * Returns SLFACE_OK, SLFACE_E_INVALID_ARGUMENT (opts NULL) or SLFACE_E_VERSION. */
+SLFACE_C_API int slface_analyzer_options3_init(slface_analyzer_options3 *opts, unsigned int version);
+
+/* slface_analyzer_create2 with the options of version 3.
+ *   out   [out] receives the new analyzer (free with slface_analyzer_destroy); must not be NULL.
+ *               Untouched on failure.
+ *   opts  [in]  read during the call only; NULL = all defaults (as slface_analyzer_create).
+ * Returns what slface_analyzer_create2 returns, and SLFACE_E_INVALID_ARGUMENT also for a
+ * detect_occlusion other than 0 or 1, a negative threads or max_frames, or a spill_after_frames
+ * below -1, naming it. */
+SLFACE_C_API int slface_analyzer_create3(slface_analyzer **out, const slface_analyzer_options3 *opts);
+
 #ifdef __cplusplus
 } /* extern "C" */
 #endif
