@@ -161,6 +161,73 @@ TEST_CASE("a photo rotated in-plane by +20 degrees reads about 20 degrees more r
     }
 }
 
+TEST_CASE("PnP fitted to the visible points: a covered eye's points are left out, and the roll then comes from the fit") {
+    const PnpHeadPose pnp;
+    const auto covered = [](std::initializer_list<FaceRegion> regions) {
+        Visibility v{};
+        for (FaceRegion r : regions) v[std::size_t(r)].visible = 0.1f;
+        return v;
+    };
+    for (const std::string& path : {slface_test::astronaut(), slface_test::grace_hopper()}) {
+        INFO(path);
+        const cv::Mat img = cv::imread(path);
+        const FaceObservation face = only_face(img, "pnp");
+        const HeadPose all = pnp.estimate(img, face.landmarks, face.box);
+        // Nothing covered: the very same fit.
+        const HeadPose same = pnp.estimate_visible(img, face.landmarks, face.box, Visibility{});
+        CHECK(same.yaw == all.yaw);
+        CHECK(same.pitch == all.pitch);
+        CHECK(same.roll == all.roll);
+        const double d = std::hypot(face.landmarks.shape[45].x - face.landmarks.shape[36].x,
+                                    face.landmarks.shape[45].y - face.landmarks.shape[36].y);
+        // The right eye covered, its points moved 15% of the eye distance (the points placed
+        // under a hand follow it): the full fit changes, the visible one does not.
+        FaceLandmarks moved = face.landmarks;
+        for (int i = 42; i <= 47; ++i) moved.shape[std::size_t(i)].y += float(0.15 * d);
+        moved.derive_from_shape();
+        const Visibility eye = covered({FaceRegion::right_eye});
+        const HeadPose visible = pnp.estimate_visible(img, face.landmarks, face.box, eye);
+        const HeadPose visible_moved = pnp.estimate_visible(img, moved, face.box, eye);
+        const HeadPose full_moved = pnp.estimate(img, moved, face.box);
+        INFO("full " << all.yaw << " " << all.pitch << " " << all.roll << "; visible " << visible.yaw << " " << visible.pitch
+                     << " " << visible.roll << "; moved: visible " << visible_moved.yaw << " " << visible_moved.pitch << " "
+                     << visible_moved.roll << ", full " << full_moved.yaw << " " << full_moved.pitch << " " << full_moved.roll);
+        CHECK(std::abs(full_moved.pitch - all.pitch) + std::abs(full_moved.roll - all.roll) > 1.0);
+        CHECK(std::abs(visible_moved.yaw - visible.yaw) < 0.5);
+        CHECK(std::abs(visible_moved.pitch - visible.pitch) < 0.5);
+        // The roll from the fitted rotation, not the covered eye line: unmoved by the eye's
+        // points, and within a few degrees of the eye line's on the photo's own points.
+        CHECK(std::abs(visible_moved.roll - visible.roll) < 0.5);
+        CHECK(std::abs(visible.roll - all.roll) < 4.0);
+        CHECK(std::abs(visible.pitch - all.pitch) < 4.0);
+        // Leaving the right eye out reads 5.6 and 5.7 degrees more yaw on these two photos (the
+        // mean face's eye is not this face's): a bias of the person, which trusted_poses takes
+        // out per video (the median difference from the full fit on frames with both eyes seen).
+        CHECK(visible.yaw - all.yaw > 2.0);
+        CHECK(visible.yaw - all.yaw < 8.0);
+        // A covered mouth keeps its points (without the mouth corners and the chin the pitch
+        // rests on the nose and the eyes alone): the full fit.
+        const HeadPose mouth = pnp.estimate_visible(img, face.landmarks, face.box, covered({FaceRegion::mouth}));
+        CHECK(mouth.pitch == all.pitch);
+        CHECK(mouth.roll == all.roll);
+        // The face covered: the full fit.
+        const HeadPose face_covered = pnp.estimate_visible(img, face.landmarks, face.box, covered({FaceRegion::face}));
+        CHECK(face_covered.yaw == all.yaw);
+        CHECK(face_covered.roll == all.roll);
+    }
+    // The SVR does not leave points out: estimate_visible is its estimate.
+    const auto svr = make_head_pose_estimator("svr");
+    CHECK_FALSE(svr->uses_visibility());
+    CHECK(pnp.uses_visibility());
+    const cv::Mat img = cv::imread(slface_test::astronaut());
+    const FaceObservation face = only_face(img, "svr");
+    const HeadPose a = svr->estimate(img, face.landmarks, face.box);
+    const HeadPose b = svr->estimate_visible(img, face.landmarks, face.box, covered({FaceRegion::right_eye}));
+    CHECK(a.yaw == b.yaw);
+    CHECK(a.pitch == b.pitch);
+    CHECK(a.roll == b.roll);
+}
+
 TEST_CASE("the estimator factory and the mean-face loader refuse bad input") {
     CHECK(make_head_pose_estimator("pnp")->name() == "pnp");
     try {

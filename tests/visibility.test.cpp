@@ -106,6 +106,138 @@ TEST_CASE("flagged poses are bridged between trusted ones, never across a lost f
         if (s.start_ms < 160 * 40.0 && s.end_ms > 100 * 40.0) CHECK(s.start_ms >= 160 * 40.0 - 1e-6);
 }
 
+TEST_CASE("one covered eye's frames keep the yaw and roll fitted without that eye, less the video's offset", "[visibility]") {
+    // A head shaking (yaw 20 sin(i / 8), roll 5 cos(i / 8): a bridge's straight line is not the
+    // head's path) and slowly bowing; the fits without the left eye read 3 degrees less yaw, 1
+    // less pitch and 2 less roll than the full fit, those without the right eye 4 more yaw, 2
+    // more pitch, 1 more roll, on every trusted frame.
+    const auto yaw = [](double i) { return 20.0 * std::sin(i / 8.0); };
+    const auto roll = [](double i) { return 5.0 * std::cos(i / 8.0); };
+    const auto make = [&](int frames) {
+        Track t;
+        t.video.fps = 25;
+        for (int i = 0; i < frames; ++i) {
+            TrackFrame f;
+            f.index = i;
+            f.time_ms = 40.0 * i;
+            f.pose = HeadPose{yaw(i), 0.1 * i, roll(i)};
+            f.smoothed = f.pose;
+            f.visibility = Visibility{};
+            f.pose_without_eye[0] = HeadPose{f.pose->yaw - 3.0, f.pose->pitch - 1.0, f.pose->roll - 2.0};
+            f.pose_without_eye[1] = HeadPose{f.pose->yaw + 4.0, f.pose->pitch + 2.0, f.pose->roll + 1.0};
+            t.frames.push_back(f);
+        }
+        return t;
+    };
+    // Frames 100..119: the left eye covered, 130..139 the right one, 150..159 both, 170..179
+    // the left eye and the mouth. The full fit follows the hand there (what the points placed
+    // under a hand do), the fits without the covered eye still read the head.
+    const auto cover = [](Track& t, int from, int to, std::initializer_list<FaceRegion> regions) {
+        for (int i = from; i < to; ++i) {
+            TrackFrame& f = t.frames[std::size_t(i)];
+            for (FaceRegion r : regions) (*f.visibility)[std::size_t(r)].visible = 0.0f;
+            f.pose_confidence = pose_confidence(*f.visibility);
+            f.pose = f.smoothed = HeadPose{90.0, 45.0, 30.0};
+        }
+    };
+    Track t = make(200);
+    cover(t, 100, 120, {FaceRegion::left_eye});
+    cover(t, 130, 140, {FaceRegion::right_eye});
+    cover(t, 150, 160, {FaceRegion::left_eye, FaceRegion::right_eye});
+    cover(t, 170, 180, {FaceRegion::left_eye, FaceRegion::mouth});
+    // One eye's frames: the yaw and roll of the head itself, through the offset; the pitch
+    // bridged (linear between the trusted ends, which is the head's own here).
+    const auto p = trusted_poses(t);
+    for (int i = 100; i < 140; ++i) {
+        if (i >= 120 && i < 130) continue;
+        INFO("frame " << i);
+        REQUIRE(p[std::size_t(i)]);
+        CHECK(p[std::size_t(i)]->yaw == Approx(yaw(i)));
+        CHECK(p[std::size_t(i)]->roll == Approx(roll(i)));
+        CHECK(p[std::size_t(i)]->pitch == Approx(0.1 * i));
+    }
+    // Both eyes, or an eye with the mouth: bridged as before (the line between the trusted ends).
+    for (int i = 150; i < 180; ++i) {
+        if (i >= 160 && i < 170) continue;
+        INFO("frame " << i);
+        REQUIRE(p[std::size_t(i)]);
+        const double a = i < 160 ? 149 : 169, b = i < 160 ? 160 : 180, w = (i - a) / (b - a);
+        CHECK(p[std::size_t(i)]->yaw == Approx(yaw(a) + w * (yaw(b) - yaw(a))));
+    }
+    // The bridged pitch is the line, not the fit's: a hand moving the reduced fit's pitch does
+    // not move it.
+    Track moved = t;
+    for (int i = 100; i < 120; ++i) moved.frames[std::size_t(i)].pose_without_eye[0]->pitch += 20.0;
+    CHECK(trusted_poses(moved)[110]->pitch == Approx(11.0));
+    // Too few trusted frames with the fit to know the offset (24 < 25): bridged; 25: measured.
+    Track short_track = make(36);
+    cover(short_track, 8, 18, {FaceRegion::left_eye});
+    const auto restore = short_track.frames[0].pose_without_eye[0];
+    short_track.frames[0].pose_without_eye[0].reset();
+    short_track.frames[1].pose_without_eye[0].reset();
+    const auto q = trusted_poses(short_track);
+    REQUIRE(q[12]);
+    CHECK(q[12]->yaw == Approx(yaw(7) + 5.0 / 11.0 * (yaw(18) - yaw(7))));
+    CHECK(std::abs(q[12]->yaw - yaw(12)) > 3.0);  // the line across the shake's peak
+    short_track.frames[0].pose_without_eye[0] = restore;
+    CHECK(trusted_poses(short_track)[12]->yaw == Approx(yaw(12)));
+    // A long run (more than the bridge's 2 s) stays a gap even with one eye covered.
+    Track long_run = make(300);
+    cover(long_run, 100, 160, {FaceRegion::right_eye});
+    CHECK_FALSE(trusted_poses(long_run)[130]);
+}
+
+TEST_CASE("on real video the fit without one eye, less the video's offset, follows the full fit", "[visibility][video]") {
+    // franck.mp4's first 500 frames (nothing covers the face; the signer talks, nods and
+    // turns): every 4th trusted frame has both fits without one eye, and the offset is their
+    // median difference from the full fit, as trusted_poses takes it.
+    AnalyzerOptions options;
+    options.max_frames = 500;
+    const Track track = VideoAnalyzer(options).analyze(slface_test::media("franck.mp4"));
+    for (std::size_t k = 0; k < 2; ++k) {
+        INFO((k == 0 ? "without the left eye" : "without the right eye"));
+        std::vector<double> dy, dr;
+        std::vector<double> yaws;
+        for (const TrackFrame& f : track.frames) {
+            if (!f.pose || f.pose_confidence < pose_trusted) continue;
+            CHECK(bool(f.pose_without_eye[k]) == (f.index % 4 == 0));
+            if (!f.pose_without_eye[k]) continue;
+            dy.push_back(f.pose->yaw - f.pose_without_eye[k]->yaw);
+            dr.push_back(f.pose->roll - f.pose_without_eye[k]->roll);
+            yaws.push_back(f.pose->yaw);
+        }
+        REQUIRE(dy.size() > 100);
+        const auto median = [](std::vector<double> v) {
+            std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+            return v[v.size() / 2];
+        };
+        const double oy = median(dy), orr = median(dr);
+        double ey = 0, er = 0, uy = 0;
+        std::vector<double> abs_y;
+        for (std::size_t i = 0; i < dy.size(); ++i) {
+            ey += std::abs(dy[i] - oy);
+            er += std::abs(dr[i] - orr);
+            uy += std::abs(dy[i]);
+            abs_y.push_back(std::abs(dy[i] - oy));
+        }
+        ey /= double(dy.size());
+        er /= double(dy.size());
+        uy /= double(dy.size());
+        std::sort(abs_y.begin(), abs_y.end());
+        const auto [lo, hi] = std::minmax_element(yaws.begin(), yaws.end());
+        INFO("offset yaw " << oy << ", roll " << orr << "; after it, yaw MAE " << ey << " (95th percentile "
+                           << abs_y[abs_y.size() * 95 / 100] << "), roll MAE " << er << "; before it yaw MAE " << uy
+                           << "; the full fit's yaw spans " << *lo << " .. " << *hi);
+        // Without the left and the right eye, when written: the yaw's MAE 0.58 and 0.44 degrees
+        // (2.2 and 1.7 without the offset), 95th percentile 1.33 and 1.25, the roll's 0.42, 0.63.
+        CHECK(ey < 1.0);
+        CHECK(abs_y[abs_y.size() * 95 / 100] < 2.5);
+        CHECK(er < 1.0);
+        CHECK(ey < uy / 2);
+        CHECK(*hi - *lo > 10.0);  // the head did turn
+    }
+}
+
 TEST_CASE("with one eye covered the eye state is the other eye's; with both, unknown", "[visibility][video]") {
     AnalyzerOptions options;
     options.max_frames = 120;

@@ -35,10 +35,46 @@ PnpHeadPose::PnpHeadPose(const std::string& mean_face_path) : impl_(std::make_un
 
 PnpHeadPose::~PnpHeadPose() = default;
 
+namespace {
+bool covered(const Visibility& v, FaceRegion r) { return v[std::size_t(r)].covered(); }
+
+// The rigid points of a covered region (rigid_points' indices into the 68).
+bool hidden(int point, const Visibility& v) {
+    const bool left_eye = covered(v, FaceRegion::left_eye), right_eye = covered(v, FaceRegion::right_eye);
+    if (point >= 36 && point <= 41) return left_eye;
+    if (point >= 42 && point <= 47) return right_eye;
+    if (point >= 17 && point <= 21) return left_eye || covered(v, FaceRegion::left_brow);
+    if (point >= 22 && point <= 26) return right_eye || covered(v, FaceRegion::right_brow);
+    // A covered mouth's corners and the chin stay in: without them the fit's pitch rests on
+    // the nose and the eyes alone and moved by 4.6 degrees with its starting point (the
+    // headpose test), no closer to the clean pose than the full fit (docs/RESULTS.md).
+    return false;
+}
+}  // namespace
+
 HeadPose PnpHeadPose::estimate(const cv::Mat& image, const FaceLandmarks& lm, const Box& box) const {
+    return fit(image, lm, box, nullptr);
+}
+
+HeadPose PnpHeadPose::estimate_visible(const cv::Mat& image, const FaceLandmarks& lm, const Box& box,
+                                       const Visibility& visibility) const {
+    if (covered(visibility, FaceRegion::face)) return fit(image, lm, box, nullptr);
+    return fit(image, lm, box, &visibility);
+}
+
+HeadPose PnpHeadPose::fit(const cv::Mat& image, const FaceLandmarks& lm, const Box& box, const Visibility* visibility) const {
     std::vector<cv::Point2d> observed;
+    std::vector<cv::Point3d> model;
     observed.reserve(std::size(rigid_points));
-    for (int i : rigid_points) observed.emplace_back(lm.shape[i].x, lm.shape[i].y);
+    model.reserve(std::size(rigid_points));
+    for (std::size_t k = 0; k < std::size(rigid_points); ++k) {
+        const int i = rigid_points[k];
+        if (visibility && hidden(i, *visibility)) continue;
+        observed.emplace_back(lm.shape[i].x, lm.shape[i].y);
+        model.push_back(impl_->model[k]);
+    }
+    if (observed.size() < 8) return fit(image, lm, box, nullptr);
+    const bool eye_line = !visibility || (!covered(*visibility, FaceRegion::left_eye) && !covered(*visibility, FaceRegion::right_eye));
 
     const double w = image.empty() ? 2.0 * (box.x + box.width) : image.cols;
     const double h = image.empty() ? 2.0 * (box.y + box.height) : image.rows;
@@ -54,7 +90,7 @@ HeadPose PnpHeadPose::estimate(const cv::Mat& image, const FaceLandmarks& lm, co
     const cv::Point2f c = {lm.base[base_face_centre].x, lm.base[base_face_centre].y};
     cv::Vec3d rvec(0, 0, 0);
     cv::Vec3d tvec((c.x - w / 2.0) * z / f, (c.y - h / 2.0) * z / f, z);
-    cv::solvePnP(impl_->model, observed, camera, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+    cv::solvePnP(model, observed, camera, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
 
     cv::Matx33d r;
     cv::Rodrigues(rvec, r);
@@ -74,7 +110,19 @@ HeadPose PnpHeadPose::estimate(const cv::Mat& image, const FaceLandmarks& lm, co
     HeadPose pose;
     pose.yaw = std::atan2(u[0], u[2]) * 180.0 / M_PI;
     pose.pitch = std::atan2(u[1], std::hypot(u[0], u[2])) * 180.0 / M_PI;
-    pose.roll = roll_from_eyes(lm);
+    if (eye_line) {
+        pose.roll = roll_from_eyes(lm);
+    } else {
+        // The head's left-to-right axis (the model's +x) in the same frame, turned back by the
+        // head's yaw and pitch: its angle in the image plane is the roll (counter-clockwise > 0).
+        const cv::Vec3d across = r * cv::Vec3d(1, 0, 0);
+        cv::Vec3d a = undo_pitch * (undo_yaw * cv::Vec3d(across[0], -across[1], -across[2]));
+        const double hy = pose.yaw * M_PI / 180.0, hp = pose.pitch * M_PI / 180.0;
+        const cv::Matx33d head_yaw(std::cos(hy), 0, -std::sin(hy), 0, 1, 0, std::sin(hy), 0, std::cos(hy));
+        const cv::Matx33d head_pitch(1, 0, 0, 0, std::cos(hp), -std::sin(hp), 0, std::sin(hp), std::cos(hp));
+        a = head_pitch * (head_yaw * a);
+        pose.roll = std::atan2(a[1], a[0]) * 180.0 / M_PI;
+    }
     return pose;
 }
 

@@ -17,5 +17,10 @@ double roll_from_eyes(const FaceLandmarks& lm) {
 
 HeadPoseEstimator::~HeadPoseEstimator() = default;
 
+HeadPose HeadPoseEstimator::estimate_visible(const cv::Mat& image, const FaceLandmarks& landmarks, const Box& box,
+                                             const Visibility&) const {
+    return estimate(image, landmarks, box);
+}
+
 }  // namespace v1
 }  // namespace slface

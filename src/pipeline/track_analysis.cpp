@@ -33,9 +33,49 @@ std::vector<Segment> state_runs(const Track& track, FacialElement element) {
     return out;
 }
 
+namespace {
+double median_of(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+}
+// Trusted frames with a fit without the eye needed for its offset (the analyzer makes them on
+// every 4th frame: 25 are 4 s of trusted frames at 25 fps).
+constexpr std::size_t min_offset_frames = 25;
+// Which eye alone is covered (0 left, 1 right), with the mouth and the face seen; -1 otherwise.
+int one_covered_eye(const TrackFrame& f) {
+    if (!f.visibility) return -1;
+    const Visibility& v = *f.visibility;
+    const bool l = v[std::size_t(FaceRegion::left_eye)].covered(), r = v[std::size_t(FaceRegion::right_eye)].covered();
+    if (l == r || v[std::size_t(FaceRegion::mouth)].covered() || v[std::size_t(FaceRegion::face)].covered()) return -1;
+    return l ? 0 : 1;
+}
+}  // namespace
+
 std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double bridge_ms) {
     const auto& frames = track.frames;
     std::vector<std::optional<HeadPose>> out(frames.size());
+    // One covered eye alone: the pose fitted without that eye's points (FaceObservation::
+    // pose_without_eye), less its median difference from the full fit over the video's trusted
+    // frames (leaving an eye out moves the fit by a few degrees: docs/RESULTS.md).
+    std::array<std::optional<HeadPose>, 2> offset;
+    for (std::size_t k = 0; k < 2; ++k) {
+        std::array<std::vector<double>, 3> d;
+        for (const TrackFrame& f : frames) {
+            if (!f.pose || f.pose_confidence < pose_trusted || !f.pose_without_eye[k]) continue;
+            d[0].push_back(f.pose->yaw - f.pose_without_eye[k]->yaw);
+            d[1].push_back(f.pose->pitch - f.pose_without_eye[k]->pitch);
+            d[2].push_back(f.pose->roll - f.pose_without_eye[k]->roll);
+        }
+        if (d[0].size() >= min_offset_frames) offset[k] = HeadPose{median_of(d[0]), median_of(d[1]), median_of(d[2])};
+    }
+    auto corrected = [&](std::size_t i) -> std::optional<HeadPose> {
+        const int k = one_covered_eye(frames[i]);
+        if (k < 0 || !offset[std::size_t(k)] || !frames[i].pose_without_eye[std::size_t(k)]) return std::nullopt;
+        const HeadPose& r = *frames[i].pose_without_eye[std::size_t(k)];
+        const HeadPose& o = *offset[std::size_t(k)];
+        return HeadPose{r.yaw + o.yaw, r.pitch + o.pitch, r.roll + o.roll};
+    };
     auto trusted = [&](std::size_t i) { return frames[i].smoothed && frames[i].pose_confidence >= pose_trusted; };
     std::size_t last = 0;  // the last trusted frame before i, when has_last
     bool has_last = false;
@@ -66,6 +106,12 @@ std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double br
             p.yaw = a.yaw + t * (b.yaw - a.yaw);
             p.pitch = a.pitch + t * (b.pitch - a.pitch);
             p.roll = a.roll + t * (b.roll - a.roll);
+            // One covered eye: the yaw and the roll measured, the pitch bridged (the fit's pitch
+            // without an eye made a nod of a hand's passing on cap13_edit2: docs/RESULTS.md).
+            if (const auto c = corrected(k)) {
+                p.yaw = c->yaw;
+                p.roll = c->roll;
+            }
             out[k] = p;
         }
         i = j - 1;

@@ -33,6 +33,9 @@ std::optional<double> angle_of(const FrameResult& f, int which) {
 
 using detail::Stopwatch;
 
+// Every offset_every-th frame, when trusted, makes the fits without one eye (see observe).
+constexpr std::int64_t offset_every = 4;
+
 int checked_threads(const char* what, int threads) {
     if (threads < 0)
         throw Error(ErrorCode::invalid_argument,
@@ -158,19 +161,32 @@ struct VideoAnalyzer::Impl {
 
     // `image` is the frame as given (colour, for the methods that look at skin). With
     // `visibility`, the features of covered regions are unmeasured and the pose is rated.
+    // `offset_frame`: whether a trusted frame makes the fits without one eye (pose_without_eye).
     FaceObservation observe(const cv::Mat& image, const Box& box, TrackSource source, const FaceLandmarks& lm,
-                            const std::optional<Visibility>& visibility = std::nullopt) const {
+                            const std::optional<Visibility>& visibility = std::nullopt, bool offset_frame = false) const {
         FaceObservation obs;
         obs.box = box;
         obs.source = source;
         obs.landmarks = lm;
         obs.pose = pose->estimate(image, lm, box);
+        obs.pose_confidence = visibility ? pose_confidence(*visibility) : 1.0;
+        if (visibility && pose->uses_visibility()) {
+            // The fits without one eye's points that trusted_poses reads: on the covered eye's
+            // frames, and on every offset_every-th trusted frame for the video's offset (two
+            // fits on every frame took the pose's stage from 0.10 to 0.26 ms a frame: RESULTS).
+            const bool sample = offset_frame && obs.pose_confidence >= pose_trusted;
+            for (FaceRegion eye : {FaceRegion::left_eye, FaceRegion::right_eye}) {
+                if (!sample && !(*visibility)[std::size_t(eye)].covered()) continue;
+                Visibility one{};
+                one[std::size_t(eye)].visible = 0.0f;
+                obs.pose_without_eye[eye == FaceRegion::left_eye ? 0 : 1] = pose->estimate_visible(image, lm, box, one);
+            }
+        }
         const EnsembleLandmarks ext = ensemble.locate(image, lm);
         obs.landmarks.extended = ext.points;
         obs.point_source = ext.source;
         obs.visibility = visibility;
         obs.features = compute_facial_features(obs.landmarks, visibility ? measured_parts(*visibility) : MeasuredParts{});
-        obs.pose_confidence = visibility ? pose_confidence(*visibility) : 1.0;
         return obs;
     }
 
@@ -234,6 +250,7 @@ TrackFrame track_frame(const FrameResult& f) {
         t.visibility = f.face->visibility;
         t.pose_confidence = f.face->pose_confidence;
         t.pose = f.face->pose;
+        t.pose_without_eye = f.face->pose_without_eye;
         if (f.face->fitted) {
             t.shape = f.face->landmarks.shape;
             t.extended = f.face->landmarks.extended;
@@ -482,7 +499,7 @@ struct FrameStream::Impl {
     // pipelined: reads only the frame and the analyzer's immutable models).
     void observe(PendingFrame& f) const {
         const Stopwatch watch(f.seconds);
-        f.result.face = analyzer.observe(f.image, f.box, f.source, f.landmarks, f.seen);
+        f.result.face = analyzer.observe(f.image, f.box, f.source, f.landmarks, f.seen, f.result.index % offset_every == 0);
         f.image.release();
     }
 

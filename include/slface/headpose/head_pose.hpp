@@ -8,6 +8,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "slface/face/landmarks.hpp"
+#include "slface/face/visibility.hpp"
 #include "slface/headpose/pose_features.hpp"
 #include "slface/core/svm.hpp"
 #include "slface/core/types.hpp"
@@ -36,6 +37,14 @@ public:
     /// it, the others only its size.
     virtual HeadPose estimate(const cv::Mat& image, const FaceLandmarks& landmarks,
                               const Box& box) const = 0;
+
+    /// The pose from the points of the regions `visibility` does not call covered, for a method
+    /// that can leave points out (uses_visibility()); the others give estimate(image, landmarks,
+    /// box). The points the shape predictor placed under a hand follow the hand.
+    virtual HeadPose estimate_visible(const cv::Mat& image, const FaceLandmarks& landmarks, const Box& box,
+                                      const Visibility& visibility) const;
+    /// Whether estimate_visible leaves the covered regions' points out (false by default).
+    virtual bool uses_visibility() const { return false; }
 };
 
 /// Yaw and pitch by cv::solvePnP of the rigid landmarks (eye corners, nose, mouth corners,
@@ -51,8 +60,16 @@ public:
     std::string name() const override { return "pnp"; }
     HeadPose estimate(const cv::Mat& image, const FaceLandmarks& landmarks,
                       const Box& box) const override;
+    /// Leaves out the rigid points of a covered eye (its corners and lids) and its brow, of a
+    /// covered brow, of a covered mouth (its corners and the chin). With an eye covered the
+    /// roll comes from the fitted rotation instead of the eye line. With the face covered, or
+    /// fewer than 8 points left, it is estimate().
+    HeadPose estimate_visible(const cv::Mat& image, const FaceLandmarks& landmarks, const Box& box,
+                              const Visibility& visibility) const override;
+    bool uses_visibility() const override { return true; }
 
 private:
+    HeadPose fit(const cv::Mat& image, const FaceLandmarks& landmarks, const Box& box, const Visibility* visibility) const;
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

@@ -38,6 +38,11 @@ struct FaceObservation {
     FaceLandmarks landmarks;
     std::array<PointSource, ext_point_count> point_source{};  ///< who supplied each extended point
     HeadPose pose;  ///< unfiltered
+    /// The pose fitted without the left eye's (0) or the right eye's (1) points and its brow's
+    /// (HeadPoseEstimator::estimate_visible), when the estimator can leave points out and the
+    /// occlusion model ran: for a covered eye, and on every 4th frame (by index) whose pose is
+    /// trusted, both (trusted_poses takes the video's offset between the fits from those).
+    std::array<std::optional<HeadPose>, 2> pose_without_eye{};
     FacialFeatures features;  ///< equations 9-20 of `landmarks.extended`, before any baseline
     /// What was seen of each region (VisibilityModel); the features of covered regions are
     /// unmeasured. nullopt when no landmarks were fitted.

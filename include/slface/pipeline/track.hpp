@@ -48,6 +48,9 @@ struct TrackFrame {
     std::optional<std::array<Point2, ext_point_count>> extended;  ///< the 22 points (AnalyzerOptions::landmark_method)
     std::array<PointSource, ext_point_count> point_source{};      ///< who placed each of the 22
     std::optional<HeadPose> pose;      ///< unfiltered
+    /// Unfiltered, fitted without the left eye's (0) or the right eye's (1) points: see
+    /// FaceObservation::pose_without_eye.
+    std::array<std::optional<HeadPose>, 2> pose_without_eye{};
     std::optional<HeadPose> smoothed;  ///< low-pass filtered (the unfiltered pose when smoothing is off)
     std::optional<FacialFeatures> features;  ///< equations 9-20 of the 22 points, before any baseline
     /// Per FaceRegion, what was seen (VisibilityModel); nullopt without a face or without
@@ -245,6 +248,10 @@ SLFACE_API std::vector<Segment> state_runs(const Track& track, FacialElement ele
 /// trusted (pose_confidence >= pose_trusted); a flagged run of frames between two trusted ones
 /// at most `bridge_ms` apart is replaced by the linear interpolation of those two (a hand
 /// passing in front does not cut a nod in two); nullopt otherwise (no face, or a longer gap).
+/// In such a run, a frame where one eye alone is covered (the mouth and the face seen) keeps a
+/// measured yaw and roll: its TrackFrame::pose_without_eye for that eye plus the median of
+/// (pose - pose_without_eye) over the track's trusted frames that have one (at least 25; fewer:
+/// the line); its pitch stays the line's.
 SLFACE_API std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double bridge_ms = 2000.0);
 
 /// The runs of the frames' occlusion_label (frames without visibility: ""), as state_runs
