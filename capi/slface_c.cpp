@@ -288,6 +288,27 @@ cv::Mat image_of(const char* fn, const uint8_t* data, int width, int height, siz
     return image;
 }
 
+// The whole-video analysis fields of slface_analyzer_options2 and slface_analyzer_options3 (the
+// same names), from the C++ defaults.
+template <class Options>
+void set_analysis_defaults(Options& r) {
+    const slface::TrackAnalysisOptions a;
+    const auto& yaw = a.directions[std::size_t(slface::Angle::yaw)];
+    r.yaw_threshold_deg = yaw.threshold_deg;
+    r.pitch_threshold_deg = a.directions[std::size_t(slface::Angle::pitch)].threshold_deg;
+    r.roll_threshold_deg = a.directions[std::size_t(slface::Angle::roll)].threshold_deg;
+    r.hysteresis_deg = yaw.hysteresis_deg;
+    r.min_duration_ms = yaw.min_duration_ms;
+    r.nod_swing_deg = a.head_events.nod_swing_deg;
+    r.shake_swing_deg = a.head_events.shake_swing_deg;
+    r.min_swings = a.head_events.min_swings;
+    r.tilt_threshold_deg = a.head_events.tilt_deg;
+    r.turn_threshold_deg = a.head_events.turn_deg;
+    r.min_hold_ms = a.head_events.min_hold_ms;
+    r.min_blink_ms = a.blinks.min_blink_ms;
+    r.max_blink_ms = a.blinks.max_blink_ms;
+}
+
 // The fields slface_analyzer_options2 and slface_analyzer_options3 share (the same names);
 // throws Error(invalid_argument) naming a bad value.
 template <class Options>
@@ -394,21 +415,7 @@ int slface_analyzer_options2_init(slface_analyzer_options2* opts, unsigned int v
         if (version != SLFACE_ANALYZER_OPTIONS2_VERSION) return unknown_version(fn, "options version", version, 1);
         // The C++ defaults are the reference; SLFACE_ANALYZER_OPTIONS2_INIT repeats them (tests compare).
         slface_analyzer_options2 r = SLFACE_ANALYZER_OPTIONS2_INIT;
-        const slface::TrackAnalysisOptions a;
-        const auto& yaw = a.directions[std::size_t(slface::Angle::yaw)];
-        r.yaw_threshold_deg = yaw.threshold_deg;
-        r.pitch_threshold_deg = a.directions[std::size_t(slface::Angle::pitch)].threshold_deg;
-        r.roll_threshold_deg = a.directions[std::size_t(slface::Angle::roll)].threshold_deg;
-        r.hysteresis_deg = yaw.hysteresis_deg;
-        r.min_duration_ms = yaw.min_duration_ms;
-        r.nod_swing_deg = a.head_events.nod_swing_deg;
-        r.shake_swing_deg = a.head_events.shake_swing_deg;
-        r.min_swings = a.head_events.min_swings;
-        r.tilt_threshold_deg = a.head_events.tilt_deg;
-        r.turn_threshold_deg = a.head_events.turn_deg;
-        r.min_hold_ms = a.head_events.min_hold_ms;
-        r.min_blink_ms = a.blinks.min_blink_ms;
-        r.max_blink_ms = a.blinks.max_blink_ms;
+        set_analysis_defaults(r);
         *opts = r;
         return SLFACE_OK;
     });
@@ -436,35 +443,10 @@ int slface_analyzer_options3_init(slface_analyzer_options3* opts, unsigned int v
         if (!opts) return null_argument(fn, "opts");
         if (version != SLFACE_ANALYZER_OPTIONS3_VERSION)
             return unknown_version(fn, "options version", version, SLFACE_ANALYZER_OPTIONS3_VERSION);
-        // The fields of version 2 as slface_analyzer_options2_init gives them, then the C++
+        // The fields of version 2 as slface_analyzer_options2_init makes them, then the C++
         // defaults of the new ones (SLFACE_ANALYZER_OPTIONS3_INIT repeats them; tests compare).
-        slface_analyzer_options2 two;
-        const int status = slface_analyzer_options2_init(&two, SLFACE_ANALYZER_OPTIONS2_VERSION);
-        if (status != SLFACE_OK) return status;
         slface_analyzer_options3 r = SLFACE_ANALYZER_OPTIONS3_INIT;
-        r.shape_predictor_path = two.shape_predictor_path;
-        r.models_dir = two.models_dir;
-        r.pose_method = two.pose_method;
-        r.smoothing = two.smoothing;
-        r.verify_interval = two.verify_interval;
-        r.redetect_interval = two.redetect_interval;
-        r.landmark_method = two.landmark_method;
-        r.state_models = two.state_models;
-        r.median_window = two.median_window;
-        r.smoothing_cutoff = two.smoothing_cutoff;
-        r.yaw_threshold_deg = two.yaw_threshold_deg;
-        r.pitch_threshold_deg = two.pitch_threshold_deg;
-        r.roll_threshold_deg = two.roll_threshold_deg;
-        r.hysteresis_deg = two.hysteresis_deg;
-        r.min_duration_ms = two.min_duration_ms;
-        r.nod_swing_deg = two.nod_swing_deg;
-        r.shake_swing_deg = two.shake_swing_deg;
-        r.min_swings = two.min_swings;
-        r.tilt_threshold_deg = two.tilt_threshold_deg;
-        r.turn_threshold_deg = two.turn_threshold_deg;
-        r.min_hold_ms = two.min_hold_ms;
-        r.min_blink_ms = two.min_blink_ms;
-        r.max_blink_ms = two.max_blink_ms;
+        set_analysis_defaults(r);
         const slface::AnalyzerOptions a;
         r.detect_occlusion = a.detect_occlusion ? 1 : 0;
         r.threads = a.threads;

@@ -48,6 +48,21 @@ std::map<std::string, std::string> figures(const fs::path& csv) {
     return out;
 }
 
+/// `slface-synth track --motion farturn SYNTH_ARGS` rendered into a scratch folder NAME, then
+/// `slface eval-occlusion --turn-video` on it: its CSV's figures.
+std::map<std::string, std::string> evaluate_turn(const std::string& name, const std::string& synth_args) {
+    const fs::path dir = slface_test::scratch_dir(name);
+    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn " + synth_args, dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    r = slface_test::run_program("slface", "eval-occlusion --turn-video " + q(dir / "makehuman_farturn.mp4") + " --turn-truth " +
+                                               q(dir / "truth.csv") + " --csv " + q(dir / "turn.csv"),
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    return figures(dir / "turn.csv");
+}
+
 const char* const kRegions[] = {"mouth", "left_eye", "right_eye", "left_brow", "right_brow", "face"};
 const char* const kElements[] = {"eyebrow", "eye", "v_mouth", "h_mouth"};
 
@@ -170,15 +185,7 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
 }
 
 TEST_CASE("eval-occlusion reports far turns by yaw bin", "[occlusion]") {
-    const fs::path dir = slface_test::scratch_dir("eval_occlusion_turn");
-    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn --frames 25 --fps 5 --size 320x240", dir);
-    REQUIRE(r.status == 0);
-    r = slface_test::run_program("slface", "eval-occlusion --turn-video " + q(dir / "makehuman_farturn.mp4") + " --turn-truth " +
-                                               q(dir / "truth.csv") + " --csv " + q(dir / "turn.csv"),
-                                 dir);
-    INFO(r.out << r.err);
-    REQUIRE(r.status == 0);
-    const auto f = figures(dir / "turn.csv");
+    const auto f = evaluate_turn("eval_occlusion_turn", "--frames 25 --fps 5 --size 320x240");
     for (const char* bin : {"0-30", "30-60", "60-75", "75-90", "all"}) {
         CHECK(f.count(std::string("turn,") + bin + ",present"));
         CHECK(f.count(std::string("turn,") + bin + ",sign_right"));
@@ -193,15 +200,7 @@ TEST_CASE("a rendered turn to +-75 degrees: past 60 the yaw is the profile's, no
     // fires on the face still turned about 57 degrees; the 68 points placed on it fall back to a
     // frontal shape, the visibility model calls the face covered, and the tracker used to hold
     // that box for 50 frames with a yaw of -18 to -35 (60-75: MAE 21.8 degrees).
-    const fs::path dir = slface_test::scratch_dir("eval_occlusion_turn75");
-    auto r = slface_test::run_program("slface-synth", "track --out " + q(dir) + " --motion farturn --max-yaw 75 --frames 250", dir);
-    REQUIRE(r.status == 0);
-    r = slface_test::run_program("slface", "eval-occlusion --turn-video " + q(dir / "makehuman_farturn.mp4") + " --turn-truth " +
-                                               q(dir / "truth.csv") + " --csv " + q(dir / "turn.csv"),
-                                 dir);
-    INFO(r.out << r.err);
-    REQUIRE(r.status == 0);
-    const auto f = figures(dir / "turn.csv");
+    const auto f = evaluate_turn("eval_occlusion_turn75", "--max-yaw 75 --frames 250");
     CHECK(std::stod(f.at("turn,all,present")) >= 0.95);
     CHECK(std::stod(f.at("turn,all,sign_right")) >= 0.95);
     CHECK(std::stod(f.at("turn,60-75,yaw_mae")) <= 8.0);  // measured 3.96 (21.8 before)
