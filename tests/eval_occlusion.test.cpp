@@ -157,6 +157,37 @@ TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluatio
     CHECK(std::stod(f.at("episode,0:left_eye,frames_points_off")) > 0);
 }
 
+TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state unknown", "[occlusion]") {
+    // Seed 1's third episode over cap13_edit2.mp4 (frames 220-236): the fingers lie along the
+    // eye line across both brows, the 68 points stay on the eyes and the eye patches are only
+    // somewhat unlike the signer's eyes (z 4-5.4 where 8 is needed alone); under the covered
+    // brows they count as covered (the eye state was unknown in none of these frames before).
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_eyes");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    auto r = slface_test::run_program("slface-synth", "hands --video " + q(video) + " --out " + q(dir / "m") + " --frames 240 --seed 1", dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(dir / "m" / "cap13_edit2_hands.mkv") +
+                                               " --truth " + q(dir / "m" / "truth.csv") + " --csv " + q(dir / "eval.csv"),
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto f = figures(dir / "eval.csv");
+    const auto rows = read_csv(dir / "eval.csv");
+    const auto frames = [&](const std::string& key) {
+        for (const auto& row : rows)
+            if (row[0] + "," + row[1] + "," + row[2] == key) return std::stol(row[4]);
+        return -1L;
+    };
+    CHECK(frames("unknown,eye,rate") == 7);  // both eyes at least half covered: frames 225-231
+    CHECK(std::stod(f.at("unknown,eye,rate")) >= 0.9);
+    for (const char* reg : kRegions) {
+        INFO(reg);
+        CHECK(std::stod(f.at(std::string("false_alarm,") + reg + ",clean_video")) <= 0.02);
+        CHECK(std::stod(f.at(std::string("false_alarm,") + reg + ",occluded_clean_frames")) <= 0.02);
+    }
+}
+
 TEST_CASE("a video evaluated against itself without hands has the clean run's figures", "[occlusion]") {
     const fs::path dir = slface_test::scratch_dir("eval_occlusion_self");
     const std::string video = slface_test::media("cap13_edit2.mp4");

@@ -300,6 +300,7 @@ constexpr double band_threshold = 3.0;  // band z above which something has come
 constexpr double strong_band_threshold = 12.0;  // ... so clearly that the mouth needs no weakened contour
 constexpr double eye_line_ratio = 1.2;  // both eye contours this much stronger than usual: closing eyes
 constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)
+constexpr double under_brow = 0.5;  // ... but an eye under a covered brow only this share of the threshold
 constexpr float doubt_level = 0.9f;   // a region less visible than this is doubtful: nothing around it is learnt
 constexpr long admission_delay = 12;  // frames a candidate exemplar waits before it joins its bank
 constexpr double work_d = 40.0;       // the eye distance the face is resampled to, pixels
@@ -485,11 +486,16 @@ struct VisibilityModel::Impl {
     // the patch is (z, in robust spreads), whether something crossed the face's outline (the
     // band) and how much of its contour the image shows where the points put it (ratio to the
     // region's usual support). The shape predictor snaps eye points onto finger edges, so a
-    // weak eye contour is no cue; only a strong one (a closing eye) is.
-    double covered_score(int r, double z, double ratio) const {
+    // weak eye contour is no cue; only a strong one (a closing eye) is. `brow_covered`: an
+    // eye's own brow was called covered on this frame.
+    double covered_score(int r, double z, double ratio, bool brow_covered) const {
         const double intrusion = band_seen ? band_z - band_threshold : 10.0;
-        if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye) || r == int(FaceRegion::face))
-            return std::min(z - options.threshold - eye_margin, intrusion);
+        // Fingers across the eyes keep the eye points on them and leave the eye patches only
+        // somewhat unlike the signer's eyes (cap13 s1's eyes episode: z 4-5.4, against the 8
+        // needed), but they cover the brows above: under a covered brow an eye needs less.
+        if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye))
+            return std::min(z - (brow_covered ? under_brow * options.threshold : options.threshold + eye_margin), intrusion);
+        if (r == int(FaceRegion::face)) return std::min(z - options.threshold - eye_margin, intrusion);
         const double weak = (0.55 - ratio) / 0.08;
         // The mouth's and a brow's look change much with their own movement (speech, mouthings,
         // raised brows: looks the bank may not have yet), so unlike its looks with something
@@ -507,7 +513,7 @@ struct VisibilityModel::Impl {
         return std::max(weak, std::min({z - options.threshold, intrusion, (0.8 - ratio) / 0.08}));
     }
 
-    RegionVisibility judge(int r, const Descriptor& d, double ratio, double& z_out) {
+    RegionVisibility judge(int r, const Descriptor& d, double ratio, bool brow_covered, double& z_out) {
         RegionState& st = regions[std::size_t(r)];
         z_out = 0;
         if (!d.seen) return {0.0f};
@@ -526,7 +532,7 @@ struct VisibilityModel::Impl {
         }
         const double z = score(st, dmin);
         z_out = z;
-        const float visible = float(1.0 / (1.0 + std::exp(covered_score(r, z, ratio))));
+        const float visible = float(1.0 / (1.0 + std::exp(covered_score(r, z, ratio, brow_covered))));
         if (visible >= 0.5f) {
             remember(st, dmin);
             // A new look of the region (farther than usual from every exemplar, but clearly
@@ -617,13 +623,19 @@ struct VisibilityModel::Impl {
         bool doubtful = false;
         std::array<double, face_region_count> ratios{};
         BandLook band = judge_band(describe(w, centres[5], d, angle, spec(FaceRegion(band_region)), band_mask()));
-        for (int r = 0; r < face_region_count; ++r) {
+        // The brows before the eyes (an eye under a covered brow needs less: covered_score).
+        constexpr FaceRegion order[] = {FaceRegion::mouth, FaceRegion::left_brow, FaceRegion::right_brow,
+                                        FaceRegion::left_eye, FaceRegion::right_eye, FaceRegion::face};
+        for (FaceRegion region : order) {
+            const int r = int(region);
             RegionState& st = regions[std::size_t(r)];
             const double support = grey.empty() ? -1.0 : edge_support(grey, lm, FaceRegion(r), w.scale, w.origin);
             const double usual = st.support.size() < 5 ? 0.0 : st.support.median();
             const double ratio = support < 0 ? 0.0 : usual > 0 ? support / usual : 1.0;
             double z = 0;
-            const RegionVisibility v = judge(r, describe(w, centres[r], d, angle, spec(FaceRegion(r))), ratio, z);
+            const FaceRegion brow = region == FaceRegion::left_eye ? FaceRegion::left_brow : FaceRegion::right_brow;
+            const RegionVisibility v =
+                judge(r, describe(w, centres[r], d, angle, spec(region)), ratio, out[std::size_t(brow)].covered(), z);
             out[std::size_t(r)] = v;
             ratios[std::size_t(r)] = ratio;
             if (v.visible >= 0.5f && support >= 0) {
