@@ -443,8 +443,9 @@ int slface_analyzer_options3_init(slface_analyzer_options3* opts, unsigned int v
         if (!opts) return null_argument(fn, "opts");
         if (version != SLFACE_ANALYZER_OPTIONS3_VERSION)
             return unknown_version(fn, "options version", version, SLFACE_ANALYZER_OPTIONS3_VERSION);
-        // The fields of version 2 as slface_analyzer_options2_init makes them, then the C++
-        // defaults of the new ones (SLFACE_ANALYZER_OPTIONS3_INIT repeats them; tests compare).
+        // SLFACE_ANALYZER_OPTIONS3_INIT, then the whole-video analysis's fields from the C++
+        // defaults as slface_analyzer_options2_init sets them, then the C++ defaults of the new
+        // ones (the macro repeats them all; tests compare with options2_init and the macro).
         slface_analyzer_options3 r = SLFACE_ANALYZER_OPTIONS3_INIT;
         set_analysis_defaults(r);
         const slface::AnalyzerOptions a;

@@ -179,8 +179,9 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
             if (row[0] + "," + row[1] + "," + row[2] == key) return std::stol(row[4]);
         return -1L;
     };
-    CHECK(frames("unknown,eye,rate") == 7);  // both eyes at least half covered: frames 225-231
-    CHECK(std::stod(f.at("unknown,eye,rate")) >= 0.9);
+    // The truth: both eyes at least half covered on 7 frames (225-231); the model: all unknown.
+    CHECK(frames("unknown,eye,rate") == 7);
+    CHECK(std::stod(f.at("unknown,eye,rate")) == 1.0);
     for (const char* reg : kRegions) {
         INFO(reg);
         CHECK(std::stod(f.at(std::string("false_alarm,") + reg + ",clean_video")) <= 0.02);

@@ -72,6 +72,8 @@ std::string difference(const TrackFrame& a, const TrackFrame& b) {
     if (!same(a.extended, b.extended)) return "extended";
     if (a.point_source != b.point_source) return "point_source";
     if (!same(a.pose, b.pose)) return "pose";
+    for (std::size_t k = 0; k < 2; ++k)
+        if (!same(a.pose_without_eye[k], b.pose_without_eye[k])) return "pose_without_eye";
     if (!same(a.smoothed, b.smoothed)) return "smoothed";
     if (!same(a.features, b.features)) return "features";
     if (!same(a.visibility, b.visibility)) return "visibility";

@@ -103,7 +103,7 @@ TEST_CASE("past its limit TrackFrames moves the frames to an unlinked file: same
 
 TEST_CASE("a spilled TrackFrames gives its pages back: resident memory does not grow with the frames", "[track_frames]") {
     const auto dir = slface_test::scratch_dir("track_frames_rss");
-    // 100000 frames are 115 MiB of records; the container holds at most 8192 of them (9.4 MiB)
+    // 100000 frames are 121 MiB of records; the container holds at most 8192 of them (9.9 MiB)
     // resident between two releases.
     const std::size_t n = 100000;
     TrackFrames frames;

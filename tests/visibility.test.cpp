@@ -132,10 +132,14 @@ TEST_CASE("one covered eye's frames keep the yaw and roll fitted without that ey
     // Frames 100..119: the left eye covered, 130..139 the right one, 150..159 both, 170..179
     // the left eye and the mouth. The full fit follows the hand there (what the points placed
     // under a hand do), the fits without the covered eye still read the head.
+    // As the analyzer makes them, a flagged frame has only the fits without its covered eyes.
     const auto cover = [](Track& t, int from, int to, std::initializer_list<FaceRegion> regions) {
         for (int i = from; i < to; ++i) {
             TrackFrame& f = t.frames[std::size_t(i)];
             for (FaceRegion r : regions) (*f.visibility)[std::size_t(r)].visible = 0.0f;
+            for (std::size_t k = 0; k < 2; ++k)
+                if (!(*f.visibility)[std::size_t(k == 0 ? FaceRegion::left_eye : FaceRegion::right_eye)].covered())
+                    f.pose_without_eye[k].reset();
             f.pose_confidence = pose_confidence(*f.visibility);
             f.pose = f.smoothed = HeadPose{90.0, 45.0, 30.0};
         }
@@ -200,6 +204,10 @@ TEST_CASE("on real video the fit without one eye, less the video's offset, follo
         std::vector<double> yaws;
         for (const TrackFrame& f : track.frames) {
             if (!f.pose || f.pose_confidence < pose_trusted) continue;
+            if (f.index % 4 == 0) CHECK(f.pose_without_eye[k]);
+            REQUIRE(f.visibility);
+            const auto& v = *f.visibility;
+            if (v[std::size_t(FaceRegion::left_eye)].covered() || v[std::size_t(FaceRegion::right_eye)].covered()) continue;
             CHECK(bool(f.pose_without_eye[k]) == (f.index % 4 == 0));
             if (!f.pose_without_eye[k]) continue;
             dy.push_back(f.pose->yaw - f.pose_without_eye[k]->yaw);

@@ -622,6 +622,7 @@ struct VisibilityModel::Impl {
         const cv::Mat& grey = w.grey;
         bool doubtful = false;
         std::array<double, face_region_count> ratios{};
+        std::array<bool, face_region_count> judged{};  // the patch was in the image
         BandLook band = judge_band(describe(w, centres[5], d, angle, spec(FaceRegion(band_region)), band_mask()));
         // The brows before the eyes (an eye under a covered brow needs less: covered_score).
         constexpr FaceRegion order[] = {FaceRegion::mouth, FaceRegion::left_brow, FaceRegion::right_brow,
@@ -633,9 +634,11 @@ struct VisibilityModel::Impl {
             const double usual = st.support.size() < 5 ? 0.0 : st.support.median();
             const double ratio = support < 0 ? 0.0 : usual > 0 ? support / usual : 1.0;
             double z = 0;
-            const FaceRegion brow = region == FaceRegion::left_eye ? FaceRegion::left_brow : FaceRegion::right_brow;
-            const RegionVisibility v =
-                judge(r, describe(w, centres[r], d, angle, spec(region)), ratio, out[std::size_t(brow)].covered(), z);
+            // An eye's own brow (the same side of the image), covered where it was in the image.
+            const auto brow = std::size_t(region == FaceRegion::left_eye ? FaceRegion::left_brow : FaceRegion::right_brow);
+            const Descriptor look = describe(w, centres[r], d, angle, spec(region));
+            judged[std::size_t(r)] = look.seen;
+            const RegionVisibility v = judge(r, look, ratio, judged[brow] && out[brow].covered(), z);
             out[std::size_t(r)] = v;
             ratios[std::size_t(r)] = ratio;
             if (v.visible >= 0.5f && support >= 0) {

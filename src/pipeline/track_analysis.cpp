@@ -42,6 +42,11 @@ double median_of(std::vector<double> v) {
 // Trusted frames with a fit without the eye needed for its offset (the analyzer makes them on
 // every 4th frame: 25 are 4 s of trusted frames at 25 fps).
 constexpr std::size_t min_offset_frames = 25;
+// Whether either eye is called covered (a frame can be trusted with an eye just below 0.5).
+bool an_eye_covered(const TrackFrame& f) {
+    return f.visibility && ((*f.visibility)[std::size_t(FaceRegion::left_eye)].covered() ||
+                            (*f.visibility)[std::size_t(FaceRegion::right_eye)].covered());
+}
 // Which eye alone is covered (0 left, 1 right), with the mouth and the face seen; -1 otherwise.
 int one_covered_eye(const TrackFrame& f) {
     if (!f.visibility) return -1;
@@ -62,7 +67,7 @@ std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double br
     for (std::size_t k = 0; k < 2; ++k) {
         std::array<std::vector<double>, 3> d;
         for (const TrackFrame& f : frames) {
-            if (!f.pose || f.pose_confidence < pose_trusted || !f.pose_without_eye[k]) continue;
+            if (!f.pose || f.pose_confidence < pose_trusted || !f.pose_without_eye[k] || an_eye_covered(f)) continue;
             d[0].push_back(f.pose->yaw - f.pose_without_eye[k]->yaw);
             d[1].push_back(f.pose->pitch - f.pose_without_eye[k]->pitch);
             d[2].push_back(f.pose->roll - f.pose_without_eye[k]->roll);

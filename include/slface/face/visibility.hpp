@@ -76,7 +76,8 @@ struct VisibilityOptions {
     int warmup_frames = 50;
     /// A region's look is unusual when its distance to its nearest exemplar exceeds the region's
     /// typical distance (a running median over visible frames) by this many robust spreads
-    /// (the eyes and the face: 2 more).
+    /// (the eyes and the face: 2 more; an eye whose own brow is called covered on the same
+    /// frame: half of it).
     double threshold = 6.0;
     /// Exemplars kept per region.
     int bank_size = 24;

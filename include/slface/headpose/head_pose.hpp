@@ -60,10 +60,11 @@ public:
     std::string name() const override { return "pnp"; }
     HeadPose estimate(const cv::Mat& image, const FaceLandmarks& landmarks,
                       const Box& box) const override;
-    /// Leaves out the rigid points of a covered eye (its corners and lids) and its brow, of a
-    /// covered brow, of a covered mouth (its corners and the chin). With an eye covered the
-    /// roll comes from the fitted rotation instead of the eye line. With the face covered, or
-    /// fewer than 8 points left, it is estimate().
+    /// Leaves out the rigid points of a covered eye (its corners and lids) and its brow, and of
+    /// a covered brow; a covered mouth's corners and the chin stay in (without them the pitch
+    /// rests on the nose and the eyes alone). With an eye covered the roll comes from the
+    /// fitted rotation instead of the eye line. With the face covered, or fewer than 8 points
+    /// left, it is estimate().
     HeadPose estimate_visible(const cv::Mat& image, const FaceLandmarks& landmarks, const Box& box,
                               const Visibility& visibility) const override;
     bool uses_visibility() const override { return true; }

@@ -119,9 +119,9 @@ struct AnalyzerOptions {
     /// Negative: Error(invalid_argument).
     int threads = 0;
     /// analyze() keeps this many frames' records in memory (TrackFrames::spill_after); a longer
-    /// video's go to a temporary file in spill_dir (empty: $TMPDIR, else /tmp), 1208 bytes a
+    /// video's go to a temporary file in spill_dir (empty: $TMPDIR, else /tmp), 1272 bytes a
     /// frame, so that memory does not grow with the length of the video. 0 = all in memory.
-    /// The default, 16384, is about 11 minutes at 25 frames per second (19 MiB).
+    /// The default, 16384, is about 11 minutes at 25 frames per second (20 MiB).
     std::size_t spill_after_frames = 16384;
     std::string spill_dir;
     /// Whether the VisibilityModel looks for what covers the face (a hand over the mouth, an

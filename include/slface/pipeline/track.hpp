@@ -79,7 +79,7 @@ struct TrackFrame {
 /// the next touch reads them back from the page cache. References and pointers stay valid
 /// through that (the mapping does not move); only growth moves it, as a vector's reallocation.
 /// Room on the disk is allocated before use (posix_fallocate), so a full disk is an
-/// Error(io) at push_back or reserve, never a SIGBUS. 1208 bytes per frame: about 1.1 GB for
+/// Error(io) at push_back or reserve, never a SIGBUS. 1272 bytes per frame: about 1.1 GB for
 /// 10 hours at 25 frames per second.
 ///
 /// Without spill_after (the default) it is an in-memory vector. Copies are deep (a copy of a
@@ -250,8 +250,9 @@ SLFACE_API std::vector<Segment> state_runs(const Track& track, FacialElement ele
 /// passing in front does not cut a nod in two); nullopt otherwise (no face, or a longer gap).
 /// In such a run, a frame where one eye alone is covered (the mouth and the face seen) keeps a
 /// measured yaw and roll: its TrackFrame::pose_without_eye for that eye plus the median of
-/// (pose - pose_without_eye) over the track's trusted frames that have one (at least 25; fewer:
-/// the line); its pitch stays the line's.
+/// (pose - pose_without_eye) over the track's trusted frames with both eyes seen that have one
+/// (at least 25; fewer: the line), unfiltered as a flagged frame's own pose is; its pitch stays
+/// the line's.
 SLFACE_API std::vector<std::optional<HeadPose>> trusted_poses(const Track& track, double bridge_ms = 2000.0);
 
 /// The runs of the frames' occlusion_label (frames without visibility: ""), as state_runs
