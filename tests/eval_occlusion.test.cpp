@@ -48,6 +48,17 @@ std::map<std::string, std::string> figures(const fs::path& csv) {
     return out;
 }
 
+/// `slface-synth hands` over the first FRAMES frames of VIDEO with SEED, into DIR/m; requires
+/// that it succeeded.
+slface_test::Run synth_hands(const fs::path& dir, const std::string& video, int frames, int seed) {
+    auto r = slface_test::run_program("slface-synth", "hands --video " + q(video) + " --out " + q(dir / "m") + " --frames " +
+                                                          std::to_string(frames) + " --seed " + std::to_string(seed),
+                                      dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    return r;
+}
+
 /// `slface-synth track --motion farturn SYNTH_ARGS` rendered into a scratch folder NAME, then
 /// `slface eval-occlusion --turn-video` on it: its CSV's figures.
 std::map<std::string, std::string> evaluate_turn(const std::string& name, const std::string& synth_args) {
@@ -71,9 +82,7 @@ const char* const kElements[] = {"eyebrow", "eye", "v_mouth", "h_mouth"};
 TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluation", "[occlusion]") {
     const fs::path dir = slface_test::scratch_dir("eval_occlusion");
     const std::string video = slface_test::media("cap13_edit2.mp4");
-    auto r = slface_test::run_program("slface-synth", "hands --video " + q(video) + " --out " + q(dir / "m") + " --frames 200 --seed 1", dir);
-    INFO(r.out << r.err);
-    REQUIRE(r.status == 0);
+    auto r = synth_hands(dir, video, 200, 1);
     CHECK(r.out.find("hand-free frames decoding identical to the input") != std::string::npos);
     const fs::path occluded = dir / "m" / "cap13_edit2_hands.mkv";
     REQUIRE(fs::exists(occluded));
@@ -164,9 +173,7 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
     // brows they count as covered (the eye state was unknown in none of these frames before).
     const fs::path dir = slface_test::scratch_dir("eval_occlusion_eyes");
     const std::string video = slface_test::media("cap13_edit2.mp4");
-    auto r = slface_test::run_program("slface-synth", "hands --video " + q(video) + " --out " + q(dir / "m") + " --frames 240 --seed 1", dir);
-    INFO(r.out << r.err);
-    REQUIRE(r.status == 0);
+    auto r = synth_hands(dir, video, 240, 1);
     r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(dir / "m" / "cap13_edit2_hands.mkv") +
                                                " --truth " + q(dir / "m" / "truth.csv") + " --csv " + q(dir / "eval.csv"),
                                  dir);
