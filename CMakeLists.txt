@@ -127,6 +127,7 @@ slface_layer_library(slface_core
     src/headpose/skin_mask.cpp
     src/headpose/pose_features.cpp
     src/headpose/svr_head_pose.cpp
+    src/headpose/profile_yaw.cpp
     src/ensemble/regions.cpp
     src/ensemble/retinex.cpp
     src/ensemble/pupil.cpp

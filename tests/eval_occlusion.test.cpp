@@ -243,6 +243,9 @@ TEST_CASE("a rendered turn to +-75 degrees: past 60 the yaw is the profile's, no
     CHECK(std::stod(f.at("turn,all,present")) >= 0.95);
     CHECK(std::stod(f.at("turn,all,sign_right")) >= 0.95);
     CHECK(std::stod(f.at("turn,60-75,yaw_mae")) <= 8.0);  // measured 3.96 (21.8 before)
+    // The issue's target, within +-60: met with the profile box's yaw (models/profile_yaw.txt),
+    // 11.3 with the fixed 70 degrees of every profile frame.
+    CHECK(std::stod(f.at("turn,all,yaw_mae")) <= 8.0);
 }
 
 TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion]") {

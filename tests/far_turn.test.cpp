@@ -16,7 +16,11 @@
 #include <slface/face/face_tracker.hpp>
 #include <slface/face/landmarks.hpp>
 #include <slface/headpose/head_pose.hpp>
+#include <slface/headpose/profile_yaw.hpp>
 #include <slface/pipeline/analyzer.hpp>
+#include <slface/research/pose_training.hpp>
+
+#include <opencv2/core.hpp>
 
 #include "synth.hpp"
 #include "test_support.hpp"
@@ -121,6 +125,8 @@ TEST_CASE("far-turn figures for every rendered head", "[.figures]") {
 TEST_CASE("the pipeline reports a far turn's profile frames as present, with the turn's sign and nothing fitted", "[synth]") {
     slface::VideoAnalyzer analyzer;
     int present = 0, profile = 0, profile_sign_right = 0, frames = 0, held = 0, far = 0, far_off = 0;
+    // The profile frames' yaw error: the shipped ProfileYaw, and what the fixed profile_yaw gives.
+    double profile_error = 0, fixed_error = 0;
     const int count = 250;
     const auto true_yaw = [&](long i) { return 75 * std::sin(2 * M_PI * double(i) / count); };
     slface::FrameStream stream(analyzer, [&](const slface::FrameResult& f) {
@@ -128,12 +134,13 @@ TEST_CASE("the pipeline reports a far turn's profile frames as present, with the
         if (!f.face) return;
         ++present;
         // Nothing covers this face: never held as if a hand did. Past 60 degrees the pose is the
-        // profile's (or the points'), never a failed fit's (coming back from a profile the
-        // frontal detector can fire on a face still turned 55 degrees or more).
+        // profile's, or points' within 15 degrees, never a failed fit's (coming back from a
+        // profile the frontal detector can fire on a face still turned 55 degrees or more); the
+        // profile frames' own yaw is checked below.
         held += f.face->source == slface::TrackSource::held;
         if (std::fabs(true_yaw(f.index)) >= 60) {
             ++far;
-            far_off += std::fabs(f.face->pose.yaw - true_yaw(f.index)) > 15;
+            far_off += f.face->fitted && std::fabs(f.face->pose.yaw - true_yaw(f.index)) > 15;
         }
         const slface::TrackFrame t = slface::track_frame(f);
         if (f.face->source != slface::TrackSource::profile) {
@@ -148,7 +155,10 @@ TEST_CASE("the pipeline reports a far turn's profile frames as present, with the
         CHECK_FALSE(t.visibility.has_value());
         CHECK(t.pose_confidence == Approx(0.3));
         REQUIRE(t.pose);
-        CHECK(std::fabs(t.pose->yaw) == Approx(slface::profile_yaw));
+        CHECK(std::fabs(t.pose->yaw) >= 30.0);  // a far turn reads as one
+        CHECK(std::fabs(t.pose->yaw) <= 92.0);  // within the model's training range
+        profile_error += std::fabs(t.pose->yaw - true_yaw(f.index));
+        fixed_error += std::fabs((t.pose->yaw > 0 ? 1 : -1) * slface::profile_yaw - true_yaw(f.index));
         // The render turns right in the first half, left in the second.
         profile_sign_right += (t.pose->yaw > 0) == (f.index < count / 2);
     });
@@ -161,13 +171,22 @@ TEST_CASE("the pipeline reports a far turn's profile frames as present, with the
         stream.push(slface_synth::render_shot(head, cam, shot), i * 40.0);
     }
     stream.finish();
-    INFO("held " << held << "; of " << far << " frames past 60 degrees, " << far_off << " more than 15 off");
+    INFO("held " << held << "; of " << far << " frames past 60 degrees, " << far_off << " fitted more than 15 off; profile frames' "
+                 << "yaw MAE " << profile_error / std::max(1, profile) << " (the fixed " << slface::profile_yaw << ": "
+                 << fixed_error / std::max(1, profile) << ")");
     CHECK(frames == count);
     CHECK(present >= 0.95 * frames);
     CHECK(profile > 0);
     CHECK(profile_sign_right == profile);
     CHECK(held == 0);
     CHECK(far_off <= far / 10);
+    // The profile box's yaw (models/profile_yaw.txt) on this plain grey render with a fixed
+    // light: the right side within about 5 degrees, the left side reads 33-40 at 68-75
+    // (2026-12-25: MAE 16.6 over the profile frames; a fixed 70 would be 5.3 here, where nearly
+    // every profile frame is at 60-75). On the photo backgrounds of scripts/occlusion.sh's turns
+    // the MAE within +-60 is 4.8 (tests/eval_occlusion.test.cpp holds it to 8). A guard on
+    // what it does here, not a target met:
+    CHECK(profile_error / std::max(1, profile) <= 20.0);
 }
 
 // The same figures through the whole pipeline (VideoAnalyzer::run: tracker, points, visibility,
@@ -331,4 +350,123 @@ TEST_CASE("far-turn diagnostics: the points, not the 3D model, limit the yaw", "
                     fixed.str().c_str());
         std::fflush(stdout);
     }
+}
+
+// ProfileYaw, the approximate yaw of a profile box (models/profile_yaw.txt), on renders made here
+// (another seed and image size than its training grid; the same four heads, so this is not a
+// figure for an unseen head: docs/RESULTS.md has the leave-one-head-out one).
+namespace {
+
+struct ProfileShot {
+    double yaw;
+    cv::Mat image;
+    std::optional<slface::ProfileDetection> box;
+};
+
+std::vector<ProfileShot> profile_shots(const std::string& head_name, const std::vector<double>& yaws, std::uint64_t seed) {
+    static const slface::ProfileDetector profiles;
+    const slface_synth::Head head = slface_synth::load_head(head_name);
+    const slface_synth::Camera cam = slface_synth::make_camera(800, 600);
+    slface_synth::Rng rng(seed);
+    std::vector<ProfileShot> out;
+    for (const double yaw : yaws) {
+        slface_synth::Shot shot;
+        shot.light = slface_synth::random_light(rng);
+        shot.background = slface_synth::random_background(rng, 800, 600);
+        shot.head_frac = rng.uniform(0.3, 0.42);
+        shot.pose = {yaw, rng.uniform(-8, 8), rng.uniform(-5, 5)};
+        ProfileShot p{yaw, slface_synth::render_shot(head, cam, shot), std::nullopt};
+        p.box = slface::profile_box_as_tracked(profiles, p.image, yaw < 0 ? -1 : 1);
+        out.push_back(std::move(p));
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("the profile box's yaw follows the turn on renders and is mirror-symmetric", "[synth]") {
+    const slface::ProfileYaw model;  // the shipped one
+    const std::vector<double> yaws = {45, 50, 55, 60, 65, 70, 75, 80, -45, -50, -55, -60, -65, -70, -75, -80};
+    double error = 0, fixed = 0;
+    int found = 0;
+    for (const auto& shot : profile_shots("makehuman", yaws, 21)) {
+        if (!shot.box) continue;
+        ++found;
+        const double yaw = model.estimate(shot.image, shot.box->box, shot.box->side);
+        INFO("true " << shot.yaw << ", estimated " << yaw);
+        CHECK((yaw > 0) == (shot.yaw > 0));
+        error += std::fabs(yaw - shot.yaw);
+        fixed += std::fabs(shot.box->side * slface::profile_yaw - shot.yaw);
+        // The mirror image with the mirrored box and the other side: the same patch up to the
+        // box's rounding to whole pixels (which moves the estimate by up to about 3 degrees),
+        // the opposite angle.
+        cv::Mat mirror;
+        cv::flip(shot.image, mirror, 1);
+        slface::Box b = shot.box->box;
+        b.x = float(mirror.cols) - b.x - b.width;
+        CHECK(model.estimate(mirror, b, -shot.box->side) == Approx(-yaw).margin(4.0));
+    }
+    INFO(found << " of " << yaws.size() << " renders with a profile box; MAE " << error / std::max(1, found)
+               << " (the fixed " << slface::profile_yaw << ": " << fixed / std::max(1, found) << ")");
+    REQUIRE(found >= 10);
+    CHECK(error / found <= 8.0);
+    CHECK(error < 0.7 * fixed);
+}
+
+TEST_CASE("a profile yaw model trains, saves, loads, and refuses bad files with a reason naming them", "[synth]") {
+    const auto dir = slface_test::scratch_dir("profile_yaw_model");
+    std::vector<std::vector<float>> x;
+    std::vector<double> y;
+    std::vector<ProfileShot> kept;
+    for (auto& shot : profile_shots("makehuman", {30, 40, 50, 60, 70, 80, -35, -45, -55, -65, -75, -85}, 5))
+        if (shot.box) {
+            x.push_back(slface::ProfileYaw::features(shot.image, shot.box->box, shot.box->side));
+            y.push_back(std::fabs(shot.yaw));
+            kept.push_back(std::move(shot));
+        }
+    REQUIRE(x.size() >= 6);
+    CHECK(x.front().size() == 900);
+    const slface::ProfileYaw trained = slface::ProfileYaw::train(x, y, 10.0);
+    // Ridge regression with a small penalty on few samples nearly interpolates them.
+    for (std::size_t i = 0; i < x.size(); ++i) CHECK(trained.abs_yaw(x[i]) == Approx(y[i]).margin(3.0));
+    CHECK(trained.min_abs_yaw() == Approx(*std::min_element(y.begin(), y.end())));
+    const std::string path = (dir / "py.txt").string();
+    std::filesystem::remove(path);
+    trained.save(path, {"made by a test"});
+    CHECK_THROWS_AS(trained.save(path, {}), slface::Error);  // an existing file is kept
+    const slface::ProfileYaw loaded(path);
+    for (const auto& shot : kept)
+        CHECK(loaded.estimate(shot.image, shot.box->box, shot.box->side) ==
+              Approx(trained.estimate(shot.image, shot.box->box, shot.box->side)).margin(1e-4));
+    CHECK(loaded.lambda() == 10.0);
+
+    std::ifstream in(path);
+    std::stringstream whole;
+    whole << in.rdbuf();
+    const std::string text = whole.str();
+    const auto bad = [&](const std::string& name, const std::string& content, const std::string& reason) {
+        const std::string p = (dir / name).string();
+        std::ofstream(p) << content;
+        INFO(name);
+        try {
+            slface::ProfileYaw m(p);
+            FAIL("loaded");
+        } catch (const slface::Error& e) {
+            CHECK(e.code() == slface::ErrorCode::model);
+            CHECK(std::string(e.what()).find(p) != std::string::npos);
+            CHECK(std::string(e.what()).find(reason) != std::string::npos);
+        }
+    };
+    bad("empty.txt", "", "not a");
+    bad("truncated.txt", text.substr(0, text.size() / 2), "a value is missing");
+    std::string nan = text;
+    nan.replace(nan.find("weights 900\n") + 12, 1, "nan ");
+    bad("nan.txt", nan, "weights");
+    bad("short.txt", std::string(text).replace(text.find("mean 900"), 8, "mean 899"), "expected 900 values");
+    std::string other = text;
+    other.replace(other.find("patch 1 48"), 10, "patch 1 64");
+    bad("patch.txt", other, "another patch");
+    CHECK_THROWS_AS(slface::ProfileYaw((dir / "missing.txt").string()), slface::Error);
+    CHECK_THROWS_AS(slface::ProfileYaw::train(x, {1.0}, 10.0), slface::Error);
+    CHECK_THROWS_AS(slface::ProfileYaw::train(x, y, 0.0), slface::Error);
 }

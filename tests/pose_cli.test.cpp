@@ -2,6 +2,7 @@
 // (Tables 1 and 2) and follow a rendered trajectory (Table 3).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "slface/headpose/head_pose.hpp"
+#include "slface/headpose/profile_yaw.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;
@@ -102,4 +104,41 @@ TEST_CASE("train-pose, eval-pose and eval-track on rendered heads") {
     CHECK(wrong.status != 0);
     CHECK(wrong.err.find("header") != std::string::npos);
     CHECK_FALSE(fs::exists(dir / "x.txt"));
+}
+
+TEST_CASE("train-profile-yaw on rendered far turns: a model that loads and turns with the head, its errors by head") {
+    const fs::path dir = slface_test::scratch_dir("profile_yaw_cli");
+    const fs::path grid = dir / "grid";
+    Run r = run("slface-synth", "grid --out " + q(grid) + " --heads makehuman,cyber2 --yaw 40:10:80 --pitch 0 --per-cell 2 --seed 5 --plain 0.5",
+                dir);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const fs::path truth = grid / "truth.csv";
+    const fs::path model = dir / "profile_yaw.txt";
+    fs::remove(model);
+    r = run("slface", "train-profile-yaw --truth " + q(truth) + " --folds 2 -o " + q(model), dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    // Two heads, two folds: each head is left out once, and its error is printed.
+    CHECK(r.out.find("  makehuman ") != std::string::npos);
+    CHECK(r.out.find("  cyber2 ") != std::string::npos);
+    CHECK(r.out.find("cross-validated |yaw| MAE") != std::string::npos);
+    const std::string text = slurp(model);
+    CHECK(text.rfind("# slface profile yaw v1\n# trained by: slface train-profile-yaw", 0) == 0);
+    const slface::ProfileYaw loaded(model.string());
+    CHECK(loaded.min_abs_yaw() >= 35);
+    CHECK(loaded.max_abs_yaw() <= 85);
+    // An existing model is kept; bad input gets one line and no file.
+    const Run again = run("slface", "train-profile-yaw --truth " + q(truth) + " -o " + q(model), dir);
+    CHECK(again.status != 0);
+    CHECK(again.err.find("exists") != std::string::npos);
+    CHECK(slurp(model) == text);
+    std::ofstream(dir / "wrong.csv") << "a,b\n1,2\n";
+    const Run wrong = run("slface", "train-profile-yaw --truth " + q(dir / "wrong.csv") + " -o " + q(dir / "y.txt"), dir);
+    CHECK(wrong.status != 0);
+    CHECK(wrong.err.find("header") != std::string::npos);
+    CHECK(std::count(wrong.err.begin(), wrong.err.end(), '\n') == 1);
+    CHECK_FALSE(fs::exists(dir / "y.txt"));
+    CHECK(run("slface", "train-profile-yaw -o " + q(dir / "y.txt"), dir).status == 2);
+    CHECK(run("slface-synth", "grid --out " + q(dir / "g2") + " --plain 2", dir).status != 0);
 }

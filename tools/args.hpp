@@ -46,6 +46,7 @@ int cmd_bench(const std::vector<std::string>& argv);
 int cmd_batch(const std::vector<std::string>& argv);
 int cmd_check_eaf(const std::vector<std::string>& argv);
 int cmd_train_pose(const std::vector<std::string>& argv);
+int cmd_train_profile_yaw(const std::vector<std::string>& argv);
 int cmd_eval_pose(const std::vector<std::string>& argv);
 int cmd_eval_track(const std::vector<std::string>& argv);
 int cmd_landmarks(const std::vector<std::string>& argv);

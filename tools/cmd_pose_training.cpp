@@ -1,6 +1,7 @@
 // slface train-pose, eval-pose and eval-track: the paper's head-pose training and evaluation.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <array>
@@ -104,6 +105,86 @@ int cmd_train_pose(const std::vector<std::string>& argv) {
     model.save(*output, provenance, args.flag("--force"));
     std::printf("wrote %s (yaw: %s; pitch: %s; %zu samples)\n", output->c_str(), o.yaw_variant.name().c_str(),
                 o.pitch_variant.name().c_str(), samples.size());
+    return 0;
+}
+
+int cmd_train_profile_yaw(const std::vector<std::string>& argv) {
+    const Args args(argv, {"--truth", "--output", "--min-yaw", "--folds", "--seed"}, {"--force", "--help"},
+                    {{"-o", "--output"}, {"-h", "--help"}});
+    if (args.flag("--help")) {
+        std::cout << "usage: slface train-profile-yaw --truth CSV -o MODEL.txt [options]\n\n"
+                     "Trains the approximate yaw of far turns (ProfileYaw: a ridge regression of |yaw| on\n"
+                     "the HOG of the profile detector's box) on images with a true yaw, e.g. slface-synth\n"
+                     "grid's. Every image and its mirror image is searched for the profile box on the\n"
+                     "turn's side as the tracker takes it; the penalty is chosen by cross-validation,\n"
+                     "whose MAE is printed: one fold per identity (leave one head out) when there are at\n"
+                     "least --folds of them, else folds of whole images (an image with its mirror).\n\n"
+                     "  --truth CSV            file,identity,yaw,pitch,roll; several separated by commas\n"
+                     "  --min-yaw DEG          only images turned at least this far (default 0)\n"
+                     "  --folds N              cross-validation folds (default 4: the four heads of slface-synth)\n"
+                     "  --seed N               for the folds (default 1)\n"
+                     "  -o, --output FILE      the model to write; --force to overwrite\n";
+        return 0;
+    }
+    const auto output = args.value("--output");
+    if (!output) throw UsageError("-o MODEL.txt is required");
+    if (!args.value("--truth")) throw UsageError("--truth CSV is required");
+    const double min_yaw = args.number("--min-yaw", 0, 0, 90);
+    const int folds = int(args.integer("--folds", 4, 2, 100));
+    const unsigned seed = unsigned(args.integer("--seed", 1, 0, 1L << 30));
+    if (std::error_code ec; !args.flag("--force") && std::filesystem::exists(*output, ec))
+        throw Error(ErrorCode::exists, *output + ": file exists (use --force to overwrite)");
+    const ProfileDetector profiles;
+    std::vector<ProfileYawSample> samples;
+    const bool tty = stderr_is_terminal();
+    for (const auto& csv : split_commas(*args.value("--truth"))) {
+        PoseLoadStats st;
+        auto s = load_profile_yaw_csv(csv, profiles, min_yaw, &st, [tty](std::size_t done, std::size_t total) {
+            if (tty && (done % 20 == 0 || done == total)) std::fprintf(stderr, "\rfinding profiles: %zu/%zu   ", done, total);
+            return true;
+        });
+        if (tty) std::fprintf(stderr, "\n");
+        std::fprintf(stderr, "%s: a profile box in %zu of %zu images (mirror images included)\n", csv.c_str(), st.faces,
+                     st.images);
+        samples.insert(samples.end(), std::make_move_iterator(s.begin()), std::make_move_iterator(s.end()));
+    }
+    if (samples.size() < 2 * std::size_t(folds))
+        throw UsageError("only " + std::to_string(samples.size()) + " profile boxes found: too few to train on");
+    const ProfileYawFit fit = train_profile_yaw(samples, {1, 10, 100, 300, 1000, 3000, 10000}, folds, seed);
+    for (const auto& [lambda, mae] : fit.cv_mae) std::printf("lambda %-8g cross-validated |yaw| MAE %.2f\n", lambda, mae);
+    // The chosen penalty's cross-validated errors by 15-degree bin of the true |yaw|.
+    std::map<int, std::pair<double, int>> bins;
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+        auto& b = bins[int(std::fabs(samples[i].yaw) / 15)];
+        b.first += std::fabs(fit.cv_abs_yaw[i] - std::fabs(samples[i].yaw));
+        ++b.second;
+    }
+    for (const auto& [bin, v] : bins)
+        std::printf("  |yaw| %2d-%-2d: %4d boxes, MAE %.2f\n", bin * 15, bin * 15 + 15, v.second, v.first / v.second);
+    std::map<std::string, std::pair<double, int>> heads;  // and by identity
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+        auto& h = heads[samples[i].identity];
+        h.first += std::fabs(fit.cv_abs_yaw[i] - std::fabs(samples[i].yaw));
+        ++h.second;
+    }
+    for (const auto& [head, v] : heads)
+        std::printf("  %-12s %4d boxes, MAE %.2f\n", head.c_str(), v.second, v.first / v.second);
+    std::vector<std::string> provenance{"trained by: slface train-profile-yaw " + [&] {
+        std::string s;
+        for (const auto& a : argv) s += (s.empty() ? "" : " ") + a;
+        return s;
+    }()};
+    char line[160];
+    std::snprintf(line, sizeof line, "samples: %zu profile boxes; lambda %g (cross-validated MAE %.2f over %d folds)",
+                  samples.size(), fit.lambda, [&] {
+                      for (const auto& [l, m] : fit.cv_mae)
+                          if (l == fit.lambda) return m;
+                      return 0.0;
+                  }(), folds);
+    provenance.emplace_back(line);
+    fit.model.save(*output, provenance, args.flag("--force"));
+    std::printf("wrote %s (%zu profile boxes, |yaw| %.1f..%.1f)\n", output->c_str(), samples.size(),
+                fit.model.min_abs_yaw(), fit.model.max_abs_yaw());
     return 0;
 }
 

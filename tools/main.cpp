@@ -32,6 +32,7 @@ const char* usage =
     "  bench VIDEO                 speed of the tracker against detecting on every frame\n"
     "  check-eaf FILE.eaf...       check an .eaf file as ELAN reads it (errors, warnings)\n"
     "  train-pose ... -o MODEL     train the SVR head pose on ground truth\n"
+    "  train-profile-yaw ... -o M  train the approximate yaw of far turns (profile boxes)\n"
     "  eval-pose ...               the paper's Tables 1 and 2 on ground truth\n"
     "  eval-track VIDEO --truth T  the paper's Table 3 against a per-frame ground truth\n"
     "  landmarks IMAGE...          the 22 extended landmarks (LEM, dlib or the ensemble)\n"
@@ -71,6 +72,7 @@ const Entry commands[] = {
     {"bench", slface::cli::cmd_bench},
     {"check-eaf", slface::cli::cmd_check_eaf},
     {"train-pose", slface::cli::cmd_train_pose},
+    {"train-profile-yaw", slface::cli::cmd_train_profile_yaw},
     {"eval-pose", slface::cli::cmd_eval_pose},
     {"eval-track", slface::cli::cmd_eval_track},
     {"landmarks", slface::cli::cmd_landmarks},

@@ -15,6 +15,7 @@
 // the four components
 #include "slface/headpose/head_pose.hpp"
 #include "slface/headpose/pose_features.hpp"
+#include "slface/headpose/profile_yaw.hpp"
 #include "slface/ensemble/landmark_ensemble.hpp"
 #include "slface/features/features.hpp"
 #include "slface/states/states.hpp"

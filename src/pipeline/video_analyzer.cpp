@@ -19,6 +19,7 @@
 #include "slface/pipeline/analyzer.hpp"
 
 #include "slface/face/still_faces.hpp"
+#include "slface/headpose/profile_yaw.hpp"
 
 namespace slface {
 inline namespace v1 {
@@ -93,6 +94,7 @@ struct VideoAnalyzer::Impl {
     std::unique_ptr<HeadPoseEstimator> pose;
     LandmarkEnsemble ensemble;
     std::unique_ptr<StateClassifier> states;
+    std::optional<ProfileYaw> profile_yaw;  // the yaw of far turns; nullopt: the fixed profile_yaw
     std::vector<double> kernel;
     // analyze_image's face detectors, built on first use: dlib's detector keeps scratch
     // buffers, so each call borrows one of its own (a video's FaceTracker has its own too).
@@ -106,6 +108,7 @@ struct VideoAnalyzer::Impl {
           pose(make_head_pose_estimator(o.pose_method, o.models_dir)),
           ensemble(LandmarkEnsembleOptions{parse_landmark_method(o.landmark_method), default_ensemble_table()}),
           states(load_states(o)),
+          profile_yaw(load_profile_yaw(o)),
           kernel(zero_phase_kernel(o.smoothing)) {
         if (!spare_build.valid()) return;
         try {
@@ -199,6 +202,17 @@ struct VideoAnalyzer::Impl {
             if (!std::filesystem::exists(path, ec)) return nullptr;
         }
         return std::make_unique<StateClassifier>(StateClassifier::load(path));
+    }
+
+    static std::optional<ProfileYaw> load_profile_yaw(const AnalyzerOptions& o) {
+        if (o.profile_yaw_model == "none") return std::nullopt;
+        std::string path = o.profile_yaw_model;
+        if (path.empty()) {
+            path = (o.models_dir.empty() ? default_models_dir() : o.models_dir) + "/profile_yaw.txt";
+            std::error_code ec;
+            if (!std::filesystem::exists(path, ec)) return std::nullopt;
+        }
+        return ProfileYaw(path);
     }
 
     // The smoothed pose of buffer[at], from its neighbours within the kernel's reach.
@@ -484,13 +498,14 @@ struct FrameStream::Impl {
         }
     }
 
-    // A far turn only the profile detector found: present, the turn's sign, nothing fitted.
-    static FaceObservation profile_observation(const TrackedFace& face) {
+    // A far turn only the profile detector found: present, the turn's sign and the profile
+    // box's approximate yaw, nothing fitted.
+    FaceObservation profile_observation(const TrackedFace& face, const cv::Mat& gray) const {
         FaceObservation obs;
         obs.box = face.box;
         obs.source = TrackSource::profile;
         obs.fitted = false;
-        obs.pose.yaw = face.side * profile_yaw;
+        obs.pose.yaw = analyzer.profile_yaw ? analyzer.profile_yaw->estimate(gray, face.box, face.side) : face.side * profile_yaw;
         obs.pose_confidence = 0.3;
         return obs;
     }
@@ -585,7 +600,7 @@ struct FrameStream::Impl {
             }
         }
         if (face && face->source == TrackSource::profile) {
-            f.result.face = profile_observation(*face);
+            f.result.face = profile_observation(*face, gray);
         } else if (face && lm) {
             f.to_observe = true;
             f.image = bgr;

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/folds.hpp"
@@ -177,27 +178,23 @@ double nearest_grid_value(double angle, const std::vector<double>& grid) {
     return best;
 }
 
-std::vector<PoseSample> load_pose_csv(const std::string& csv_path, const FaceDetector& detector,
-                                      const LandmarkDetector& landmarks, PoseLoadStats* stats, const LoadProgress& progress) {
+namespace {
+// The rows of a ground-truth CSV (file,identity,yaw,pitch,roll), files made relative to its folder.
+std::vector<PoseSample> read_truth_csv(const std::string& csv_path) {
     std::ifstream in(csv_path);
     if (!in) throw Error(ErrorCode::io, csv_path + ": cannot open");
     std::string line;
     if (!std::getline(in, line) || line.rfind("file,identity,yaw,pitch,roll", 0) != 0)
         throw Error(ErrorCode::decode, csv_path + ": expected the header file,identity,yaw,pitch,roll");
-    std::vector<std::pair<std::string, std::vector<std::string>>> rows;
+    const fs::path folder = fs::path(csv_path).parent_path();
+    std::vector<PoseSample> rows;
     int line_no = 1;
     while (std::getline(in, line)) {
         ++line_no;
         if (line.empty()) continue;
-        auto cells = split_csv_line(line);
-        if (cells.size() < 5) throw Error(ErrorCode::decode, csv_path + ":" + std::to_string(line_no) + ": expected 5 columns");
-        rows.emplace_back(std::to_string(line_no), cells);
-    }
-    const fs::path folder = fs::path(csv_path).parent_path();
-    std::vector<PoseSample> out;
-    PoseLoadStats st;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-        const auto& c = rows[i].second;
+        const auto c = split_csv_line(line);
+        const std::string where = csv_path + ":" + std::to_string(line_no);
+        if (c.size() < 5) throw Error(ErrorCode::decode, where + ": expected 5 columns");
         PoseSample s;
         s.file = (folder / c[0]).string();
         s.identity = c[1];
@@ -206,17 +203,136 @@ std::vector<PoseSample> load_pose_csv(const std::string& csv_path, const FaceDet
             s.pitch = std::stod(c[3]);
             s.roll = std::stod(c[4]);
         } catch (const std::exception&) {
-            throw Error(ErrorCode::decode, csv_path + ":" + rows[i].first + ": angles must be numbers");
+            throw Error(ErrorCode::decode, where + ": angles must be numbers");
         }
+        if (!std::isfinite(s.yaw) || !std::isfinite(s.pitch) || !std::isfinite(s.roll))
+            throw Error(ErrorCode::decode, where + ": angles must be finite");
+        rows.push_back(std::move(s));
+    }
+    return rows;
+}
+}  // namespace
+
+std::vector<PoseSample> load_pose_csv(const std::string& csv_path, const FaceDetector& detector,
+                                      const LandmarkDetector& landmarks, PoseLoadStats* stats, const LoadProgress& progress) {
+    std::vector<PoseSample> rows = read_truth_csv(csv_path);
+    std::vector<PoseSample> out;
+    PoseLoadStats st;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
         ++st.images;
-        if (measure(s.file, detector, landmarks, s)) {
+        if (measure(rows[i].file, detector, landmarks, rows[i])) {
             ++st.faces;
-            out.push_back(std::move(s));
+            out.push_back(std::move(rows[i]));
         }
         if (progress && !progress(i + 1, rows.size())) throw Error(ErrorCode::cancelled, csv_path + ": cancelled");
     }
     if (stats) *stats = st;
     return out;
+}
+
+std::optional<ProfileDetection> profile_box_as_tracked(const ProfileDetector& profiles, const cv::Mat& image, int side) {
+    // The surest detection on the side, as the tracker picks them (FaceTracker's profile_near).
+    auto surest = [side](const std::vector<ProfileDetection>& found, const Box* around) {
+        std::optional<ProfileDetection> best;
+        for (const auto& p : found) {
+            if (p.side != side || (around && iou(p.box, *around) < 0.2)) continue;
+            if (!best || p.votes > best->votes) best = p;
+        }
+        return best;
+    };
+    const auto first = surest(profiles.detect(image), nullptr);
+    if (!first) return std::nullopt;
+    // The tracker follows a profile with the regional search, around the box it had: 1.8 times it.
+    const Box& b = first->box;
+    const Box region{b.x - 0.4f * b.width, b.y - 0.4f * b.height, 1.8f * b.width, 1.8f * b.height};
+    if (auto again = surest(profiles.detect_in(image, region), &b)) return again;
+    return first;
+}
+
+std::vector<ProfileYawSample> load_profile_yaw_csv(const std::string& csv_path, const ProfileDetector& profiles,
+                                                   double min_abs_yaw, PoseLoadStats* stats, const LoadProgress& progress) {
+    const std::vector<PoseSample> rows = read_truth_csv(csv_path);
+    std::vector<ProfileYawSample> out;
+    PoseLoadStats st;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        const PoseSample& r = rows[i];
+        if (std::fabs(r.yaw) >= min_abs_yaw) {
+            const cv::Mat image = read_image(r.file);
+            cv::Mat mirror;
+            cv::flip(image, mirror, 1);
+            for (int pass = 0; pass < 2; ++pass) {
+                ++st.images;
+                const double yaw = pass == 0 ? r.yaw : -r.yaw;
+                const cv::Mat& img = pass == 0 ? image : mirror;
+                const int side = yaw < 0 ? -1 : 1;
+                if (const auto p = profile_box_as_tracked(profiles, img, side)) {
+                    ++st.faces;
+                    out.push_back({r.file, r.identity, yaw, r.pitch, pass == 1, p->box,
+                                   ProfileYaw::features(img, p->box, side)});
+                }
+            }
+        }
+        if (progress && !progress(i + 1, rows.size())) throw Error(ErrorCode::cancelled, csv_path + ": cancelled");
+    }
+    if (stats) *stats = st;
+    return out;
+}
+
+ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples, const std::vector<double>& lambdas,
+                                int folds, unsigned seed) {
+    if (lambdas.empty()) throw Error(ErrorCode::invalid_argument, "profile yaw: no penalty to try");
+    if (folds < 2 || samples.size() < 2 * std::size_t(folds))
+        throw Error(ErrorCode::invalid_argument, "profile yaw: " + std::to_string(samples.size()) +
+                                                     " samples are too few for " + std::to_string(folds) + " folds");
+    // Folds of whole identities when there are at least `folds` of them (an unseen head's error),
+    // else of whole files (an image with its mirror), drawn at random.
+    std::map<std::string, int> identities, files;
+    for (const auto& s : samples) {
+        identities.emplace(s.identity, int(identities.size()));
+        files.emplace(s.file, int(files.size()));
+    }
+    const bool by_identity = int(identities.size()) >= folds;
+    std::vector<int> order(by_identity ? identities.size() : files.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = int(i);
+    if (!by_identity) std::shuffle(order.begin(), order.end(), std::mt19937(seed));
+    std::vector<int> fold(samples.size());
+    for (std::size_t i = 0; i < samples.size(); ++i)
+        fold[i] = order[std::size_t(by_identity ? identities.at(samples[i].identity) : files.at(samples[i].file))] % folds;
+    double best_mae = HUGE_VAL, best_lambda = lambdas.front();
+    std::vector<std::pair<double, double>> cv_mae;
+    std::vector<double> cv_abs_yaw;
+    for (const double lambda : lambdas) {
+        std::vector<double> predicted(samples.size());
+        for (int k = 0; k < folds; ++k) {
+            std::vector<std::vector<float>> x;
+            std::vector<double> y;
+            for (std::size_t i = 0; i < samples.size(); ++i)
+                if (fold[i] != k) {
+                    x.push_back(samples[i].features);
+                    y.push_back(std::fabs(samples[i].yaw));
+                }
+            if (x.size() < 2) throw Error(ErrorCode::invalid_argument, "profile yaw: a fold leaves too few samples");
+            const ProfileYaw m = ProfileYaw::train(x, y, lambda);
+            for (std::size_t i = 0; i < samples.size(); ++i)
+                if (fold[i] == k) predicted[i] = m.abs_yaw(samples[i].features);
+        }
+        double mae = 0;
+        for (std::size_t i = 0; i < samples.size(); ++i) mae += std::fabs(predicted[i] - std::fabs(samples[i].yaw));
+        mae /= double(samples.size());
+        cv_mae.emplace_back(lambda, mae);
+        if (mae < best_mae) {
+            best_mae = mae;
+            best_lambda = lambda;
+            cv_abs_yaw = predicted;
+        }
+    }
+    std::vector<std::vector<float>> x;
+    std::vector<double> y;
+    for (const auto& s : samples) {
+        x.push_back(s.features);
+        y.push_back(std::fabs(s.yaw));
+    }
+    return ProfileYawFit{ProfileYaw::train(x, y, best_lambda), best_lambda, std::move(cv_mae), std::move(cv_abs_yaw)};
 }
 
 std::vector<PoseSample> load_pointing04(const std::string& root, const FaceDetector& detector,

@@ -49,6 +49,7 @@ done
 lib="$root/usr/lib/$triplet"
 for f in "$lib/libslface_core.so.0" "$lib/libslface_c.so.0" "$lib/libslface_io.so.0" \
          "$root/usr/share/slface/models/svr_pose.txt" "$root/usr/share/slface/models/states.txt" \
+         "$root/usr/share/slface/models/profile_yaw.txt" \
          "$root/usr/bin/slface" "$root/usr/share/man/man1/slface.1.gz" \
          "$root/usr/share/bash-completion/completions/slface" \
          "$root/usr/include/slface/slface.h" "$root/usr/include/slface/slface.hpp" "$lib/libslface_c.so" \

@@ -1,4 +1,5 @@
 // slface-synth: synthetic ground truth for head pose (rendered 3D heads at known angles).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,8 +32,11 @@ const char* const kHelp =
     "\n"
     "  slface-synth grid --out DIR [--heads makehuman,cyber1,cyber2,cyber3] [--yaw -45:15:45]\n"
     "                    [--pitch -30:15:30] [--roll 0] [--per-cell N] [--seed S] [--size 640x480]\n"
+    "                    [--plain F]\n"
     "      every head x yaw x pitch x roll x N variants (random light, background photo crop,\n"
     "      head 25-45% of the image height, position jitter +-4%, angle jitter +-2 deg).\n"
+    "      --plain F: a fraction F (0..1, default 0) of the images on a plain background of a\n"
+    "      random colour instead of a photo, as in a studio (the other images are unchanged).\n"
     "      Writes DIR/images/<identity>_<nnnnn>.png and DIR/truth.csv (file,identity,yaw,pitch,roll;\n"
     "      the true, jittered angles). Ranges: A:STEP:B, a comma list, or one value.\n"
     "  slface-synth track --out DIR --head makehuman --motion nod|shake|tilt|turn|farturn|mixed\n"
@@ -176,6 +180,8 @@ int cmd_grid(const Args& a) {
     const auto rolls = parse_range(a.count("roll") ? a.at("roll") : "0", "--roll");
     const long per_cell = a.count("per-cell") ? to_int(a.at("per-cell"), "--per-cell", 1, 100000) : 1;
     const auto seed = std::uint64_t(a.count("seed") ? to_int(a.at("seed"), "--seed", 0, 0x7fffffffffffffffL) : 1);
+    const double plain = a.count("plain") ? to_double(a.at("plain"), "--plain") : 0.0;
+    if (!(plain >= 0 && plain <= 1)) throw UsageError("--plain must be between 0 and 1");
     int w = 640, h = 480;
     if (a.count("size")) parse_size(a.at("size"), w, h);
     const Camera cam = make_camera(w, h);
@@ -201,6 +207,18 @@ int cmd_grid(const Args& a) {
                         s.dv = rng.uniform(-0.04, 0.04);
                         s.light = random_light(rng);
                         s.background = random_background(rng, w, h);
+                        if (plain > 0) {
+                            // Its own numbers, so that the photos' draws stay those of --plain 0.
+                            Rng prng(seed * 0xC2B2AE3D27D4EB4Full + std::uint64_t(hi) * 0x100000001B3ull + std::uint64_t(n));
+                            prng.next();
+                            if (prng.uniform() < plain) {
+                                const double level = prng.uniform(30, 225);
+                                s.background = cv::Mat(h, w, CV_8UC3,
+                                                       cv::Scalar(std::clamp(level + prng.uniform(-30, 30), 0.0, 255.0),
+                                                                  std::clamp(level + prng.uniform(-30, 30), 0.0, 255.0),
+                                                                  std::clamp(level + prng.uniform(-30, 30), 0.0, 255.0)));
+                            }
+                        }
                         const auto t0 = std::chrono::steady_clock::now();
                         const cv::Mat img = render_shot(head, cam, s);
                         render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -340,7 +358,7 @@ int main(int argc, char** argv) {
         if (cmd == "--help" || cmd == "-h" || cmd == "help") { std::fputs(kHelp, stdout); return 0; }
         Args a;
         if (cmd == "grid")
-            a = parse(argc, argv, 2, {"--out", "--heads", "--yaw", "--pitch", "--roll", "--per-cell", "--seed", "--size"});
+            a = parse(argc, argv, 2, {"--out", "--heads", "--yaw", "--pitch", "--roll", "--per-cell", "--seed", "--size", "--plain"});
         else if (cmd == "track")
             a = parse(argc, argv, 2, {"--out", "--head", "--motion", "--frames", "--fps", "--seed", "--size", "--max-yaw"});
         else if (cmd == "render")

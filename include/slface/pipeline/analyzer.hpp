@@ -50,12 +50,14 @@ struct FaceObservation {
     double pose_confidence = 1.0;  ///< see TrackFrame::pose_confidence and pose_trusted
     /// False for a face only the profile detector found (source profile, a far turn): no 68
     /// points were fitted, so landmarks, point_source and features are unset and visibility is
-    /// nullopt; pose.yaw is profile_yaw with the turn's sign, pitch and roll 0, pose_confidence 0.3.
+    /// nullopt; pose.yaw is the profile box's (ProfileYaw; the fixed profile_yaw without that
+    /// model) with the turn's sign, pitch and roll 0, pose_confidence 0.3.
     bool fitted = true;
 };
 
-/// The approximate |yaw| reported for a profile frame (FaceObservation::fitted false): the
-/// profile cascade finds heads turned about 45 to 90 degrees.
+/// The approximate |yaw| reported for a profile frame (FaceObservation::fitted false) when no
+/// ProfileYaw model is loaded (AnalyzerOptions::profile_yaw_model "none"): the profile cascade
+/// finds heads turned about 45 to 90 degrees.
 constexpr double profile_yaw = 70.0;
 
 /// Everything found in one video frame.
@@ -89,6 +91,10 @@ struct AnalyzerOptions {
     /// Frames of the states' median filter (odd; 0 or 1: none); nullopt = the state models' own
     /// (StateClassifier::median_window, 5 for the shipped models).
     std::optional<int> median_window;
+    /// The approximate yaw of far turns (ProfileYaw, "# slface profile yaw v1"): empty =
+    /// default_models_dir() + "/profile_yaw.txt" when that file exists; "none" = the fixed
+    /// profile_yaw for every profile frame.
+    std::string profile_yaw_model;
     std::string shape_predictor_path;  ///< empty = LandmarkDetector::default_model_path()
     std::string models_dir;            ///< empty = default_models_dir()
     SmoothingOptions smoothing;

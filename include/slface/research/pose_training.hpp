@@ -3,10 +3,13 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "slface/face/face_tracker.hpp"
+#include "slface/face/profile_detector.hpp"
+#include "slface/headpose/profile_yaw.hpp"
 #include "slface/headpose/head_pose.hpp"
 #include "slface/headpose/pose_features.hpp"
 
@@ -44,6 +47,50 @@ SLFACE_API std::vector<PoseSample> load_pose_csv(const std::string& csv_path, co
 SLFACE_API std::vector<PoseSample> load_pointing04(const std::string& root, const FaceDetector& detector,
                                                    const LandmarkDetector& landmarks, bool flip_yaw = false,
                                                    PoseLoadStats* stats = nullptr, const LoadProgress& progress = {});
+
+/// One profile box with its true yaw (ProfileYaw's training data).
+struct ProfileYawSample {
+    std::string file;
+    std::string identity;
+    double yaw = 0, pitch = 0;  ///< truth (negated yaw for the mirror image)
+    bool mirrored = false;      ///< the box is on the image's mirror image
+    Box box;                    ///< the profile detector's, as the tracker would take it
+    std::vector<float> features;  ///< ProfileYaw::features of that box
+};
+
+/// The profile box the tracker would take in `image` for a head turned to `side` (+1: nose to
+/// the image's right): the surest detection on that side in the whole image, searched again
+/// in a region 1.8 times it as the tracker follows a profile. nullopt when the cascade finds
+/// none on that side.
+SLFACE_API std::optional<ProfileDetection> profile_box_as_tracked(const ProfileDetector& profiles, const cv::Mat& image,
+                                                                  int side);
+
+/// Reads a ground-truth CSV as load_pose_csv does and, for every image with |yaw| >= min_abs_yaw
+/// and for its mirror image (yaw negated), the profile box on the turn's side
+/// (profile_box_as_tracked) and its features. Stats count the images tried (mirrors
+/// included) and those with a box.
+SLFACE_API std::vector<ProfileYawSample> load_profile_yaw_csv(const std::string& csv_path, const ProfileDetector& profiles,
+                                                              double min_abs_yaw = 0, PoseLoadStats* stats = nullptr,
+                                                              const LoadProgress& progress = {});
+
+/// A ProfileYaw trained with its penalty chosen by cross-validation.
+struct ProfileYawFit {
+    ProfileYaw model;  ///< trained on every sample with `lambda`
+    double lambda = 0;
+    /// Per penalty tried: the cross-validated MAE of |yaw| (degrees).
+    std::vector<std::pair<double, double>> cv_mae;
+    /// The cross-validated |yaw| of every sample with the chosen penalty (one per sample).
+    std::vector<double> cv_abs_yaw;
+};
+
+/// Ridge regressions of |yaw| for each of `lambdas`, cross-validated over `folds` folds: of
+/// whole identities when the samples have at least `folds` of them (the error on a head not
+/// trained on), else of whole files (an image with its mirror image), drawn with `seed`. The
+/// penalty with the lowest MAE trains the model on all of them. Throws Error(invalid_argument)
+/// with fewer than 2 * folds samples.
+SLFACE_API ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples,
+                                           const std::vector<double>& lambdas = {1, 10, 100, 300, 1000, 3000, 10000},
+                                           int folds = 5, unsigned seed = 1);
 
 /// The Pointing'04 grid of the paper: yaw 0, ±15, ±30, ±45; pitch 0, ±15, ±30.
 SLFACE_API const std::vector<double>& yaw_grid();
