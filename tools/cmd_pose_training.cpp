@@ -56,6 +56,13 @@ std::vector<PoseSample> load_all(const Args& args, const FaceDetector& detector,
     return all;
 }
 
+// A model file's first comment: the command that made it.
+std::string trained_by(const std::string& command, const std::vector<std::string>& argv) {
+    std::string s = "trained by: slface " + command;
+    for (const auto& a : argv) s += " " + a;
+    return s;
+}
+
 std::string pct(const PoseScore& s) {
     char b[32];
     std::snprintf(b, sizeof b, "%6.2f", s.accuracy);
@@ -96,11 +103,7 @@ int cmd_train_pose(const std::vector<std::string>& argv) {
     const LandmarkDetector landmarks;
     const auto samples = load_all(args, detector, landmarks);
     const SvrHeadPose model = train_svr_head_pose(samples, o);
-    std::vector<std::string> provenance{"trained by: slface train-pose " + [&] {
-        std::string s;
-        for (const auto& a : argv) s += (s.empty() ? "" : " ") + a;
-        return s;
-    }()};
+    std::vector<std::string> provenance{trained_by("train-pose", argv)};
     provenance.push_back("samples: " + std::to_string(samples.size()) + " (set " + set + ")");
     model.save(*output, provenance, args.flag("--force"));
     std::printf("wrote %s (yaw: %s; pitch: %s; %zu samples)\n", output->c_str(), o.yaw_variant.name().c_str(),
@@ -169,11 +172,7 @@ int cmd_train_profile_yaw(const std::vector<std::string>& argv) {
     }
     for (const auto& [head, v] : heads)
         std::printf("  %-12s %4d boxes, MAE %.2f\n", head.c_str(), v.second, v.first / v.second);
-    std::vector<std::string> provenance{"trained by: slface train-profile-yaw " + [&] {
-        std::string s;
-        for (const auto& a : argv) s += (s.empty() ? "" : " ") + a;
-        return s;
-    }()};
+    std::vector<std::string> provenance{trained_by("train-profile-yaw", argv)};
     char line[160];
     std::snprintf(line, sizeof line, "samples: %zu profile boxes; lambda %g (cross-validated MAE %.2f over %d folds)",
                   samples.size(), fit.lambda, [&] {
