@@ -244,7 +244,9 @@ TEST_CASE("a rendered turn to +-75 degrees: past 60 the yaw is the profile's, no
     CHECK(std::stod(f.at("turn,all,sign_right")) >= 0.95);
     CHECK(std::stod(f.at("turn,60-75,yaw_mae")) <= 8.0);  // measured 3.96 (21.8 before)
     // The issue's target, within +-60: met with the profile box's yaw (models/profile_yaw.txt),
-    // 11.3 with the fixed 70 degrees of every profile frame.
+    // 11.3 with the fixed 70 degrees of every profile frame. MakeHuman, this turning head, is
+    // among the model's training heads (other renders); left out of the training the MAE here
+    // is 10.6 (docs/RESULTS.md): this holds the shipped model on a head it knows.
     CHECK(std::stod(f.at("turn,all,yaw_mae")) <= 8.0);
 }
 

@@ -466,6 +466,11 @@ TEST_CASE("a profile yaw model trains, saves, loads, and refuses bad files with 
     std::string other = text;
     other.replace(other.find("patch 1 48"), 10, "patch 1 64");
     bad("patch.txt", other, "another patch");
+    bad("twice.txt", std::string(text).insert(text.find("bias "), "bias 1\n"), "'bias' given twice");
+    std::string no_lambda = text;
+    no_lambda.erase(no_lambda.find("lambda "), no_lambda.find('\n', no_lambda.find("lambda ")) - no_lambda.find("lambda ") + 1);
+    bad("no_lambda.txt", no_lambda, "needs patch, range, lambda");
+    bad("magic.txt", "# slface profile yaw v10\n" + text.substr(text.find('\n') + 1), "not a");
     CHECK_THROWS_AS(slface::ProfileYaw((dir / "missing.txt").string()), slface::Error);
     CHECK_THROWS_AS(slface::ProfileYaw::train(x, {1.0}, 10.0), slface::Error);
     CHECK_THROWS_AS(slface::ProfileYaw::train(x, y, 0.0), slface::Error);

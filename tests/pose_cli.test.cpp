@@ -123,6 +123,7 @@ TEST_CASE("train-profile-yaw on rendered far turns: a model that loads and turns
     CHECK(r.out.find("  makehuman ") != std::string::npos);
     CHECK(r.out.find("  cyber2 ") != std::string::npos);
     CHECK(r.out.find("cross-validated |yaw| MAE") != std::string::npos);
+    CHECK(r.out.find("folds: of whole identities") != std::string::npos);
     const std::string text = slurp(model);
     CHECK(text.rfind("# slface profile yaw v1\n# trained by: slface train-profile-yaw", 0) == 0);
     const slface::ProfileYaw loaded(model.string());

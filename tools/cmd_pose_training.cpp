@@ -120,12 +120,13 @@ int cmd_train_profile_yaw(const std::vector<std::string>& argv) {
                      "the HOG of the profile detector's box) on images with a true yaw, e.g. slface-synth\n"
                      "grid's. Every image and its mirror image is searched for the profile box on the\n"
                      "turn's side as the tracker takes it; the penalty is chosen by cross-validation,\n"
-                     "whose MAE is printed: one fold per identity (leave one head out) when there are at\n"
-                     "least --folds of them, else folds of whole images (an image with its mirror).\n\n"
+                     "whose MAE is printed: with exactly --folds identities one fold each (leave one head\n"
+                     "out), with more the identities dealt round the folds in order, with fewer folds of\n"
+                     "whole images (an image with its mirror) drawn with --seed.\n\n"
                      "  --truth CSV            file,identity,yaw,pitch,roll; several separated by commas\n"
                      "  --min-yaw DEG          only images turned at least this far (default 0)\n"
                      "  --folds N              cross-validation folds (default 4: the four heads of slface-synth)\n"
-                     "  --seed N               for the folds (default 1)\n"
+                     "  --seed N               for folds of whole images (default 1)\n"
                      "  -o, --output FILE      the model to write; --force to overwrite\n";
         return 0;
     }
@@ -154,6 +155,8 @@ int cmd_train_profile_yaw(const std::vector<std::string>& argv) {
     if (samples.size() < 2 * std::size_t(folds))
         throw UsageError("only " + std::to_string(samples.size()) + " profile boxes found: too few to train on");
     const ProfileYawFit fit = train_profile_yaw(samples, {1, 10, 100, 300, 1000, 3000, 10000}, folds, seed);
+    std::printf("folds: %s\n", fit.by_identity ? "of whole identities (the error on heads left out of the training)"
+                                                : "of whole images (fewer identities than folds)");
     for (const auto& [lambda, mae] : fit.cv_mae) std::printf("lambda %-8g cross-validated |yaw| MAE %.2f\n", lambda, mae);
     // The chosen penalty's cross-validated errors by 15-degree bin of the true |yaw|.
     std::map<int, std::pair<double, int>> bins;

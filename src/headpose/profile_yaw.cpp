@@ -103,7 +103,7 @@ ProfileYaw::ProfileYaw(const std::string& model_path) {
     std::ifstream in(path);
     if (!in) throw Error(ErrorCode::model, path + ": cannot open the profile yaw model");
     std::string line;
-    if (!std::getline(in, line) || line.rfind(magic, 0) != 0)
+    if (!std::getline(in, line) || line != magic)
         throw Error(ErrorCode::model, path + ": not a '" + std::string(magic + 2) + "' file");
     auto fail = [&](const std::string& what) { return Error(ErrorCode::model, path + ": " + what); };
     const std::size_t d = feature_count();
@@ -116,38 +116,46 @@ ProfileYaw::ProfileYaw(const std::string& model_path) {
     };
     std::string key;
     int found = 0;
+    // Each entry once: its bit in `found`.
+    auto entry = [&](int bit) {
+        if (found & bit) throw fail("'" + key + "' given twice");
+        found |= bit;
+    };
     while (in >> key) {
         if (key[0] == '#') {
             std::getline(in, line);
-        } else if (key == "patch") {
+            continue;
+        }
+        if (key == "patch") {
+            entry(1);
             double c = 0;
             int s = 0;
             if (!(in >> c >> s) || c != crop_scale || s != patch_side) throw fail("made for another patch (crop scale, side)");
-            found |= 1;
         } else if (key == "range") {
+            entry(2);
             if (!(in >> lo_ >> hi_) || !(lo_ >= 0) || !(hi_ >= lo_) || hi_ > 180) throw fail("bad range");
-            found |= 2;
         } else if (key == "lambda") {
-            if (!(in >> lambda_)) throw fail("bad lambda");
+            entry(64);
+            if (!(in >> lambda_) || !(lambda_ > 0) || !std::isfinite(lambda_)) throw fail("bad lambda");
         } else if (key == "bias") {
+            entry(4);
             if (!(in >> bias_) || !std::isfinite(bias_)) throw fail("bad bias");
-            found |= 4;
         } else if (key == "mean") {
+            entry(8);
             read_vector(mean_, "mean");
-            found |= 8;
         } else if (key == "scale") {
+            entry(16);
             read_vector(scale_, "scale");
             for (double s : scale_)
                 if (!(s > 0)) throw fail("scale: values must be positive");
-            found |= 16;
         } else if (key == "weights") {
+            entry(32);
             read_vector(weights_, "weights");
-            found |= 32;
         } else {
             throw fail("unknown entry '" + key + "'");
         }
     }
-    if (found != 63) throw fail("needs patch, range, bias, mean, scale and weights");
+    if (found != 127) throw fail("needs patch, range, lambda, bias, mean, scale and weights");
 }
 
 void ProfileYaw::save(const std::string& path, const std::vector<std::string>& provenance, bool overwrite) const {

@@ -499,13 +499,19 @@ struct FrameStream::Impl {
     }
 
     // A far turn only the profile detector found: present, the turn's sign and the profile
-    // box's approximate yaw, nothing fitted.
+    // box's approximate yaw, nothing fitted. A box the tracker carried on (turned beyond the
+    // cascade too) can lie outside a frame smaller than the one it was found in (a stream's
+    // frames may change size): then the fixed profile_yaw.
     FaceObservation profile_observation(const TrackedFace& face, const cv::Mat& gray) const {
         FaceObservation obs;
         obs.box = face.box;
         obs.source = TrackSource::profile;
         obs.fitted = false;
-        obs.pose.yaw = analyzer.profile_yaw ? analyzer.profile_yaw->estimate(gray, face.box, face.side) : face.side * profile_yaw;
+        const cv::Rect inside = cv::Rect(int(face.box.x), int(face.box.y), int(face.box.width), int(face.box.height)) &
+                                cv::Rect(0, 0, gray.cols, gray.rows);
+        obs.pose.yaw = analyzer.profile_yaw && inside.width >= 8 && inside.height >= 8
+                           ? analyzer.profile_yaw->estimate(gray, face.box, face.side)
+                           : face.side * profile_yaw;
         obs.pose_confidence = 0.3;
         return obs;
     }

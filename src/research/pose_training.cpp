@@ -332,7 +332,8 @@ ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples, co
         x.push_back(s.features);
         y.push_back(std::fabs(s.yaw));
     }
-    return ProfileYawFit{ProfileYaw::train(x, y, best_lambda), best_lambda, std::move(cv_mae), std::move(cv_abs_yaw)};
+    return ProfileYawFit{ProfileYaw::train(x, y, best_lambda), best_lambda, std::move(cv_mae), std::move(cv_abs_yaw),
+                         by_identity};
 }
 
 std::vector<PoseSample> load_pointing04(const std::string& root, const FaceDetector& detector,

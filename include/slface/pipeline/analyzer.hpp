@@ -56,8 +56,9 @@ struct FaceObservation {
 };
 
 /// The approximate |yaw| reported for a profile frame (FaceObservation::fitted false) when no
-/// ProfileYaw model is loaded (AnalyzerOptions::profile_yaw_model "none"): the profile cascade
-/// finds heads turned about 45 to 90 degrees.
+/// ProfileYaw model is loaded (AnalyzerOptions::profile_yaw_model "none", or no
+/// profile_yaw.txt in the models folder), or when the frame's box lies outside the frame: the
+/// profile cascade finds heads turned about 45 to 90 degrees.
 constexpr double profile_yaw = 70.0;
 
 /// Everything found in one video frame.

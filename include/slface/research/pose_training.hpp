@@ -81,16 +81,20 @@ struct ProfileYawFit {
     std::vector<std::pair<double, double>> cv_mae;
     /// The cross-validated |yaw| of every sample with the chosen penalty (one per sample).
     std::vector<double> cv_abs_yaw;
+    /// Whether the folds were of whole identities (each sample's error is then that of a model
+    /// that never saw its head), else of whole files.
+    bool by_identity = false;
 };
 
 /// Ridge regressions of |yaw| for each of `lambdas`, cross-validated over `folds` folds: of
-/// whole identities when the samples have at least `folds` of them (the error on a head not
-/// trained on), else of whole files (an image with its mirror image), drawn with `seed`. The
-/// penalty with the lowest MAE trains the model on all of them. Throws Error(invalid_argument)
-/// with fewer than 2 * folds samples.
+/// whole identities when the samples have at least `folds` of them (the i-th identity, in order
+/// of first appearance, in fold i % folds: with exactly `folds` identities, leave one out), else
+/// of whole files (an image with its mirror image) drawn with `seed`. The penalty with the
+/// lowest MAE trains the model on all of them. Throws Error(invalid_argument) with fewer than
+/// 2 * folds samples.
 SLFACE_API ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples,
                                            const std::vector<double>& lambdas = {1, 10, 100, 300, 1000, 3000, 10000},
-                                           int folds = 5, unsigned seed = 1);
+                                           int folds = 4, unsigned seed = 1);
 
 /// The Pointing'04 grid of the paper: yaw 0, ±15, ±30, ±45; pitch 0, ±15, ±30.
 SLFACE_API const std::vector<double>& yaw_grid();
