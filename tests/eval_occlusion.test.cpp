@@ -147,14 +147,27 @@ TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluatio
         CHECK(f.count(std::string("unknown,") + el + ",rate"));
         CHECK(f.count(std::string("mcc,") + el + ",clean_all_labelled"));
         CHECK(f.count(std::string("mcc,") + el + ",delta"));
+        // ... and its range over the other check intervals (the default's value inside it).
+        const std::string key = std::string("schedules,unknown:") + el + ":rate,";
+        REQUIRE(f.count(key + "min"));
+        REQUIRE(f.count(key + "max"));
+        const std::string ours = f.at(std::string("unknown,") + el + ",rate");
+        if (!ours.empty() && !f.at(key + "min").empty()) {
+            CHECK(std::stod(f.at(key + "min")) <= std::stod(ours));
+            CHECK(std::stod(ours) <= std::stod(f.at(key + "max")));
+        }
     }
+    CHECK(r.out.find("The same figures with the tracker's check interval 6,7,9,10") != std::string::npos);
     CHECK(f.count("episode,0:left_eye,held"));
     CHECK(f.count("episode,1:right_eye,recovery_frames"));
     CHECK(f.at("episodes,all,held").size() > 0);
     CHECK(f.count("events,head,matched"));
     long pose_rows = 0;
     for (const auto& row : read_csv(dir / "eval.csv")) pose_rows += row[0] == "pose" ? 1 : 0;
-    CHECK(read_csv(dir / "eval.csv").size() - size_t(pose_rows) == 1 + 18 + 12 + 5 + 16 + 10 + 2 + 3);
+    // header, covered, false alarms, unknown, mcc, episodes, their summary, events; then the
+    // range over the other schedules (min and max) of all but the pose, the per-episode rows,
+    // the recovery and truth_no_visibility.
+    CHECK(read_csv(dir / "eval.csv").size() - size_t(pose_rows) == 1 + 18 + 12 + 5 + 16 + 10 + 2 + 3 + 2 * (12 + 12 + 5 + 16 + 1 + 3));
     // The pose section: the uncovered frames are the same pictures in both videos, so their
     // poses differ little; an eye under the hand has its own row.
     REQUIRE(f.count("pose,none,yaw_mad"));
@@ -204,10 +217,12 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
         t << "frame,episode,kind,cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n";
         for (int i = 0; i < 60; ++i) t << i << ",-1,none,0,0,0,0,0,0,0\n";
     }
+    // --schedules 8: the videos again with the default check interval, the same analysis: every
+    // figure's range is the figure itself.
     const auto r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(video) + " --truth " +
                                                           q(dir / "truth.csv") + " --labels " +
                                                           q(std::string(SLFACE_TEST_SOURCE_DIR) + "/../data/annotations/cap13_edit2.labels.csv") +
-                                                          " --csv " + q(dir / "eval.csv"),
+                                                          " --schedules 8 --csv " + q(dir / "eval.csv"),
                                             dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
@@ -219,6 +234,18 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
         CHECK(f.at(std::string("mcc,") + el + ",clean_same_frames") == f.at(std::string("mcc,") + el + ",clean_all_labelled"));
     }
     CHECK(f.at("events,head,matched") == f.at("events,head,clean"));
+    long ranges = 0;
+    for (const auto& [key, value] : f) {
+        if (key.rfind("schedules,", 0) != 0) continue;
+        // schedules,SECTION:ITEM:METRIC,min|max -> SECTION,ITEM,METRIC
+        std::string figure = key.substr(10, key.rfind(',') - 10);
+        std::replace(figure.begin(), figure.end(), ':', ',');
+        INFO(key);
+        REQUIRE(f.count(figure));
+        CHECK(value == f.at(figure));
+        ++ranges;
+    }
+    CHECK(ranges == 2 * (12 + 12 + 5 + 16 + 1 + 3));
     CHECK(std::stod(f.at("pose,none,yaw_mad")) == 0.0);  // the same frames: the same poses
     CHECK(std::stod(f.at("pose,none,roll_mad")) == 0.0);
 }
@@ -269,6 +296,9 @@ TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --labels " + q(dir / "labels.csv"),
          "labels.csv:2: unknown tier 'Noses'"},
         {"--turn-video " + q(video) + " --turn-truth " + q(dir / "bad.csv"), "not a slface-synth track truth"},
+        {"--turn-video " + q(video) + " --turn-truth " + q(dir / "bad.csv") + " --schedules 7", "--schedules needs --clean"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,0",
+         "'0' is not a check interval"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "none.csv"), "cannot read --truth"},
     };
     for (const auto& c : cases) {

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -25,8 +27,8 @@ namespace {
 
 const char* occlusion_help =
     "usage: slface eval-occlusion --clean CLEAN --occluded OCC --truth TRUTH.csv\n"
-    "                             [--labels LABELS.csv] [--csv OUT.csv] [--max-frames N]\n"
-    "                             [--turn-video V --turn-truth T]\n"
+    "                             [--labels LABELS.csv] [--schedules LIST] [--csv OUT.csv]\n"
+    "                             [--max-frames N] [--turn-video V --turn-truth T]\n"
     "\n"
     "Analyses CLEAN and OCC (the same frames with hands over them; slface-synth hands writes OCC\n"
     "and TRUTH) with the default VideoAnalyzer (the shipped models) and reports, per region\n"
@@ -56,7 +58,13 @@ const char* occlusion_help =
     "  pose       the unfiltered pose of OCC against CLEAN's on the same frame (mean absolute\n"
     "             yaw, pitch and roll difference) and the share of OCC's frames flagged\n"
     "             (pose_confidence < pose_trusted), grouped by what TRUTH says is at least half\n"
-    "             covered (the Occlusion tier's words; 'none' = the uncovered frames).\n"
+    "             covered (the Occlusion tier's words; 'none' = the uncovered frames);\n"
+    "  schedules  the same figures again with each tracker check interval of --schedules\n"
+    "             (default 6,7,9,10; the library's default is 8; 'none': not): CLEAN and OCC\n"
+    "             analysed again with each, and the range of every covered, false-alarm,\n"
+    "             unknown, mcc, held and events figure over all of them. Nothing about the\n"
+    "             video changes between those runs: the range is how much of a figure the\n"
+    "             tracker's schedule alone makes (docs/RESULTS.md).\n"
     "With --turn-video and --turn-truth (slface-synth track: frame,yaw,pitch,roll): the face present\n"
     "(any face_source, or a box) in % of frames; the yaw sign right in % of the frames with |true\n"
     "yaw| >= 5 (a frame without a yaw counts as wrong); the yaw MAE (the smoothed yaw, else the\n"
@@ -156,13 +164,24 @@ Labels read_labels(const std::string& path, size_t frames) {
     return out;
 }
 
-/// The CSV and the printed table.
+/// The CSV and the printed tables (not printed when `print` is false: the runs with other
+/// check intervals, of which only the figures are kept).
 struct Report {
     std::string csv = "section,item,metric,value,frames\n";
+    std::vector<std::pair<std::string, double>> figures;  // "section,item,metric", in order
+    bool print = true;
     void add(const std::string& section, const std::string& item, const std::string& metric, double value, long frames) {
         char b[64];
         std::snprintf(b, sizeof b, "%.4f", value);
         csv += section + "," + item + "," + metric + "," + (std::isfinite(value) ? b : "") + "," + std::to_string(frames) + "\n";
+        figures.emplace_back(section + "," + item + "," + metric, value);
+    }
+    void say(const char* format, ...) const __attribute__((format(printf, 2, 3))) {
+        if (!print) return;
+        va_list args;
+        va_start(args, format);
+        std::vprintf(format, args);
+        va_end(args);
     }
 };
 
@@ -189,8 +208,8 @@ const TrackFrame* frame_at(const Track& t, size_t i) { return i < t.frames.size(
 bool face_present(const TrackFrame* f) { return f && (f->face_source != TrackSource::none || f->box); }
 
 void report_covered(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, Report& rep) {
-    std::printf("\nCovered (truth cov >= 0.5) and false alarms, per region\n");
-    std::printf("%-11s %6s %6s %6s %9s %9s %8s %11s\n", "region", "truth", "prec", "recall", "no vis", "FA occ", "(frames)", "FA clean");
+    rep.say("\nCovered (truth cov >= 0.5) and false alarms, per region\n");
+    rep.say("%-11s %6s %6s %6s %9s %9s %8s %11s\n", "region", "truth", "prec", "recall", "no vis", "FA occ", "(frames)", "FA clean");
     for (int r = 0; r < kRegions; ++r) {
         long tp = 0, fp = 0, fn = 0, novis = 0, clean_frames = 0, fa_occ = 0;
         for (size_t i = 0; i < truth.size(); ++i) {
@@ -217,7 +236,7 @@ void report_covered(const Track& occ, const Track& clean, const std::vector<Trut
         rep.add("covered", name, "truth_no_visibility", ratio(novis, tp + fn), tp + fn);
         rep.add("false_alarm", name, "occluded_clean_frames", ratio(fa_occ, clean_frames), clean_frames);
         rep.add("false_alarm", name, "clean_video", ratio(fa_clean, seen), seen);
-        std::printf("%-11s %6ld %6s %6s %9s %9s %8ld %11s\n", name.c_str(), tp + fn, pct(ratio(tp, tp + fp)).c_str(),
+        rep.say("%-11s %6ld %6s %6s %9s %9s %8ld %11s\n", name.c_str(), tp + fn, pct(ratio(tp, tp + fp)).c_str(),
                     pct(ratio(tp, tp + fn)).c_str(), pct(ratio(novis, tp + fn)).c_str(), pct(ratio(fa_occ, clean_frames)).c_str(),
                     clean_frames, pct(ratio(fa_clean, seen)).c_str());
     }
@@ -237,8 +256,8 @@ bool must_be_unknown(const TruthRow& t, FacialElement e) {
 }
 
 void report_unknown(const Track& occ, const std::vector<TruthRow>& truth, Report& rep) {
-    std::printf("\nStates unknown where the element is at least half covered\n");
-    std::printf("%-9s %7s %8s\n", "element", "frames", "unknown");
+    rep.say("\nStates unknown where the element is at least half covered\n");
+    rep.say("%-9s %7s %8s\n", "element", "frames", "unknown");
     for (int e = 0; e < facial_element_count; ++e) {
         long n = 0, unknown = 0;
         for (size_t i = 0; i < truth.size(); ++i) {
@@ -248,7 +267,7 @@ void report_unknown(const Track& occ, const std::vector<TruthRow>& truth, Report
             unknown += !f || !f->states[size_t(e)].known();
         }
         rep.add("unknown", element_name(FacialElement(e)), "rate", ratio(unknown, n), n);
-        std::printf("%-9s %7ld %8s\n", element_name(FacialElement(e)), n, pct(ratio(unknown, n)).c_str());
+        rep.say("%-9s %7ld %8s\n", element_name(FacialElement(e)), n, pct(ratio(unknown, n)).c_str());
     }
     long one = 0, known = 0;
     for (size_t i = 0; i < truth.size(); ++i) {
@@ -259,7 +278,7 @@ void report_unknown(const Track& occ, const std::vector<TruthRow>& truth, Report
         known += f && f->states[size_t(FacialElement::eye)].known();
     }
     rep.add("unknown", "eye_one_covered", "known_rate", ratio(known, one), one);
-    std::printf("one eye covered: eye state known in %s of %ld frames\n", pct(ratio(known, one)).c_str(), one);
+    rep.say("one eye covered: eye state known in %s of %ld frames\n", pct(ratio(known, one)).c_str(), one);
 }
 
 /// MCC of `track`'s states of element e against the labels over the frames `use` selects.
@@ -284,8 +303,8 @@ std::pair<double, long> element_mcc(const Track& track, const Labels& labels, Fa
 }
 
 void report_mcc(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, const Labels& labels, Report& rep) {
-    std::printf("\nState MCC against the labels (frames counted)\n");
-    std::printf("%-9s %16s %16s %8s %16s\n", "element", "occ uncovered", "clean same", "delta", "clean all");
+    rep.say("\nState MCC against the labels (frames counted)\n");
+    rep.say("%-9s %16s %16s %8s %16s\n", "element", "occ uncovered", "clean same", "delta", "clean all");
     const auto uncovered = [&](size_t i) { return i < truth.size() && truth[i].uncovered(); };
     const auto all = [](size_t) { return true; };
     for (int e = 0; e < facial_element_count; ++e) {
@@ -297,7 +316,7 @@ void report_mcc(const Track& occ, const Track& clean, const std::vector<TruthRow
         rep.add("mcc", element_name(el), "clean_same_frames", c.first, c.second);
         rep.add("mcc", element_name(el), "delta", o.first - c.first, o.second);
         rep.add("mcc", element_name(el), "clean_all_labelled", a.first, a.second);
-        std::printf("%-9s %8s (%5ld) %8s (%5ld) %8s %8s (%5ld)\n", element_name(el), num(o.first).c_str(), o.second,
+        rep.say("%-9s %8s (%5ld) %8s (%5ld) %8s %8s (%5ld)\n", element_name(el), num(o.first).c_str(), o.second,
                     num(c.first).c_str(), c.second, num(o.first - c.first, true).c_str(), num(a.first).c_str(), a.second);
     }
 }
@@ -341,8 +360,8 @@ std::vector<EpisodeSpan> episodes_of(const std::vector<TruthRow>& truth) {
 }
 
 void report_episodes(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, Report& rep) {
-    std::printf("\nTrack continuity per episode\n");
-    std::printf("%3s %-11s %6s %6s %6s %5s %8s %7s %10s\n", "ep", "kind", "first", "frames", "held", "lost", "max off", "pts off",
+    rep.say("\nTrack continuity per episode\n");
+    rep.say("%3s %-11s %6s %6s %6s %5s %8s %7s %10s\n", "ep", "kind", "first", "frames", "held", "lost", "max off", "pts off",
                 "recovery");
     long held_n = 0, max_recovery = 0;
     const auto eps = episodes_of(truth);
@@ -374,12 +393,12 @@ void report_episodes(const Track& occ, const Track& clean, const std::vector<Tru
         rep.add("episode", item, "max_centre_offset", max_off, frames);
         rep.add("episode", item, "frames_points_off", double(moved), frames);
         rep.add("episode", item, "recovery_frames", recovered ? double(recovery) : std::nan(""), recovery);
-        std::printf("%3d %-11s %6ld %6ld %6s %5ld %8.3f %7ld %10s\n", e.index, e.kind.c_str(), e.first, frames, held ? "yes" : "NO",
+        rep.say("%3d %-11s %6ld %6ld %6s %5ld %8.3f %7ld %10s\n", e.index, e.kind.c_str(), e.first, frames, held ? "yes" : "NO",
                     lost, max_off, moved, recovered ? std::to_string(recovery).c_str() : ("never (" + std::to_string(recovery) + ")").c_str());
     }
     rep.add("episodes", "all", "held", double(held_n), long(eps.size()));
     rep.add("episodes", "all", "max_recovery_frames", double(max_recovery), long(eps.size()));
-    std::printf("held: %ld of %zu episodes; max recovery %ld frames\n", held_n, eps.size(), max_recovery);
+    rep.say("held: %ld of %zu episodes; max recovery %ld frames\n", held_n, eps.size(), max_recovery);
 }
 
 void report_events(const Track& occ, const Track& clean, Report& rep) {
@@ -397,7 +416,7 @@ void report_events(const Track& occ, const Track& clean, Report& rep) {
     rep.add("events", "head", "clean", double(nc), nc);
     rep.add("events", "head", "occluded", double(no), no);
     rep.add("events", "head", "matched", double(matched), nc);
-    std::printf("\nHeadMovement events: clean %ld, occluded %ld, matched by kind and overlap %ld (missed %ld, extra %ld)\n",
+    rep.say("\nHeadMovement events: clean %ld, occluded %ld, matched by kind and overlap %ld (missed %ld, extra %ld)\n",
                 nc, no, matched, nc - matched, no - matched);
 }
 
@@ -425,11 +444,11 @@ void report_pose(const Track& occ, const Track& clean, const std::vector<TruthRo
         t.pitch += std::fabs(o->pose->pitch - c->pose->pitch);
         t.roll += std::fabs(o->pose->roll - c->pose->roll);
     }
-    std::printf("\nUnfiltered pose, occluded vs clean (mean absolute difference, degrees), by what is at least half covered\n");
-    std::printf("%-22s %6s %7s %7s %7s %8s\n", "covered", "frames", "yaw", "pitch", "roll", "flagged");
+    rep.say("\nUnfiltered pose, occluded vs clean (mean absolute difference, degrees), by what is at least half covered\n");
+    rep.say("%-22s %6s %7s %7s %7s %8s\n", "covered", "frames", "yaw", "pitch", "roll", "flagged");
     for (const auto& [label, t] : by) {
         const double n = double(std::max(1L, t.n));
-        std::printf("%-22s %6ld %7.2f %7.2f %7.2f %8s\n", label.c_str(), t.n, t.yaw / n, t.pitch / n, t.roll / n,
+        rep.say("%-22s %6ld %7.2f %7.2f %7.2f %8s\n", label.c_str(), t.n, t.yaw / n, t.pitch / n, t.roll / n,
                     pct(ratio(t.flagged, t.n)).c_str());
         rep.add("pose", label, "yaw_mad", t.yaw / n, t.n);
         rep.add("pose", label, "pitch_mad", t.pitch / n, t.n);
@@ -484,14 +503,14 @@ void report_turns(const Track& track, const std::vector<double>& yaw, Report& re
             }
         }
     }
-    std::printf("\nFar turns (|true yaw| bins; MAE of 'all' within |true| <= 60)\n");
-    std::printf("%-6s %7s %8s %8s %8s\n", "bin", "frames", "present", "sign", "MAE");
+    rep.say("\nFar turns (|true yaw| bins; MAE of 'all' within |true| <= 60)\n");
+    rep.say("%-6s %7s %8s %8s %8s\n", "bin", "frames", "present", "sign", "MAE");
     for (int b = 0; b < 5; ++b) {
         const double mae = t[b].mae_frames ? t[b].abs_err / double(t[b].mae_frames) : std::nan("");
         rep.add("turn", bins[b], "present", ratio(t[b].present, t[b].frames), t[b].frames);
         rep.add("turn", bins[b], "sign_right", ratio(t[b].sign_right, t[b].signed_frames), t[b].signed_frames);
         rep.add("turn", bins[b], "yaw_mae", mae, t[b].mae_frames);
-        std::printf("%-6s %7ld %8s %8s %8s\n", bins[b], t[b].frames, pct(ratio(t[b].present, t[b].frames)).c_str(),
+        rep.say("%-6s %7ld %8s %8s %8s\n", bins[b], t[b].frames, pct(ratio(t[b].present, t[b].frames)).c_str(),
                     pct(ratio(t[b].sign_right, t[b].signed_frames)).c_str(), num(mae).c_str());
     }
 }
@@ -501,10 +520,58 @@ Track analyse(VideoAnalyzer& analyzer, const std::string& path) {
     return analyzer.analyze(path);
 }
 
+/// Every figure of CLEAN and OCC against the truth (and the labels, when given).
+void evaluate(const Track& occ, const Track& clean, const std::vector<TruthRow>& truth, const Labels* labels, Report& rep) {
+    report_covered(occ, clean, truth, rep);
+    report_unknown(occ, truth, rep);
+    if (labels) report_mcc(occ, clean, truth, *labels, rep);
+    report_episodes(occ, clean, truth, rep);
+    report_events(occ, clean, rep);
+    report_pose(occ, clean, truth, rep);
+}
+
+/// The figures the targets are about, in `ours` (the default check interval) and their
+/// range over the runs with other check intervals (both videos analysed again with each).
+void report_schedules(const Report& ours, const std::vector<std::pair<int, Report>>& others, Report& rep) {
+    const auto wanted = [](const std::string& key) {
+        for (const char* k : {"covered,", "false_alarm,", "unknown,", "mcc,", "episodes,all,held", "events,head,"})
+            if (key.rfind(k, 0) == 0) return key.find("truth_no_visibility") == std::string::npos;
+        return false;
+    };
+    std::string intervals;
+    for (const auto& [k, r] : others) intervals += (intervals.empty() ? "" : ",") + std::to_string(k);
+    rep.say("\nThe same figures with the tracker's check interval %s (both videos analysed again with each;\n"
+            "the default, above, is %d): how much of each the schedule alone moves\n",
+            intervals.c_str(), TrackerOptions{}.verify_interval);
+    rep.say("%-42s %9s %9s %9s\n", "figure", "default", "min", "max");
+    const auto figures = ours.figures;  // a copy: `rep` may be `ours`, and grows below
+    for (const auto& [key, value] : figures) {
+        if (!wanted(key)) continue;
+        double lo = value, hi = value;
+        for (const auto& [k, r] : others)
+            for (const auto& [key2, v] : r.figures)
+                if (key2 == key) {
+                    // NaN (n/a) anywhere makes the range n/a
+                    lo = std::isfinite(v) && std::isfinite(lo) ? std::min(lo, v) : NAN;
+                    hi = std::isfinite(v) && std::isfinite(hi) ? std::max(hi, v) : NAN;
+                }
+        const std::string item = key.substr(key.find(',') + 1);
+        const std::string section = key.substr(0, key.find(','));
+        rep.add("schedules", section + ":" + item.substr(0, item.find(',')) + ":" + item.substr(item.find(',') + 1), "min", lo,
+                long(others.size()) + 1);
+        rep.add("schedules", section + ":" + item.substr(0, item.find(',')) + ":" + item.substr(item.find(',') + 1), "max", hi,
+                long(others.size()) + 1);
+        const bool signed_value = key.find(",delta") != std::string::npos;
+        rep.say("%-42s %9s %9s %9s\n", key.c_str(), num(value, signed_value).c_str(), num(lo, signed_value).c_str(),
+                num(hi, signed_value).c_str());
+    }
+}
+
 }  // namespace
 
 int cmd_eval_occlusion(const std::vector<std::string>& argv) {
-    const Args args(argv, {"--clean", "--occluded", "--truth", "--labels", "--csv", "--max-frames", "--turn-video", "--turn-truth"},
+    const Args args(argv,
+                    {"--clean", "--occluded", "--truth", "--labels", "--schedules", "--csv", "--max-frames", "--turn-video", "--turn-truth"},
                     {"--help"}, {{"-h", "--help"}});
     if (args.flag("--help")) {
         std::cout << occlusion_help;
@@ -519,6 +586,23 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
     if (turns && !(args.value("--turn-video") && args.value("--turn-truth")))
         throw UsageError("--turn-video and --turn-truth go together");
     if (args.value("--labels") && !occlusion) throw UsageError("--labels needs --clean, --occluded and --truth");
+    if (args.value("--schedules") && !occlusion) throw UsageError("--schedules needs --clean, --occluded and --truth");
+    std::vector<int> intervals = {6, 7, 9, 10};
+    if (const auto list = args.value("--schedules")) {
+        intervals.clear();
+        if (*list != "none") {
+            std::stringstream in(*list);
+            std::string item;
+            while (std::getline(in, item, ',')) {
+                char* end = nullptr;
+                const long k = std::strtol(item.c_str(), &end, 10);
+                if (item.empty() || *end != '\0' || k < 1 || k > 1000)
+                    throw UsageError("--schedules: '" + item + "' is not a check interval of 1..1000 frames (a list: 6,7,9,10; or none)");
+                intervals.push_back(int(k));
+            }
+            if (intervals.empty()) throw UsageError("--schedules: an empty list (give none for no other schedule)");
+        }
+    }
     AnalyzerOptions options;
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     // Read every input before the long analysis, so that a mistake is reported at once.
@@ -538,12 +622,23 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
         const Track occ = analyse(analyzer, *args.value("--occluded"));
         if (occ.frames.size() != truth.size())
             std::fprintf(stderr, "note: %s has %zu frames, the truth %zu\n", args.value("--occluded")->c_str(), occ.frames.size(), truth.size());
-        report_covered(occ, clean, truth, rep);
-        report_unknown(occ, truth, rep);
-        if (args.value("--labels")) report_mcc(occ, clean, truth, labels, rep);
-        report_episodes(occ, clean, truth, rep);
-        report_events(occ, clean, rep);
-        report_pose(occ, clean, truth, rep);
+        const Labels* given = args.value("--labels") ? &labels : nullptr;
+        evaluate(occ, clean, truth, given, rep);
+        std::vector<std::pair<int, Report>> others;
+        for (const int k : intervals) {
+            AnalyzerOptions ok = o;
+            ok.tracker.verify_interval = k;
+            VideoAnalyzer other(ok);
+            std::fprintf(stderr, "check interval %d: ", k);
+            const Track clean_k = analyse(other, *args.value("--clean"));
+            std::fprintf(stderr, "check interval %d: ", k);
+            const Track occ_k = analyse(other, *args.value("--occluded"));
+            Report r;
+            r.print = false;
+            evaluate(occ_k, clean_k, truth, given, r);
+            others.emplace_back(k, std::move(r));
+        }
+        if (!others.empty()) report_schedules(rep, others, rep);
     }
     if (turns) {
         AnalyzerOptions o = options;
