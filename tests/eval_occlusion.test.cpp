@@ -209,6 +209,35 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
     }
 }
 
+TEST_CASE("a hand brought up over the mouth that leaves the band calm: the mouth is unknown", "[occlusion]") {
+    // Seed 1's last episode over cap13_edit2.mp4 (frames 673-693, the mouth at least half
+    // covered on 679-687). With the tracker's check interval at 7 the band around the face stays
+    // calm there (z 1.9-2.2, under the 3 that says something crossed the outline) while the
+    // mouth is far unlike its own looks (z 20-22) with its contour weakened (74-76% of usual):
+    // the mouth's state was known on all 9 frames (scripts/occlusion.sh's schedules table,
+    // cap13 s1's mouth 72.2%), now at most one.
+    const fs::path dir = slface_test::scratch_dir("eval_occlusion_mouth");
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    auto r = synth_hands(dir, video, 700, 1);
+    r = slface_test::run_program("slface", "annotate " + q(dir / "m" / "cap13_edit2_hands.mkv") + " -o " + q(dir / "out.eaf") +
+                                               " --csv " + q(dir / "out.csv") + " --verify-interval 7 --no-timeseries",
+                                 dir);
+    INFO(r.out << r.err);
+    REQUIRE(r.status == 0);
+    const auto truth = read_csv(dir / "m" / "truth.csv");
+    const auto rows = read_csv(dir / "out.csv");
+    REQUIRE(rows.size() == truth.size());
+    REQUIRE(rows[0][8] == "mouth_v");
+    int covered = 0, unknown = 0;
+    for (size_t i = 1; i < truth.size(); ++i) {
+        if (truth[i][2] != "mouth" || std::stod(truth[i][3]) < 0.5) continue;
+        ++covered;
+        unknown += rows[i][8].empty() || rows[i][8] == "unknown";
+    }
+    CHECK(covered == 9);
+    CHECK(unknown >= 8);
+}
+
 TEST_CASE("a video evaluated against itself without hands has the clean run's figures", "[occlusion]") {
     const fs::path dir = slface_test::scratch_dir("eval_occlusion_self");
     const std::string video = slface_test::media("cap13_edit2.mp4");
