@@ -209,33 +209,56 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
     }
 }
 
-TEST_CASE("a hand brought up over the mouth that leaves the band calm: the mouth is unknown", "[occlusion]") {
-    // Seed 1's last episode over cap13_edit2.mp4 (frames 673-693, the mouth at least half
-    // covered on 679-687). With the tracker's check interval at 7 the band around the face stays
-    // calm there (z 1.9-2.2, under the 3 that says something crossed the outline) while the
-    // mouth is far unlike its own looks (z 20-22) with its contour weakened (74-76% of usual):
-    // the mouth's state was known on all 9 frames (scripts/occlusion.sh's schedules table,
-    // cap13 s1's mouth 72.2%), now at most one.
-    const fs::path dir = slface_test::scratch_dir("eval_occlusion_mouth");
-    const std::string video = slface_test::media("cap13_edit2.mp4");
-    auto r = synth_hands(dir, video, 700, 1);
-    r = slface_test::run_program("slface", "annotate " + q(dir / "m" / "cap13_edit2_hands.mkv") + " -o " + q(dir / "out.eaf") +
-                                               " --csv " + q(dir / "out.csv") + " --verify-interval 7 --no-timeseries",
-                                 dir);
+/// `slface annotate` of DIR/m's hands video with the tracker checking every `interval` frames:
+/// of the frames of the episode kind `kind` whose truth column `cov` is at least 0.5, how many
+/// (first) and how many with the CSV column `state` unknown (second).
+static std::pair<int, int> unknown_under_hand(const fs::path& dir, int interval, const std::string& kind, int cov, int state) {
+    const auto r = slface_test::run_program("slface", "annotate " + q(dir / "m" / "cap13_edit2_hands.mkv") + " -o " + q(dir / "out.eaf") +
+                                                          " --csv " + q(dir / "out.csv") + " --verify-interval " +
+                                                          std::to_string(interval) + " --no-timeseries --force",
+                                            dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
     const auto truth = read_csv(dir / "m" / "truth.csv");
     const auto rows = read_csv(dir / "out.csv");
     REQUIRE(rows.size() == truth.size());
+    REQUIRE(rows[0][7] == "eye");
     REQUIRE(rows[0][8] == "mouth_v");
     int covered = 0, unknown = 0;
     for (size_t i = 1; i < truth.size(); ++i) {
-        if (truth[i][2] != "mouth" || std::stod(truth[i][3]) < 0.5) continue;
+        if (truth[i][2] != kind || std::stod(truth[i][size_t(cov)]) < 0.5) continue;
         ++covered;
-        unknown += rows[i][8].empty() || rows[i][8] == "unknown";
+        unknown += rows[i][size_t(state)].empty() || rows[i][size_t(state)] == "unknown";
     }
-    CHECK(covered == 9);
-    CHECK(unknown >= 8);
+    return {covered, unknown};
+}
+
+TEST_CASE("a hand that leaves the band around the face calm: the mouth, or the whole face, is unknown", "[occlusion]") {
+    const std::string video = slface_test::media("cap13_edit2.mp4");
+    SECTION("over the mouth") {
+        // Seed 1's last episode over cap13_edit2.mp4 (frames 673-693, the mouth at least half
+        // covered on 679-687). With the tracker's check interval at 7 the band stays calm there
+        // (z 1.9-2.2, under the 3 that says something crossed the outline) while the mouth is
+        // far unlike its own looks (z 20-22) with its contour weakened (74-76% of usual): the
+        // mouth's state was known on all 9 frames (scripts/occlusion.sh's schedules table, cap13
+        // s1's mouth 72.2%), now on at most one.
+        const fs::path dir = slface_test::scratch_dir("eval_occlusion_mouth");
+        synth_hands(dir, video, 700, 1);
+        const auto [covered, unknown] = unknown_under_hand(dir, 7, "mouth", 3, 8);
+        CHECK(covered == 9);
+        CHECK(unknown >= 8);
+    }
+    SECTION("over the whole face") {
+        // Seed 5's second episode (frames 139-148, the face at least half covered on all of
+        // them): at check interval 7 the band reads 1.9-2.5 under the held box while the face
+        // region is 27-31 spreads from its looks; the eye state was known on 7 of the 9 frames
+        // (cap13 s5's eye 66.7% in the schedules table), now on none.
+        const fs::path dir = slface_test::scratch_dir("eval_occlusion_face");
+        synth_hands(dir, video, 160, 5);
+        const auto [covered, unknown] = unknown_under_hand(dir, 7, "face", 8, 7);
+        CHECK(covered == 9);
+        CHECK(unknown == 9);
+    }
 }
 
 TEST_CASE("a video evaluated against itself without hands has the clean run's figures", "[occlusion]") {

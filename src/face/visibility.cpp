@@ -496,7 +496,14 @@ struct VisibilityModel::Impl {
         // needed), but they cover the brows above: under a covered brow an eye needs less.
         if (r == int(FaceRegion::left_eye) || r == int(FaceRegion::right_eye))
             return std::min(z - (brow_covered ? under_brow * options.threshold : options.threshold + eye_margin), intrusion);
-        if (r == int(FaceRegion::face)) return std::min(z - options.threshold - eye_margin, intrusion);
+        if (r == int(FaceRegion::face)) {
+            // Far beyond any look of the signer's own face (a hand over all of it that leaves the
+            // band calm: cap13 s5's face episode at check interval 7, face z 27-31, band z 2-2.5)
+            // it is covered without the band too (still only with a part of it: observe()).
+            const double score = std::min(z - options.threshold - eye_margin, intrusion);
+            const double alone = z - alone_mouth * options.threshold;
+            return alone > 0 ? std::max(score, alone) : score;
+        }
         const double weak = (0.55 - ratio) / 0.08;
         // The mouth's and a brow's look change much with their own movement (speech, mouthings,
         // raised brows: looks the bank may not have yet), so unlike its looks with something
