@@ -158,6 +158,14 @@ TEST_CASE("slface-synth hands over 200 frames of cap13_edit2 and their evaluatio
         }
     }
     CHECK(r.out.find("The same figures with the tracker's check interval 6,7,9,10") != std::string::npos);
+    // The other runs do enter the ranges: the schedule moves some figure of these 200 frames.
+    long moved = 0;
+    for (const auto& [key, value] : f)
+        if (key.rfind("schedules,", 0) == 0 && key.size() > 4 && key.compare(key.size() - 4, 4, ",min") == 0) {
+            const std::string max = f.at(key.substr(0, key.size() - 4) + ",max");
+            moved += !value.empty() && !max.empty() && value != max;
+        }
+    CHECK(moved > 0);
     CHECK(f.count("episode,0:left_eye,held"));
     CHECK(f.count("episode,1:right_eye,recovery_frames"));
     CHECK(f.at("episodes,all,held").size() > 0);
@@ -188,7 +196,7 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
     const std::string video = slface_test::media("cap13_edit2.mp4");
     auto r = synth_hands(dir, video, 240, 1);
     r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(dir / "m" / "cap13_edit2_hands.mkv") +
-                                               " --truth " + q(dir / "m" / "truth.csv") + " --csv " + q(dir / "eval.csv"),
+                                               " --truth " + q(dir / "m" / "truth.csv") + " --schedules none --csv " + q(dir / "eval.csv"),
                                  dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
@@ -201,6 +209,7 @@ TEST_CASE("fingers across both eyes and brows: both eyes covered, the eye state 
     };
     // The truth: both eyes at least half covered on 7 frames (225-231); the model: all unknown.
     CHECK(frames("unknown,eye,rate") == 7);
+    for (const auto& row : rows) CHECK(row[0] != "schedules");  // --schedules none: no other runs
     CHECK(std::stod(f.at("unknown,eye,rate")) == 1.0);
     for (const char* reg : kRegions) {
         INFO(reg);
@@ -249,8 +258,7 @@ TEST_CASE("a hand that leaves the band around the face calm: the mouth, or the w
         CHECK(unknown >= 8);
     }
     SECTION("over the whole face") {
-        // Seed 5's second episode (frames 139-148, the face at least half covered on all of
-        // them): at check interval 7 the band reads 1.9-2.5 under the held box while the face
+        // Seed 5's second episode (frames 139-148, the face at least half covered on 140-148): at check interval 7 the band reads 1.9-2.5 under the held box while the face
         // region is 27-31 spreads from its looks; the eye state was known on 7 of the 9 frames
         // (cap13 s5's eye 66.7% in the schedules table), now on none.
         const fs::path dir = slface_test::scratch_dir("eval_occlusion_face");
@@ -351,6 +359,11 @@ TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion
         {"--turn-video " + q(video) + " --turn-truth " + q(dir / "bad.csv") + " --schedules 7", "--schedules needs --clean"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,0",
          "'0' is not a check interval"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,", "ends without an interval"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules +7",
+         "'+7' is not a check interval"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,,8",
+         "'' is not a check interval"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "none.csv"), "cannot read --truth"},
     };
     for (const auto& c : cases) {

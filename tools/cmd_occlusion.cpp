@@ -59,12 +59,16 @@ const char* occlusion_help =
     "             yaw, pitch and roll difference) and the share of OCC's frames flagged\n"
     "             (pose_confidence < pose_trusted), grouped by what TRUTH says is at least half\n"
     "             covered (the Occlusion tier's words; 'none' = the uncovered frames);\n"
-    "  schedules  the same figures again with each tracker check interval of --schedules\n"
-    "             (default 6,7,9,10; the library's default is 8; 'none': not): CLEAN and OCC\n"
-    "             analysed again with each, and the range of every covered, false-alarm,\n"
-    "             unknown, mcc, held and events figure over all of them. Nothing about the\n"
-    "             video changes between those runs: the range is how much of a figure the\n"
-    "             tracker's schedule alone makes (docs/RESULTS.md).\n"
+    "  schedules  the same figures again with each tracker check interval of --schedules (a\n"
+    "             comma-separated list of 1..1000 frames, default 6,7,9,10; the library's\n"
+    "             default is 8; 'none': no other runs): CLEAN and OCC analysed again with each\n"
+    "             (two more analyses per interval: the default list makes the command about\n"
+    "             five times as long), and the lowest and highest value over all the runs, the\n"
+    "             default's included, of every covered (precision, recall), false_alarm,\n"
+    "             unknown and mcc figure, episodes,all,held and the events' counts; n/a when\n"
+    "             any run's is. Nothing about the video changes between those runs: the range\n"
+    "             is how much of a figure the tracker's schedule alone makes (docs/RESULTS.md).\n"
+    "             In the CSV: schedules,SECTION:ITEM:METRIC,min|max,VALUE,RUNS.\n"
     "With --turn-video and --turn-truth (slface-synth track: frame,yaw,pitch,roll): the face present\n"
     "(any face_source, or a box) in % of frames; the yaw sign right in % of the frames with |true\n"
     "yaw| >= 5 (a frame without a yaw counts as wrong); the yaw MAE (the smoothed yaw, else the\n"
@@ -532,7 +536,7 @@ void evaluate(const Track& occ, const Track& clean, const std::vector<TruthRow>&
 
 /// The figures the targets are about, in `ours` (the default check interval) and their
 /// range over the runs with other check intervals (both videos analysed again with each).
-void report_schedules(const Report& ours, const std::vector<std::pair<int, Report>>& others, Report& rep) {
+void report_schedules(const std::vector<std::pair<int, Report>>& others, Report& rep) {
     const auto wanted = [](const std::string& key) {
         for (const char* k : {"covered,", "false_alarm,", "unknown,", "mcc,", "episodes,all,held", "events,head,"})
             if (key.rfind(k, 0) == 0) return key.find("truth_no_visibility") == std::string::npos;
@@ -543,8 +547,8 @@ void report_schedules(const Report& ours, const std::vector<std::pair<int, Repor
     rep.say("\nThe same figures with the tracker's check interval %s (both videos analysed again with each;\n"
             "the default, above, is %d): how much of each the schedule alone moves\n",
             intervals.c_str(), TrackerOptions{}.verify_interval);
-    rep.say("%-42s %9s %9s %9s\n", "figure", "default", "min", "max");
-    const auto figures = ours.figures;  // a copy: `rep` may be `ours`, and grows below
+    rep.say("%-44s %9s %9s %9s\n", "figure (rates as fractions)", "default", "min", "max");
+    const auto figures = rep.figures;  // a copy: `rep` grows below
     for (const auto& [key, value] : figures) {
         if (!wanted(key)) continue;
         double lo = value, hi = value;
@@ -555,14 +559,12 @@ void report_schedules(const Report& ours, const std::vector<std::pair<int, Repor
                     lo = std::isfinite(v) && std::isfinite(lo) ? std::min(lo, v) : NAN;
                     hi = std::isfinite(v) && std::isfinite(hi) ? std::max(hi, v) : NAN;
                 }
-        const std::string item = key.substr(key.find(',') + 1);
-        const std::string section = key.substr(0, key.find(','));
-        rep.add("schedules", section + ":" + item.substr(0, item.find(',')) + ":" + item.substr(item.find(',') + 1), "min", lo,
-                long(others.size()) + 1);
-        rep.add("schedules", section + ":" + item.substr(0, item.find(',')) + ":" + item.substr(item.find(',') + 1), "max", hi,
-                long(others.size()) + 1);
+        std::string item = key;  // SECTION:ITEM:METRIC
+        std::replace(item.begin(), item.end(), ',', ':');
+        rep.add("schedules", item, "min", lo, long(others.size()) + 1);
+        rep.add("schedules", item, "max", hi, long(others.size()) + 1);
         const bool signed_value = key.find(",delta") != std::string::npos;
-        rep.say("%-42s %9s %9s %9s\n", key.c_str(), num(value, signed_value).c_str(), num(lo, signed_value).c_str(),
+        rep.say("%-44s %9s %9s %9s\n", key.c_str(), num(value, signed_value).c_str(), num(lo, signed_value).c_str(),
                 num(hi, signed_value).c_str());
     }
 }
@@ -591,16 +593,18 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
     if (const auto list = args.value("--schedules")) {
         intervals.clear();
         if (*list != "none") {
+            // Digits only, every item (getline drops a last empty one: "7," is refused here).
+            if (list->empty() || list->back() == ',') throw UsageError("--schedules: '" + *list + "' ends without an interval (a list: 6,7,9,10; or none)");
             std::stringstream in(*list);
             std::string item;
             while (std::getline(in, item, ',')) {
-                char* end = nullptr;
-                const long k = std::strtol(item.c_str(), &end, 10);
-                if (item.empty() || *end != '\0' || k < 1 || k > 1000)
+                const bool digits = !item.empty() && item.size() <= 4 &&
+                                    std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; });
+                const long k = digits ? std::stol(item) : 0;
+                if (k < 1 || k > 1000)
                     throw UsageError("--schedules: '" + item + "' is not a check interval of 1..1000 frames (a list: 6,7,9,10; or none)");
                 intervals.push_back(int(k));
             }
-            if (intervals.empty()) throw UsageError("--schedules: an empty list (give none for no other schedule)");
         }
     }
     AnalyzerOptions options;
@@ -638,7 +642,7 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
             evaluate(occ_k, clean_k, truth, given, r);
             others.emplace_back(k, std::move(r));
         }
-        if (!others.empty()) report_schedules(rep, others, rep);
+        if (!others.empty()) report_schedules(others, rep);
     }
     if (turns) {
         AnalyzerOptions o = options;

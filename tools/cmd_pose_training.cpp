@@ -154,7 +154,7 @@ int cmd_train_profile_yaw(const std::vector<std::string>& argv) {
     }
     if (samples.size() < 2 * std::size_t(folds))
         throw UsageError("only " + std::to_string(samples.size()) + " profile boxes found: too few to train on");
-    const ProfileYawFit fit = train_profile_yaw(samples, {1, 10, 100, 300, 1000, 3000, 10000}, folds, seed);
+    const ProfileYawFit fit = train_profile_yaw(samples, default_profile_yaw_penalties(), folds, seed);
     std::printf("folds: %s\n", fit.by_identity ? "of whole identities (the error on heads left out of the training)"
                                                 : "of whole images (fewer identities than folds)");
     for (const auto& [lambda, mae] : fit.cv_mae) std::printf("lambda %-8g cross-validated |yaw| MAE %.2f\n", lambda, mae);

@@ -298,7 +298,7 @@ constexpr std::size_t history_size = 300;
 constexpr std::size_t onset_frames = 6;  // a region turns covered only if it looked like itself within these frames
 constexpr double band_threshold = 3.0;  // band z above which something has come over the face's outline
 constexpr double strong_band_threshold = 12.0;  // ... so clearly that the mouth needs no weakened contour
-constexpr double alone_mouth = 3.0;  // a mouth this many thresholds unlike its looks, its contour clearly weakened: covered, band or not
+constexpr double alone_level = 3.0;  // the mouth (its contour clearly weakened) or the face this many thresholds unlike its looks: covered, band or not
 constexpr double eye_line_ratio = 1.2;  // both eye contours this much stronger than usual: closing eyes
 constexpr double eye_margin = 2.0;  // the eyes and the face need this much more (no contour cue for them)
 constexpr double under_brow = 0.5;  // ... but an eye under a covered brow only this share of the threshold
@@ -501,7 +501,7 @@ struct VisibilityModel::Impl {
             // band calm: cap13 s5's face episode at check interval 7, face z 27-31, band z 2-2.5)
             // it is covered without the band too (still only with a part of it: observe()).
             const double score = std::min(z - options.threshold - eye_margin, intrusion);
-            const double alone = z - alone_mouth * options.threshold;
+            const double alone = z - alone_level * options.threshold;
             return alone > 0 ? std::max(score, alone) : score;
         }
         const double weak = (0.55 - ratio) / 0.08;
@@ -521,7 +521,7 @@ struct VisibilityModel::Impl {
             // beyond any look of its own whose contour is clearly weakened is covered all the same.
             // Only where it holds: as a soft term it made the mouth doubtful (visible < 0.9) on
             // clean frames of unusual mouths, which then kept new looks from being learnt.
-            const double alone = std::min(z - alone_mouth * options.threshold, (0.8 - ratio) / 0.08);
+            const double alone = std::min(z - alone_level * options.threshold, (0.8 - ratio) / 0.08);
             const double score = std::max(weak, std::min({z - options.threshold, intrusion, contour}));
             return alone > 0 ? std::max(score, alone) : score;
         }

@@ -278,6 +278,11 @@ std::vector<ProfileYawSample> load_profile_yaw_csv(const std::string& csv_path, 
     return out;
 }
 
+const std::vector<double>& default_profile_yaw_penalties() {
+    static const std::vector<double> penalties = {1, 10, 100, 300, 1000, 3000, 10000};
+    return penalties;
+}
+
 ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples, const std::vector<double>& lambdas,
                                 int folds, unsigned seed) {
     if (lambdas.empty()) throw Error(ErrorCode::invalid_argument, "profile yaw: no penalty to try");

@@ -86,6 +86,10 @@ struct ProfileYawFit {
     bool by_identity = false;
 };
 
+/// The ridge penalties train_profile_yaw tries unless told others (and `slface
+/// train-profile-yaw`): 1, 10, 100, 300, 1000, 3000, 10000.
+SLFACE_API const std::vector<double>& default_profile_yaw_penalties();
+
 /// Ridge regressions of |yaw| for each of `lambdas`, cross-validated over `folds` folds: of
 /// whole identities when the samples have at least `folds` of them (the i-th identity, in order
 /// of first appearance, in fold i % folds: with exactly `folds` identities, leave one out), else
@@ -93,7 +97,7 @@ struct ProfileYawFit {
 /// lowest MAE trains the model on all of them. Throws Error(invalid_argument) with fewer than
 /// 2 * folds samples.
 SLFACE_API ProfileYawFit train_profile_yaw(const std::vector<ProfileYawSample>& samples,
-                                           const std::vector<double>& lambdas = {1, 10, 100, 300, 1000, 3000, 10000},
+                                           const std::vector<double>& lambdas = default_profile_yaw_penalties(),
                                            int folds = 4, unsigned seed = 1);
 
 /// The Pointing'04 grid of the paper: yaw 0, ±15, ±30, ±45; pitch 0, ±15, ±30.
