@@ -282,7 +282,7 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
     const auto r = slface_test::run_program("slface", "eval-occlusion --clean " + q(video) + " --occluded " + q(video) + " --truth " +
                                                           q(dir / "truth.csv") + " --labels " +
                                                           q(std::string(SLFACE_TEST_SOURCE_DIR) + "/../data/annotations/cap13_edit2.labels.csv") +
-                                                          " --schedules 8 --csv " + q(dir / "eval.csv"),
+                                                          " --schedules 8 --verify-interval 8 --csv " + q(dir / "eval.csv"),
                                             dir);
     INFO(r.out << r.err);
     REQUIRE(r.status == 0);
@@ -360,6 +360,7 @@ TEST_CASE("eval-occlusion refuses bad input with a one-line reason", "[occlusion
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,0",
          "'0' is not a check interval"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,", "ends without an interval"},
+        {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --verify-interval 0", "--verify-interval"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules +7",
          "'+7' is not a check interval"},
         {"--clean " + q(video) + " --occluded " + q(video) + " --truth " + q(dir / "truth.csv") + " --schedules 7,,8",

@@ -28,7 +28,8 @@ namespace {
 const char* occlusion_help =
     "usage: slface eval-occlusion --clean CLEAN --occluded OCC --truth TRUTH.csv\n"
     "                             [--labels LABELS.csv] [--schedules LIST] [--csv OUT.csv]\n"
-    "                             [--max-frames N] [--turn-video V --turn-truth T]\n"
+    "                             [--verify-interval N] [--max-frames N]\n"
+    "                             [--turn-video V --turn-truth T]\n"
     "\n"
     "Analyses CLEAN and OCC (the same frames with hands over them; slface-synth hands writes OCC\n"
     "and TRUTH) with the default VideoAnalyzer (the shipped models) and reports, per region\n"
@@ -75,7 +76,8 @@ const char* occlusion_help =
     "unfiltered one) over frames with a yaw and |true| <= 60; the same by |true yaw| bins 0-30,\n"
     "30-60, 60-75, 75-90.\n"
     "Either part may be given alone. --csv writes every figure as section,item,metric,value,frames.\n"
-    "--max-frames N analyses only the first N frames of each video.\n";
+    "--max-frames N analyses only the first N frames of each video; --verify-interval N analyses them\n"
+    "with the tracker checking every N frames (1..1000; default 8, as slface annotate's).\n";
 
 constexpr int kRegions = face_region_count;
 
@@ -536,7 +538,7 @@ void evaluate(const Track& occ, const Track& clean, const std::vector<TruthRow>&
 
 /// The figures the targets are about, in `ours` (the default check interval) and their
 /// range over the runs with other check intervals (both videos analysed again with each).
-void report_schedules(const std::vector<std::pair<int, Report>>& others, Report& rep) {
+void report_schedules(const std::vector<std::pair<int, Report>>& others, int base_interval, Report& rep) {
     const auto wanted = [](const std::string& key) {
         for (const char* k : {"covered,", "false_alarm,", "unknown,", "mcc,", "episodes,all,held", "events,head,"})
             if (key.rfind(k, 0) == 0) return key.find("truth_no_visibility") == std::string::npos;
@@ -545,8 +547,8 @@ void report_schedules(const std::vector<std::pair<int, Report>>& others, Report&
     std::string intervals;
     for (const auto& [k, r] : others) intervals += (intervals.empty() ? "" : ",") + std::to_string(k);
     rep.say("\nThe same figures with the tracker's check interval %s (both videos analysed again with each;\n"
-            "the default, above, is %d): how much of each the schedule alone moves\n",
-            intervals.c_str(), TrackerOptions{}.verify_interval);
+            "the one above is %d): how much of each the schedule alone moves\n",
+            intervals.c_str(), base_interval);
     rep.say("%-44s %9s %9s %9s\n", "figure (rates as fractions)", "default", "min", "max");
     const auto figures = rep.figures;  // a copy: `rep` grows below
     for (const auto& [key, value] : figures) {
@@ -573,7 +575,8 @@ void report_schedules(const std::vector<std::pair<int, Report>>& others, Report&
 
 int cmd_eval_occlusion(const std::vector<std::string>& argv) {
     const Args args(argv,
-                    {"--clean", "--occluded", "--truth", "--labels", "--schedules", "--csv", "--max-frames", "--turn-video", "--turn-truth"},
+                    {"--clean", "--occluded", "--truth", "--labels", "--schedules", "--verify-interval", "--csv", "--max-frames",
+                     "--turn-video", "--turn-truth"},
                     {"--help"}, {{"-h", "--help"}});
     if (args.flag("--help")) {
         std::cout << occlusion_help;
@@ -609,6 +612,8 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
     }
     AnalyzerOptions options;
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
+    // The analyses' check interval (the schedules' runs replace it with theirs).
+    options.tracker.verify_interval = int(args.integer("--verify-interval", options.tracker.verify_interval, 1, 1000));
     // Read every input before the long analysis, so that a mistake is reported at once.
     std::vector<TruthRow> truth;
     Labels labels;
@@ -642,7 +647,7 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
             evaluate(occ_k, clean_k, truth, given, r);
             others.emplace_back(k, std::move(r));
         }
-        if (!others.empty()) report_schedules(others, rep);
+        if (!others.empty()) report_schedules(others, o.tracker.verify_interval, rep);
     }
     if (turns) {
         AnalyzerOptions o = options;
