@@ -571,6 +571,56 @@ void report_schedules(const std::vector<std::pair<int, Report>>& others, int bas
     }
 }
 
+/// --schedules: the other check intervals (default 6, 7, 9, 10; none for "none").
+std::vector<int> schedule_intervals(const std::optional<std::string>& list) {
+    if (!list) return {6, 7, 9, 10};
+    std::vector<int> intervals;
+    if (*list == "none") return intervals;
+    // Digits only, every item (getline drops a last empty one: "7," is refused here).
+    if (list->empty() || list->back() == ',')
+        throw UsageError("--schedules: '" + *list + "' ends without an interval (a list: 6,7,9,10; or none)");
+    std::stringstream in(*list);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        const bool digits =
+            !item.empty() && item.size() <= 4 && std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; });
+        const long k = digits ? std::stol(item) : 0;
+        if (k < 1 || k > 1000)
+            throw UsageError("--schedules: '" + item + "' is not a check interval of 1..1000 frames (a list: 6,7,9,10; or none)");
+        intervals.push_back(int(k));
+    }
+    return intervals;
+}
+
+/// CLEAN and OCC analysed with `options` and evaluated against the truth (and the labels), then
+/// again with each of the other check intervals for the schedules table.
+void evaluate_occlusion(const std::string& clean_path, const std::string& occ_path, const AnalyzerOptions& options,
+                        const std::vector<TruthRow>& truth, const Labels* labels, const std::vector<int>& intervals, Report& rep) {
+    AnalyzerOptions o = options;
+    o.max_frames = long(truth.size());  // the frames the truth describes (CLEAN may be the longer original)
+    VideoAnalyzer analyzer(o);
+    const Track clean = analyse(analyzer, clean_path);
+    const Track occ = analyse(analyzer, occ_path);
+    if (occ.frames.size() != truth.size())
+        std::fprintf(stderr, "note: %s has %zu frames, the truth %zu\n", occ_path.c_str(), occ.frames.size(), truth.size());
+    evaluate(occ, clean, truth, labels, rep);
+    std::vector<std::pair<int, Report>> others;
+    for (const int k : intervals) {
+        AnalyzerOptions ok = o;
+        ok.tracker.verify_interval = k;
+        VideoAnalyzer other(ok);
+        std::fprintf(stderr, "check interval %d: ", k);
+        const Track clean_k = analyse(other, clean_path);
+        std::fprintf(stderr, "check interval %d: ", k);
+        const Track occ_k = analyse(other, occ_path);
+        Report r;
+        r.print = false;
+        evaluate(occ_k, clean_k, truth, labels, r);
+        others.emplace_back(k, std::move(r));
+    }
+    if (!others.empty()) report_schedules(others, o.tracker.verify_interval, rep);
+}
+
 }  // namespace
 
 int cmd_eval_occlusion(const std::vector<std::string>& argv) {
@@ -592,24 +642,7 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
         throw UsageError("--turn-video and --turn-truth go together");
     if (args.value("--labels") && !occlusion) throw UsageError("--labels needs --clean, --occluded and --truth");
     if (args.value("--schedules") && !occlusion) throw UsageError("--schedules needs --clean, --occluded and --truth");
-    std::vector<int> intervals = {6, 7, 9, 10};
-    if (const auto list = args.value("--schedules")) {
-        intervals.clear();
-        if (*list != "none") {
-            // Digits only, every item (getline drops a last empty one: "7," is refused here).
-            if (list->empty() || list->back() == ',') throw UsageError("--schedules: '" + *list + "' ends without an interval (a list: 6,7,9,10; or none)");
-            std::stringstream in(*list);
-            std::string item;
-            while (std::getline(in, item, ',')) {
-                const bool digits = !item.empty() && item.size() <= 4 &&
-                                    std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; });
-                const long k = digits ? std::stol(item) : 0;
-                if (k < 1 || k > 1000)
-                    throw UsageError("--schedules: '" + item + "' is not a check interval of 1..1000 frames (a list: 6,7,9,10; or none)");
-                intervals.push_back(int(k));
-            }
-        }
-    }
+    const std::vector<int> intervals = schedule_intervals(args.value("--schedules"));
     AnalyzerOptions options;
     options.max_frames = args.integer("--max-frames", 0, 0, 1L << 40);
     // The analyses' check interval (the schedules' runs replace it with theirs).
@@ -623,32 +656,9 @@ int cmd_eval_occlusion(const std::vector<std::string>& argv) {
     if (turns) yaw = read_turn_truth(*args.value("--turn-truth"));
     if (turns && options.max_frames > 0 && long(yaw.size()) > options.max_frames) yaw.resize(size_t(options.max_frames));
     Report rep;
-    if (occlusion) {
-        AnalyzerOptions o = options;
-        o.max_frames = long(truth.size());  // the frames the truth describes (CLEAN may be the longer original)
-        VideoAnalyzer analyzer(o);
-        const Track clean = analyse(analyzer, *args.value("--clean"));
-        const Track occ = analyse(analyzer, *args.value("--occluded"));
-        if (occ.frames.size() != truth.size())
-            std::fprintf(stderr, "note: %s has %zu frames, the truth %zu\n", args.value("--occluded")->c_str(), occ.frames.size(), truth.size());
-        const Labels* given = args.value("--labels") ? &labels : nullptr;
-        evaluate(occ, clean, truth, given, rep);
-        std::vector<std::pair<int, Report>> others;
-        for (const int k : intervals) {
-            AnalyzerOptions ok = o;
-            ok.tracker.verify_interval = k;
-            VideoAnalyzer other(ok);
-            std::fprintf(stderr, "check interval %d: ", k);
-            const Track clean_k = analyse(other, *args.value("--clean"));
-            std::fprintf(stderr, "check interval %d: ", k);
-            const Track occ_k = analyse(other, *args.value("--occluded"));
-            Report r;
-            r.print = false;
-            evaluate(occ_k, clean_k, truth, given, r);
-            others.emplace_back(k, std::move(r));
-        }
-        if (!others.empty()) report_schedules(others, o.tracker.verify_interval, rep);
-    }
+    if (occlusion)
+        evaluate_occlusion(*args.value("--clean"), *args.value("--occluded"), options, truth,
+                           args.value("--labels") ? &labels : nullptr, intervals, rep);
     if (turns) {
         AnalyzerOptions o = options;
         o.max_frames = long(yaw.size());
