@@ -536,8 +536,8 @@ void evaluate(const Track& occ, const Track& clean, const std::vector<TruthRow>&
     report_pose(occ, clean, truth, rep);
 }
 
-/// The figures the targets are about, in `ours` (the default check interval) and their
-/// range over the runs with other check intervals (both videos analysed again with each).
+/// The figures the targets are about, as `rep` has them (this run's check interval),
+/// and their range over this run and the runs with the other check intervals.
 void report_schedules(const std::vector<std::pair<int, Report>>& others, int base_interval, Report& rep) {
     const auto wanted = [](const std::string& key) {
         for (const char* k : {"covered,", "false_alarm,", "unknown,", "mcc,", "episodes,all,held", "events,head,"})
@@ -549,7 +549,7 @@ void report_schedules(const std::vector<std::pair<int, Report>>& others, int bas
     rep.say("\nThe same figures with the tracker's check interval %s (both videos analysed again with each;\n"
             "the one above is %d): how much of each the schedule alone moves\n",
             intervals.c_str(), base_interval);
-    rep.say("%-44s %9s %9s %9s\n", "figure (rates as fractions)", "default", "min", "max");
+    rep.say("%-44s %9s %9s %9s\n", "figure (rates as fractions)", "this run", "min", "max");
     const auto figures = rep.figures;  // a copy: `rep` grows below
     for (const auto& [key, value] : figures) {
         if (!wanted(key)) continue;

@@ -489,6 +489,10 @@ struct VisibilityModel::Impl {
     // region's usual support). The shape predictor snaps eye points onto finger edges, so a
     // weak eye contour is no cue; only a strong one (a closing eye) is. `brow_covered`: an
     // eye's own brow was called covered on this frame.
+    // `score` raised to `term` only where `term` says covered (> 0): a term that counts only
+    // where it holds, adding no doubt where it does not (the calm-band terms below).
+    static double where_it_holds(double score, double term) { return term > 0 ? std::max(score, term) : score; }
+
     double covered_score(int r, double z, double ratio, bool brow_covered) const {
         const double intrusion = band_seen ? band_z - band_threshold : 10.0;
         // Fingers across the eyes keep the eye points on them and leave the eye patches only
@@ -501,8 +505,7 @@ struct VisibilityModel::Impl {
             // band calm: cap13 s5's face episode at check interval 7, face z 27-31, band z 2-2.5)
             // it is covered without the band too (still only with a part of it: observe()).
             const double score = std::min(z - options.threshold - eye_margin, intrusion);
-            const double alone = z - alone_level * options.threshold;
-            return alone > 0 ? std::max(score, alone) : score;
+            return where_it_holds(score, z - alone_level * options.threshold);
         }
         const double weak = (0.55 - ratio) / 0.08;
         // The mouth's and a brow's look change much with their own movement (speech, mouthings,
@@ -521,9 +524,8 @@ struct VisibilityModel::Impl {
             // beyond any look of its own whose contour is clearly weakened is covered all the same.
             // Only where it holds: as a soft term it made the mouth doubtful (visible < 0.9) on
             // clean frames of unusual mouths, which then kept new looks from being learnt.
-            const double alone = std::min(z - alone_level * options.threshold, (0.8 - ratio) / 0.08);
             const double score = std::max(weak, std::min({z - options.threshold, intrusion, contour}));
-            return alone > 0 ? std::max(score, alone) : score;
+            return where_it_holds(score, std::min(z - alone_level * options.threshold, (0.8 - ratio) / 0.08));
         }
         return std::max(weak, std::min({z - options.threshold, intrusion, (0.8 - ratio) / 0.08}));
     }
