@@ -52,13 +52,23 @@ for y in 80 75; do
   "$slface" eval-occlusion --turn-video "$out/farturn$y/makehuman_farturn.mp4" --turn-truth "$out/farturn$y/truth.csv" \
     --csv "$out/eval_farturn$y.csv" | tee "$out/eval_farturn$y.txt"
 done
-# False alarms on whole clean videos (no hand anywhere): the frames with an occlusion label, by label.
-for v in franck cap13_edit2; do
-  "$slface" annotate "$media/$v.mp4" -o "$out/clean_$v.eaf" --csv "$out/clean_$v.csv" --force >/dev/null
+# False alarms on whole clean videos (no hand anywhere): the frames with an occlusion label, by
+# label; and where they fall on the eyes: the hand-labelled closed-eye frames (LABELS) whose eye
+# state is unknown.
+clean_counts() {  # CSV LABELS
   awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "occlusion") c = i; next }
     { n++; if ($c != "") { k++; by[$c]++ } }
     END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
-          for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$out/clean_$v.csv" | tee "$out/clean_$v.txt"
+          for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$1"
+  awk -F, 'FNR == NR { if ($1 == "Eyes" && $4 == "closed") for (f = $2; f <= $3; f++) closed[f] = 1; next }
+    FNR == 1 { for (i = 1; i <= NF; i++) { if ($i == "eye") e = i; if ($i == "occlusion") c = i }; next }
+    ($1 in closed) { n++; if ($e == "" || $e == "unknown") { k++; by[$c]++ } }
+    END { printf "%s: the eye state unknown on %d of %d hand-labelled closed-eye frames", FILENAME, k, n
+          for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$2" "$1"
+}
+for v in franck cap13_edit2; do
+  "$slface" annotate "$media/$v.mp4" -o "$out/clean_$v.eaf" --csv "$out/clean_$v.csv" --force >/dev/null
+  clean_counts "$out/clean_$v.csv" "$labels/$v.labels.csv" | tee "$out/clean_$v.txt"
 done
 # Larger faces (docs/RESULTS.md, "Larger faces"): the same material scaled to twice its size with
 # ffmpeg (720x576 and 800x600; H.264 at CRF 14), the eval again, and whole clean videos at 720x576
@@ -81,11 +91,7 @@ if command -v ffmpeg >/dev/null; then
       -c:v libx264 -crf 18 -preset veryfast -pix_fmt yuv420p "$out/franck_$size.mp4"
     "$slface" annotate "$out/franck_$size.mp4" -o "$out/clean_franck_$size.eaf" --csv "$out/clean_franck_$size.csv" \
       --force >/dev/null
-    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "occlusion") c = i; next }
-      { n++; if ($c != "") { k++; by[$c]++ } }
-      END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
-            for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$out/clean_franck_$size.csv" \
-      | tee "$out/clean_franck_$size.txt"
+    clean_counts "$out/clean_franck_$size.csv" "$labels/franck.labels.csv" | tee "$out/clean_franck_$size.txt"
   done
 else
   echo "occlusion.sh: no ffmpeg: the larger-face part is left out (apt-get install ffmpeg)"

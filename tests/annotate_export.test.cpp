@@ -3,10 +3,16 @@
 // eval-states on the hand annotations in data/annotations.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -169,4 +175,51 @@ TEST_CASE("train-states and eval-states on the hand annotations") {
     CHECK(csv.rfind("element,labels,classifier,landmarks,cap13_edit2,franck,mean\n", 0) == 0);
     CHECK(csv.find("eye,absolute,nb,dlib,") != std::string::npos);
     CHECK(cv::imread((dir / "box.png").string()).cols > 100);
+}
+
+// The shipped model is what its documented command writes (README's model table, docs/STATES.md):
+// scripts/states.sh train into a scratch folder, compared with models/states.txt word by word,
+// numbers to 1e-7 of their size (the same code on another CPU may round a last bit differently).
+// A change to the tracker, the points or the features moves the features the model is trained
+// on, and this fails until models/states.txt is trained again (and the figures that use it are
+// measured again: docs/RESULTS.md).
+TEST_CASE("the shipped models/states.txt is what scripts/states.sh train writes") {
+    const auto dir = slface_test::scratch_dir("states_reproduced");
+    const fs::path source = fs::path(SLFACE_TEST_SOURCE_DIR).parent_path();
+    const fs::path build = fs::path(slface_test::bin_dir()).parent_path();
+    const std::string media = fs::path(slface_test::media("franck.mp4")).parent_path().string();
+    REQUIRE(fs::exists(slface_test::media("cap13_edit2.mp4")));
+    const std::string cmd = "SLFACE_MEDIA_DIR=" + q(media) + " sh " + q(source / "scripts" / "states.sh") + " train " +
+                            q(build) + " " + q(dir) + " >" + q(dir / "out.txt") + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    INFO(slface_test::slurp(dir / "out.txt"));
+    REQUIRE(status == 0);
+    const auto words = [](const fs::path& p) {
+        std::istringstream in(slface_test::slurp(p));
+        std::vector<std::string> out;
+        for (std::string w; in >> w;) out.push_back(w);
+        return out;
+    };
+    const auto made = words(dir / "states.txt"), shipped = words(source / "models" / "states.txt");
+    REQUIRE(made.size() == shipped.size());
+    std::size_t numbers = 0, differing = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < made.size(); ++i) {
+        char* end_a = nullptr;
+        char* end_b = nullptr;
+        const double a = std::strtod(made[i].c_str(), &end_a), b = std::strtod(shipped[i].c_str(), &end_b);
+        const bool both_numbers = *end_a == '\0' && *end_b == '\0' && end_a != made[i].c_str() && end_b != shipped[i].c_str();
+        if (!both_numbers) {
+            INFO("word " << i << ": " << made[i] << " written, " << shipped[i] << " shipped");
+            CHECK(made[i] == shipped[i]);
+            continue;
+        }
+        ++numbers;
+        const double off = std::abs(a - b) / std::max(1.0, std::max(std::abs(a), std::abs(b)));
+        worst = std::max(worst, off);
+        if (off > 1e-7) ++differing;
+    }
+    INFO(numbers << " numbers, " << differing << " differ by more than 1e-7 of their size (worst " << worst << ")");
+    CHECK(numbers > 1000);
+    CHECK(differing == 0);
 }

@@ -171,8 +171,10 @@ TEST_CASE("a saved and loaded classifier predicts identically, and its file is v
     check_same(three_back.classify(features), c.classify(features, 3));
 }
 
-TEST_CASE("the shipped v1 models load, as v1, and classify real features", "[state_classifier]") {
-    const std::string shipped = (repo() / "models" / "states.txt").string();
+// The v1 file is the models/states.txt shipped until 2026-12-25 (tests/data/README.md): files
+// written before issue 10 still load.
+TEST_CASE("a v1 models file loads, as v1, and classifies real features", "[state_classifier]") {
+    const std::string shipped = slface_test::data_dir() + "/models/states_v1.txt";
     const std::string v1 = slface_test::slurp(shipped);
     REQUIRE(v1.rfind("slface-states v1\n", 0) == 0);
     const StateClassifier c = StateClassifier::load(shipped);
