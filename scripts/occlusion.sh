@@ -60,10 +60,13 @@ clean_counts() {  # CSV LABELS
     { n++; if ($c != "") { k++; by[$c]++ } }
     END { printf "%s: %d of %d frames (%.1f%%) carry an occlusion label", FILENAME, k, n, 100 * k / n
           for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$1"
-  awk -F, 'FNR == NR { if ($1 == "Eyes" && $4 == "closed") for (f = $2; f <= $3; f++) closed[f] = 1; next }
-    FNR == 1 { for (i = 1; i <= NF; i++) { if ($i == "eye") e = i; if ($i == "occlusion") c = i }; next }
-    ($1 in closed) { n++; if ($e == "" || $e == "unknown") { k++; by[$c]++ } }
-    END { printf "%s: the eye state unknown on %d of %d hand-labelled closed-eye frames", FILENAME, k, n
+  awk -F, 'FILENAME == ARGV[1] { if ($1 == "Eyes" && $4 == "closed") for (f = $2; f <= $3; f++) closed[f] = 1; next }
+    FNR == 1 { for (i = 1; i <= NF; i++) { if ($i == "eye") e = i; if ($i == "occlusion") c = i }
+               if (!e || !c) { print FILENAME ": no eye or occlusion column" > "/dev/stderr"; exit 1 }; next }
+    { all++; if ($e == "") unknown++ }
+    ($1 in closed) { n++; if ($e == "") { k++; by[$c == "" ? "no label" : $c]++ } }
+    END { if (!e) exit 1
+          printf "%s: the eye state unknown on %d of %d hand-labelled closed-eye frames (on %d of %d in all)", FILENAME, k, n, unknown, all
           for (l in by) printf "; %s %d", l, by[l]; printf "\n" }' "$2" "$1"
 }
 for v in franck cap13_edit2; do

@@ -14,22 +14,25 @@ set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
 what=${1:-eval}
 build=${2:-$here/build}
-M=${SLFACE_MEDIA_DIR:-$here/.cache/media}  # where scripts/setup.sh puts the sample media
+out=${3:-$here/models}  # train only
+M=${SLFACE_MEDIA_DIR:-$here/.cache/media}  # the sample media: scripts/setup.sh's, or SLFACE_MEDIA_DIR
 A=$here/data/annotations
-pairs="--video $M/cap13_edit2.mp4 --eaf $A/cap13_edit2.eaf --video $M/franck.mp4 --eaf $A/franck.eaf"
-mkdir -p "$here/out"
+# The two annotated videos (paths may hold spaces: the positional parameters, not a string).
+set -- --video "$M/cap13_edit2.mp4" --eaf "$A/cap13_edit2.eaf" --video "$M/franck.mp4" --eaf "$A/franck.eaf"
 case $what in
-  eval)  "$build/bin/slface" eval-states $pairs --quiet --force \
+  eval)  mkdir -p "$here/out"
+         "$build/bin/slface" eval-states "$@" --quiet --force \
              --plot "$here/out/eval_states.png" --csv "$here/out/eval_states.csv" ;;
   eval3)
+    mkdir -p "$here/out"
     megamind=/usr/share/doc/opencv-doc/examples/data/Megamind.avi
     if [ ! -f "$megamind" ]; then
       sudo=""; [ "$(id -u)" = 0 ] || sudo=sudo
       echo "states.sh: installing opencv-doc for $megamind" >&2
       $sudo apt-get install -y -qq --no-install-recommends opencv-doc >/dev/null
     fi
-    "$build/bin/slface" eval-states $pairs --video "$megamind" --eaf "$A/Megamind.eaf" --quiet --force \
+    "$build/bin/slface" eval-states "$@" --video "$megamind" --eaf "$A/Megamind.eaf" --quiet --force \
         --plot "$here/out/eval_states3.png" --csv "$here/out/eval_states3.csv" ;;
-  train) "$build/bin/slface" train-states $pairs --quiet --force -o "${3:-$here/models}" ;;
+  train) "$build/bin/slface" train-states "$@" --quiet --force -o "$out" ;;
   *) echo "usage: scripts/states.sh eval|eval3 [BUILD_DIR] | train [BUILD_DIR] [DIR]" >&2; exit 2 ;;
 esac

@@ -179,7 +179,8 @@ TEST_CASE("train-states and eval-states on the hand annotations") {
 
 // The shipped model is what its documented command writes (README's model table, docs/STATES.md):
 // scripts/states.sh train into a scratch folder, compared with models/states.txt word by word,
-// numbers to 1e-7 of their size (the same code on another CPU may round a last bit differently).
+// numbers to within 1e-7, relative above 1 and absolute below (the same code on another CPU may
+// round a last bit differently; the standardised means, about 1e-15, are rounding noise).
 // A change to the tracker, the points or the features moves the features the model is trained
 // on, and this fails until models/states.txt is trained again (and the figures that use it are
 // measured again: docs/RESULTS.md).
@@ -187,8 +188,8 @@ TEST_CASE("the shipped models/states.txt is what scripts/states.sh train writes"
     const auto dir = slface_test::scratch_dir("states_reproduced");
     const fs::path source = fs::path(SLFACE_TEST_SOURCE_DIR).parent_path();
     const fs::path build = fs::path(slface_test::bin_dir()).parent_path();
+    slface_test::media("cap13_edit2.mp4");  // both videos there (media() says what is missing)
     const std::string media = fs::path(slface_test::media("franck.mp4")).parent_path().string();
-    REQUIRE(fs::exists(slface_test::media("cap13_edit2.mp4")));
     const std::string cmd = "SLFACE_MEDIA_DIR=" + q(media) + " sh " + q(source / "scripts" / "states.sh") + " train " +
                             q(build) + " " + q(dir) + " >" + q(dir / "out.txt") + " 2>&1";
     const int status = std::system(cmd.c_str());
@@ -200,8 +201,15 @@ TEST_CASE("the shipped models/states.txt is what scripts/states.sh train writes"
         for (std::string w; in >> w;) out.push_back(w);
         return out;
     };
+    REQUIRE(fs::exists(dir / "states.txt"));
+    REQUIRE(fs::exists(source / "models" / "states.txt"));
     const auto made = words(dir / "states.txt"), shipped = words(source / "models" / "states.txt");
-    REQUIRE(made.size() == shipped.size());
+    {
+        std::size_t first = 0;  // the first word that differs, for the message
+        while (first < std::min(made.size(), shipped.size()) && made[first] == shipped[first]) ++first;
+        INFO("written " << made.size() << " words, shipped " << shipped.size() << "; the first to differ: word " << first);
+        REQUIRE(made.size() == shipped.size());
+    }
     std::size_t numbers = 0, differing = 0;
     double worst = 0.0;
     for (std::size_t i = 0; i < made.size(); ++i) {
@@ -217,7 +225,7 @@ TEST_CASE("the shipped models/states.txt is what scripts/states.sh train writes"
         ++numbers;
         const double off = std::abs(a - b) / std::max(1.0, std::max(std::abs(a), std::abs(b)));
         worst = std::max(worst, off);
-        if (off > 1e-7) ++differing;
+        if (!(off <= 1e-7)) ++differing;  // NaN (a "nan" word) counts as differing
     }
     INFO(numbers << " numbers, " << differing << " differ by more than 1e-7 of their size (worst " << worst << ")");
     CHECK(numbers > 1000);

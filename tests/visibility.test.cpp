@@ -31,6 +31,19 @@ Visibility covering(std::initializer_list<FaceRegion> regions) {
     return v;
 }
 
+// The pipeline's results for `frames` (25 fps), without state models.
+std::vector<FrameResult> analyse(const std::vector<cv::Mat>& frames, bool detect_occlusion = true) {
+    AnalyzerOptions options;
+    options.detect_occlusion = detect_occlusion;
+    options.state_models = "none";
+    VideoAnalyzer analyzer(options);
+    std::vector<FrameResult> out;
+    FrameStream stream(analyzer, [&](const FrameResult& f) { out.push_back(f); });
+    for (std::size_t i = 0; i < frames.size(); ++i) stream.push(frames[i], 40.0 * double(i));
+    stream.finish();
+    return out;
+}
+
 }  // namespace
 
 TEST_CASE("region names round-trip and the Occlusion vocabulary is closed", "[visibility]") {
@@ -467,18 +480,7 @@ TEST_CASE("without the occlusion model every region counts as seen, with it the 
         frames.push_back(frame.clone());
     }
     REQUIRE(frames.size() == 260);
-    const auto run = [&](bool detect) {
-        AnalyzerOptions options;
-        options.detect_occlusion = detect;
-        options.state_models = "none";
-        VideoAnalyzer analyzer(options);
-        std::vector<FrameResult> out;
-        FrameStream stream(analyzer, [&](const FrameResult& f) { out.push_back(f); });
-        for (std::size_t i = 0; i < frames.size(); ++i) stream.push(frames[i], 40.0 * double(i));
-        stream.finish();
-        return out;
-    };
-    const std::vector<FrameResult> with = run(true), without = run(false);
+    const std::vector<FrameResult> with = analyse(frames, true), without = analyse(frames, false);
     REQUIRE(with.size() == 260);
     REQUIRE(without.size() == 260);
     int covered_with = 0, covered_without = 0, mouth_measured_without = 0, faces_without = 0;
@@ -496,4 +498,37 @@ TEST_CASE("without the occlusion model every region counts as seen, with it the 
     CHECK(faces_without == 260);
     CHECK(covered_without == 0);
     CHECK(mouth_measured_without == 35);  // a mouth state is classified under the occluder
+}
+
+// A cut to another person (cap13_edit2.mp4's signer for 6 s, then franck.mp4's, scaled to the
+// same size): the tracker finds the new face on the whole frame and starts it as a new one
+// (FaceTracker::started_new_face), and the pipeline's visibility model learns its looks afresh
+// instead of taking the last person's for this one's (Megamind.avi's cuts between its two
+// characters had 108 of its 270 frames called covered; 18 with the reset: docs/RESULTS.md).
+TEST_CASE("after a cut to another person nothing is called covered for being unlike the last person") {
+    cv::VideoCapture first(slface_test::media("cap13_edit2.mp4")), second(slface_test::media("franck.mp4"));
+    std::vector<cv::Mat> frames;
+    cv::Mat frame;
+    while (frames.size() < 150 && first.read(frame)) frames.push_back(frame.clone());
+    REQUIRE(frames.size() == 150);
+    const cv::Size size = frames.front().size();
+    while (frames.size() < 300 && second.read(frame)) {
+        cv::Mat scaled;
+        cv::resize(frame, scaled, size, 0, 0, cv::INTER_AREA);
+        frames.push_back(scaled);
+    }
+    REQUIRE(frames.size() == 300);
+    const std::vector<FrameResult> out = analyse(frames);
+    REQUIRE(out.size() == 300);
+    int faces = 0, labelled = 0, detected_at_cut = 0;
+    for (std::size_t i = 150; i < 300; ++i) {
+        if (!out[i].face) continue;
+        ++faces;
+        if (i == 150 && out[i].face->source == TrackSource::detected) ++detected_at_cut;
+        if (out[i].face->visibility && !occlusion_label(*out[i].face->visibility).empty()) ++labelled;
+    }
+    INFO(faces << " faces after the cut, " << labelled << " with an occlusion label");
+    CHECK(detected_at_cut == 1);  // the cut's frame: found by the detector, not held
+    CHECK(faces == 150);
+    CHECK(labelled <= 10);  // 6 (franck's own looks at the edge); all 150 without the reset
 }

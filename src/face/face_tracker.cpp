@@ -1,5 +1,8 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <optional>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -97,6 +100,60 @@ double similarity(const cv::Mat& a, const cv::Mat& b) {
     return a.dot(b) / double(a.total());
 }
 
+// A cut: consecutive frames unlike both as a whole and away from the face (normalised
+// cross-correlation of 32x24 grey thumbnails, over all cells and over those outside twice the
+// last face box), both under cut_similarity. The larger of the two between the shots of
+// Megamind.avi: 0.21-0.31; on the hands videos of scripts/occlusion.sh (a hand over the whole
+// face and the arm that brings it included) at least 0.73; on the clean sample videos and the
+// rendered turns at least 0.96. A hand, or an arm in the background, changes one of them; a cut
+// changes both. (The whole frame alone is not enough: a face filling much of the frame covered
+// at once while a second face appears takes it under 0.5, in the test "during a hold the
+// tracker never jumps to a second face elsewhere in the frame".)
+constexpr double cut_similarity = 0.5;
+const cv::Size thumbnail_size(32, 24);
+
+// Each cell the mean of 8x8 pixels spread evenly over it: the same cost at any frame size (an
+// area average of a 1920x1080 frame took 0.3-0.4 ms of the tracker's 1.8 a frame).
+cv::Mat thumbnail(const cv::Mat& gray) {
+    if (gray.type() != CV_8UC1 || gray.cols < thumbnail_size.width || gray.rows < thumbnail_size.height) return {};
+    constexpr int samples = 8;
+    cv::Mat t(thumbnail_size, CV_32F);
+    for (int cy = 0; cy < t.rows; ++cy)
+        for (int cx = 0; cx < t.cols; ++cx) {
+            int sum = 0;
+            for (int j = 0; j < samples; ++j) {
+                const int y = int((cy + (j + 0.5) / samples) * gray.rows / t.rows);
+                const std::uint8_t* row = gray.ptr<std::uint8_t>(std::min(y, gray.rows - 1));
+                for (int i = 0; i < samples; ++i) sum += row[std::min(int((cx + (i + 0.5) / samples) * gray.cols / t.cols), gray.cols - 1)];
+            }
+            t.at<float>(cy, cx) = float(sum) / (samples * samples);
+        }
+    return t;
+}
+
+// The normalised cross-correlation of two thumbnails of `frame`-sized frames over their cells
+// outside `away` (frame coordinates); nullopt when fewer than a quarter of the cells are left
+// (a close-up: no background to tell a cut by) or either is flat there (a black frame).
+std::optional<double> similarity_away(const cv::Mat& a, const cv::Mat& b, cv::Size frame, const std::optional<Box>& away) {
+    std::vector<std::pair<float, float>> cells;
+    const double sx = double(frame.width) / a.cols, sy = double(frame.height) / a.rows;
+    for (int y = 0; y < a.rows; ++y)
+        for (int x = 0; x < a.cols; ++x) {
+            const double cx = (x + 0.5) * sx, cy = (y + 0.5) * sy;
+            if (away && cx >= away->x && cx < away->x + away->width && cy >= away->y && cy < away->y + away->height) continue;
+            cells.push_back({a.at<float>(y, x), b.at<float>(y, x)});
+        }
+    if (cells.size() * 4 < a.total()) return std::nullopt;
+    double ma = 0, mb = 0;
+    for (const auto& [u, v] : cells) ma += u, mb += v;
+    ma /= double(cells.size()), mb /= double(cells.size());
+    double saa = 0, sbb = 0, sab = 0;
+    for (const auto& [u, v] : cells) saa += (u - ma) * (u - ma), sbb += (v - mb) * (v - mb), sab += (u - ma) * (v - mb);
+    const double n = double(cells.size());
+    if (std::sqrt(saa / n) < 2.0 || std::sqrt(sbb / n) < 2.0) return std::nullopt;
+    return sab / std::sqrt(saa * sbb);
+}
+
 // What the tracker is doing between frames.
 //  lost: no track, next() searches the whole frame;
 //  tracking: the box follows the landmarks (checked by the detectors now and then);
@@ -149,6 +206,8 @@ struct FaceTracker::Impl {
     long since_profile = 1L << 30; // next() calls since the last profile frame
     cv::Mat template_patch;         // the face as the detector last confirmed it
     bool refresh_template = false;  // take a new template from the next confirmed frame
+    bool new_face = false;          // the last next() started another face (started_new_face)
+    cv::Mat last_thumbnail;         // the last textured frame's thumbnail (scene cuts)
     cv::Mat frame_gray;             // the frame of the last next(), for the template
     long full_runs = 0, region_runs = 0, profile_runs = 0;
     double full_seconds = 0, region_seconds = 0, profile_seconds = 0;  // the time those runs took
@@ -255,7 +314,10 @@ struct FaceTracker::Impl {
         const auto faces = full_detection(frame);
         std::optional<FaceDetection> pick;
         if (last_seen) pick = same_face(faces, *last_seen, 0.2);
-        if (!pick) pick = pick_signer(faces, frame.cols, frame.rows);
+        if (!pick) {
+            pick = pick_signer(faces, frame.cols, frame.rows);
+            new_face = pick && (!last_seen || iou(pick->box, *last_seen) <= 0.0);
+        }
         if (pick) return confirmed(pick->box);
         // A profile only continues a track lost a moment ago, where it was: the cascade is not
         // sure enough to start one.
@@ -338,11 +400,38 @@ struct FaceTracker::Impl {
         return issue(predicted, TrackSource::profile);
     }
 
+    // Whether `frame` starts another shot than the last textured frame's: unlike it both as a
+    // whole and away from the face (a hand over the face and an arm in the background change
+    // one of them at most; a cut, both).
+    bool scene_cut(const cv::Mat& frame) {
+        cv::Mat t = thumbnail(frame);
+        if (t.empty() || !similarity_away(t, t, frame.size(), std::nullopt)) return false;  // flat: keep the last
+        bool cut = false;
+        if (!last_thumbnail.empty()) {
+            const auto whole = similarity_away(t, last_thumbnail, frame.size(), std::nullopt);
+            const auto away = last_seen ? similarity_away(t, last_thumbnail, frame.size(), expand(*last_seen, 2.0)) : whole;
+            cut = whole && away && *whole < cut_similarity && *away < cut_similarity;
+        }
+        last_thumbnail = std::move(t);
+        return cut;
+    }
+
     std::optional<TrackedFace> next(const cv::Mat& image) {
         awaiting_update = false;
+        new_face = false;
         if (since_profile < (1L << 30)) ++since_profile;
         frame_gray = detail::to_gray(image);
         const cv::Mat& frame = frame_gray;
+        // After a cut the face is looked for on the whole frame (a held box would wait there
+        // for the last shot's face for up to max_hold frames), and any face found is a new one:
+        // another shot, perhaps another person.
+        if (scene_cut(frame)) {
+            refit = false;
+            since_seen = 0;
+            auto face = acquire(frame);
+            new_face = face.has_value();
+            return face;
+        }
         if (refit) return refit_track(frame);
         switch (mode) {
             case Mode::lost:
@@ -408,6 +497,7 @@ void FaceTracker::share_search(SplitRunner split) {
     impl_->split = split;
     impl_->detector.share_search(std::move(split));
 }
+bool FaceTracker::started_new_face() const { return impl_->new_face; }
 long FaceTracker::full_detections() const { return impl_->full_runs; }
 long FaceTracker::region_detections() const { return impl_->region_runs; }
 long FaceTracker::profile_detections() const { return impl_->profile_runs; }

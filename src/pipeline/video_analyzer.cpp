@@ -571,7 +571,11 @@ struct FrameStream::Impl {
     }
 
     std::optional<TrackedFace> next_face(const cv::Mat& gray) {
-        return timed(times.tracker, [&] { return tracker.next(gray); });
+        auto face = timed(times.tracker, [&] { return tracker.next(gray); });
+        // Another person's face: the looks learnt were the last one's (a cut between two
+        // characters of Megamind.avi had 108 of its 270 frames called covered: docs/RESULTS.md).
+        if (tracker.started_new_face()) visibility.reset();
+        return face;
     }
     static bool fittable(const std::optional<TrackedFace>& face) { return face && face->source != TrackSource::profile; }
 

@@ -152,6 +152,12 @@ public:
     /// Forgets the track (e.g. after a seek).
     void reset();
 
+    /// Whether the box the last `next` returned starts another face than the one followed
+    /// before: the first face found, or one found after the track was lost that overlaps none
+    /// of the last box (a cut to another person, the signer gone and someone else there).
+    /// What was learnt of the old face's looks (VisibilityModel) is no longer the signer's.
+    bool started_new_face() const;
+
     /// The frontal detector's searches share their work with another thread through `split`
     /// (FaceDetector::share_search); the track is the same either way.
     void share_search(SplitRunner split);
