@@ -275,7 +275,8 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
     {
         std::ofstream t(dir / "truth.csv");
         t << "frame,episode,kind,cov_mouth,cov_left_eye,cov_right_eye,cov_left_brow,cov_right_brow,cov_face,hand_near\n";
-        for (int i = 0; i < 60; ++i) t << i << ",-1,none,0,0,0,0,0,0,0\n";
+        // 600 frames: the video's turns (frames 503-580) give HeadMovement events to list.
+        for (int i = 0; i < 600; ++i) t << i << ",-1,none,0,0,0,0,0,0,0\n";
     }
     // --schedules 8: the videos again with the default check interval, the same analysis: every
     // figure's range is the figure itself.
@@ -294,6 +295,13 @@ TEST_CASE("a video evaluated against itself without hands has the clean run's fi
         CHECK(f.at(std::string("mcc,") + el + ",clean_same_frames") == f.at(std::string("mcc,") + el + ",clean_all_labelled"));
     }
     CHECK(f.at("events,head,matched") == f.at("events,head,clean"));
+    // Each clean event is listed with what became of it: here all matched.
+    long listed = 0;
+    for (const std::string& line : slface_test::lines_of(r.out))
+        listed += line.size() > 9 && line.compare(line.size() - 9, 9, "  matched") == 0;
+    CHECK(listed == std::stol(f.at("events,head,clean")));
+    CHECK(listed > 0);
+    CHECK(r.out.find("missed; its pose flagged") == std::string::npos);
     long ranges = 0;
     for (const auto& [key, value] : f) {
         if (key.rfind("schedules,", 0) != 0) continue;

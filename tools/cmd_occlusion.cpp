@@ -55,7 +55,8 @@ const char* occlusion_help =
     "             (every one of the 68); the max over episodes; pts off = the episode's frames\n"
     "             whose points are not within that distance;\n"
     "  events     Track::head_events of CLEAN and OCC: counts, and OCC's events matching one of\n"
-    "             CLEAN's by kind with overlapping times (one to one);\n"
+    "             CLEAN's by kind with overlapping times (one to one); each of CLEAN's events\n"
+    "             listed, a missed one with the share of its frames whose pose OCC flagged;\n"
     "  pose       the unfiltered pose of OCC against CLEAN's on the same frame (mean absolute\n"
     "             yaw, pitch and roll difference) and the share of OCC's frames flagged\n"
     "             (pose_confidence < pose_trusted), grouped by what TRUTH says is at least half\n"
@@ -424,6 +425,22 @@ void report_events(const Track& occ, const Track& clean, Report& rep) {
     rep.add("events", "head", "matched", double(matched), nc);
     rep.say("\nHeadMovement events: clean %ld, occluded %ld, matched by kind and overlap %ld (missed %ld, extra %ld)\n",
                 nc, no, matched, nc - matched, no - matched);
+    // Each clean event, and for a missed one how much of it the occluded run could not trust
+    // (its pose flagged, or no face): an event made under a hand cannot be seen; one missed on
+    // trusted frames was lost by the event's own definition at its edge.
+    if (nc > 0) rep.say("clean event       from s    to s  in the occluded video\n");
+    for (size_t k = 0; k < clean.head_events.size(); ++k) {
+        const auto& c = clean.head_events[k];
+        long frames = 0, flagged = 0;
+        for (const TrackFrame& f : occ.frames) {
+            if (f.time_ms < c.start_ms || f.time_ms >= c.end_ms) continue;
+            ++frames;
+            flagged += !f.pose || f.pose_confidence < pose_trusted;
+        }
+        const std::string where = used[k] ? "matched"
+                                          : "missed; its pose flagged on " + std::to_string(flagged) + " of " + std::to_string(frames) + " frames";
+        rep.say("%-14s %9.2f %7.2f  %s\n", to_string(c.kind).c_str(), c.start_ms / 1000.0, c.end_ms / 1000.0, where.c_str());
+    }
 }
 
 // The unfiltered pose of OCC against CLEAN's on the same frame, grouped by what the truth says
