@@ -112,22 +112,21 @@ double similarity(const cv::Mat& a, const cv::Mat& b) {
 constexpr double cut_similarity = 0.5;
 const cv::Size thumbnail_size(32, 24);
 
-// Each cell the mean of 8x8 pixels spread evenly over it: the same cost at any frame size (an
+// Each cell the mean of 4x4 pixels spread evenly over it: the same cost at any frame size (an
 // area average of a 1920x1080 frame took 0.3-0.4 ms of the tracker's 1.8 a frame).
 cv::Mat thumbnail(const cv::Mat& gray) {
     if (gray.type() != CV_8UC1 || gray.cols < thumbnail_size.width || gray.rows < thumbnail_size.height) return {};
-    constexpr int samples = 8;
-    cv::Mat t(thumbnail_size, CV_32F);
-    for (int cy = 0; cy < t.rows; ++cy)
-        for (int cx = 0; cx < t.cols; ++cx) {
-            int sum = 0;
-            for (int j = 0; j < samples; ++j) {
-                const int y = int((cy + (j + 0.5) / samples) * gray.rows / t.rows);
-                const std::uint8_t* row = gray.ptr<std::uint8_t>(std::min(y, gray.rows - 1));
-                for (int i = 0; i < samples; ++i) sum += row[std::min(int((cx + (i + 0.5) / samples) * gray.cols / t.cols), gray.cols - 1)];
-            }
-            t.at<float>(cy, cx) = float(sum) / (samples * samples);
-        }
+    constexpr int samples = 4;
+    int xs[32 * samples], ys[24 * samples];  // the sampled columns and rows, cell by cell
+    for (int k = 0; k < 32 * samples; ++k) xs[k] = std::min(int((k + 0.5) * gray.cols / (32 * samples)), gray.cols - 1);
+    for (int k = 0; k < 24 * samples; ++k) ys[k] = std::min(int((k + 0.5) * gray.rows / (24 * samples)), gray.rows - 1);
+    cv::Mat t(thumbnail_size, CV_32F, cv::Scalar(0));
+    for (int k = 0; k < 24 * samples; ++k) {
+        const std::uint8_t* row = gray.ptr<std::uint8_t>(ys[k]);
+        float* cells = t.ptr<float>(k / samples);
+        for (int j = 0; j < 32 * samples; ++j) cells[j / samples] += row[xs[j]];
+    }
+    t /= double(samples * samples);
     return t;
 }
 
@@ -135,23 +134,24 @@ cv::Mat thumbnail(const cv::Mat& gray) {
 // outside `away` (frame coordinates); nullopt when fewer than a quarter of the cells are left
 // (a close-up: no background to tell a cut by) or either is flat there (a black frame).
 std::optional<double> similarity_away(const cv::Mat& a, const cv::Mat& b, cv::Size frame, const std::optional<Box>& away) {
-    std::vector<std::pair<float, float>> cells;
     const double sx = double(frame.width) / a.cols, sy = double(frame.height) / a.rows;
-    for (int y = 0; y < a.rows; ++y)
+    double n = 0, sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+    for (int y = 0; y < a.rows; ++y) {
+        const double cy = (y + 0.5) * sy;
+        const bool row_away = away && cy >= away->y && cy < away->y + away->height;
+        const float* pa = a.ptr<float>(y);
+        const float* pb = b.ptr<float>(y);
         for (int x = 0; x < a.cols; ++x) {
-            const double cx = (x + 0.5) * sx, cy = (y + 0.5) * sy;
-            if (away && cx >= away->x && cx < away->x + away->width && cy >= away->y && cy < away->y + away->height) continue;
-            cells.push_back({a.at<float>(y, x), b.at<float>(y, x)});
+            const double cx = (x + 0.5) * sx;
+            if (row_away && cx >= away->x && cx < away->x + away->width) continue;
+            const double u = pa[x], v = pb[x];
+            n += 1, sa += u, sb += v, saa += u * u, sbb += v * v, sab += u * v;
         }
-    if (cells.size() * 4 < a.total()) return std::nullopt;
-    double ma = 0, mb = 0;
-    for (const auto& [u, v] : cells) ma += u, mb += v;
-    ma /= double(cells.size()), mb /= double(cells.size());
-    double saa = 0, sbb = 0, sab = 0;
-    for (const auto& [u, v] : cells) saa += (u - ma) * (u - ma), sbb += (v - mb) * (v - mb), sab += (u - ma) * (v - mb);
-    const double n = double(cells.size());
-    if (std::sqrt(saa / n) < 2.0 || std::sqrt(sbb / n) < 2.0) return std::nullopt;
-    return sab / std::sqrt(saa * sbb);
+    }
+    if (n * 4 < double(a.total())) return std::nullopt;
+    const double va = saa / n - (sa / n) * (sa / n), vb = sbb / n - (sb / n) * (sb / n);
+    if (va < 4.0 || vb < 4.0) return std::nullopt;  // an sd under 2 grey levels: flat
+    return (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb);
 }
 
 // What the tracker is doing between frames.
